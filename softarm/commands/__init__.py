@@ -1,0 +1,1 @@
+"""Subcommands of the ``softarm`` CLI, one module each (see :mod:`softarm.cli`)."""

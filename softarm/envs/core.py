@@ -1,0 +1,277 @@
+"""The reaching task over a batch of B arms, as arrays (the paper's section II.C-D).
+
+:class:`ArmBatch` is the one implementation of observations, rewards, termination and
+scenarios. The Gymnasium single and vector environments and the PettingZoo view are thin
+adapters over it; the learners and the evaluator use it directly.
+
+Shapes: B arms, n sections (forcing points), state dimension 6n+3, agent observation
+dimension 6n+4, action dimension 3n (n blocks of 3 force components, in N).
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from softarm.config import MAX_SECTIONS, N_ELEMENTS, SCENARIOS, EnvConfig
+from softarm.sim import N_NODES, BlockArmSimulator, NaiveArmSimulator
+
+BACKENDS = {"block": BlockArmSimulator, "naive": NaiveArmSimulator}
+
+
+def forcing_nodes(n_sections: int) -> np.ndarray:
+    """Node indices of the n forcing points: evenly spread, the last one at the tip (node 12)."""
+    check_n_sections(n_sections)
+    return np.floor(N_ELEMENTS * np.arange(1, n_sections + 1) / n_sections + 0.5).astype(np.intp)
+
+
+def check_n_sections(n_sections: Any) -> int:
+    if isinstance(n_sections, bool) or not isinstance(n_sections, (int, np.integer)) or not (
+        1 <= n_sections <= MAX_SECTIONS
+    ):
+        raise ValueError(f"n_sections must be an integer in 1..{MAX_SECTIONS}, got {n_sections!r}")
+    return int(n_sections)
+
+
+def check_scenario(scenario: Any) -> str:
+    if scenario not in SCENARIOS:
+        raise ValueError(f"scenario must be one of {', '.join(SCENARIOS)}; got {scenario!r}")
+    return scenario
+
+
+def state_dim(n_sections: int) -> int:
+    return 6 * n_sections + 3
+
+
+def agent_obs_dim(n_sections: int) -> int:
+    return 6 * n_sections + 4
+
+
+def split_state(state: np.ndarray, n_sections: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """State [..., 6n+3] -> positions p [..., n, 3], forces f [..., n, 3], target g [..., 3]."""
+    lead = state.shape[:-1]
+    n3 = 3 * n_sections
+    p = state[..., :n3].reshape(*lead, n_sections, 3)
+    f = state[..., n3 : 2 * n3].reshape(*lead, n_sections, 3)
+    return p, f, state[..., 2 * n3 :]
+
+
+def agent_observations(state: np.ndarray, n_sections: int) -> np.ndarray:
+    """Per-agent observations o_i = [id_i, p_i, f_i, g, p_-i, f_-i].
+
+    ``state`` [B, 6n+3] -> [B, n, 6n+4]. ``id_i = i / (n - 1)`` (0 when n = 1); p_-i and f_-i
+    stack the other agents in increasing index order.
+    """
+    n = n_sections
+    p, f, g = split_state(state, n)
+    batch = state.shape[0]
+    ids = np.arange(n, dtype=state.dtype) / max(n - 1, 1)
+    others = np.array([[j for j in range(n) if j != i] for i in range(n)], dtype=np.intp).reshape(n, n - 1)
+    return np.concatenate(
+        [
+            np.broadcast_to(ids[None, :, None], (batch, n, 1)),
+            p,
+            f,
+            np.broadcast_to(g[:, None, :], (batch, n, 3)),
+            p[:, others].reshape(batch, n, 3 * (n - 1)),
+            f[:, others].reshape(batch, n, 3 * (n - 1)),
+        ],
+        axis=-1,
+    )
+
+
+class StepResult(NamedTuple):
+    """One control step of B arms. Arrays are [B] unless noted."""
+
+    state: np.ndarray
+    """[B, 6n+3] state to act on next: the first state of a new episode where one ended."""
+    final_state: np.ndarray
+    """[B, 6n+3] state the step reached, before any autoreset (for bootstrapping)."""
+    reward: np.ndarray
+    """Centralised team reward r = lambda_d * Delta_tip - lambda_a * mean_i ||f_i|| / f_max."""
+    agent_rewards: np.ndarray
+    """[B, n] r_i = 0.5 lambda_d Delta_tip + 0.5 lambda_d Delta_i - lambda_a ||f_i|| / f_max."""
+    terminated: np.ndarray
+    """Success or numerical blow-up."""
+    truncated: np.ndarray
+    """Horizon reached without termination."""
+    success: np.ndarray
+    unstable: np.ndarray
+    tip_distance: np.ndarray
+    """||p_tip - g|| after the step [m] (the last finite value for an unstable arm)."""
+    episode_step: np.ndarray
+    """Control steps taken in the episode this step belongs to (1 after the first step)."""
+    action_norm: np.ndarray
+    """L2 norm of the joint applied force vector [N]."""
+
+
+class ArmBatch:
+    """B arms performing the reaching task in one scenario.
+
+    ``autoreset=True`` (what the learners use) writes the rest state into arms whose episode
+    ended within the same ``step``; :attr:`StepResult.final_state` keeps what they reached.
+    With ``autoreset=False`` ended arms keep their state until :meth:`reset_arms`.
+    """
+
+    def __init__(
+        self,
+        n_sections: int,
+        num_arms: int = 1,
+        scenario: str = "nominal",
+        config: EnvConfig | None = None,
+        autoreset: bool = True,
+        backend: str = "block",
+    ) -> None:
+        self.n = check_n_sections(n_sections)
+        self.scenario = check_scenario(scenario)
+        if isinstance(num_arms, bool) or not isinstance(num_arms, (int, np.integer)) or num_arms < 1:
+            raise ValueError(f"num_arms must be an integer >= 1, got {num_arms!r}")
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
+        self.config = config = config or EnvConfig()
+        self.num_arms = int(num_arms)
+        self.autoreset = autoreset
+        self.task = config.task
+        self.nodes = forcing_nodes(self.n)
+        self.failed_actuator = config.failure.resolve(self.n) if scenario == "actuator_failure" else None
+        self.disturbance_step = config.disturbance.step if scenario == "disturbance" else None
+        self.target = np.asarray(config.task.target, dtype=np.float64)
+        self.sim = BACKENDS[backend](config.physics, self.num_arms, config.substeps)
+
+        rest = self.sim.positions[0]
+        self.rest_positions = rest
+        """[N_NODES, 3] node positions at rest."""
+        self._rest_p = rest[self.nodes]
+        self._rest_d = np.linalg.norm(self._rest_p - self.target, axis=-1)
+        self._node_forces = np.zeros((self.num_arms, N_NODES, 3))
+        self.p = np.empty((self.num_arms, self.n, 3))
+        self.f = np.empty((self.num_arms, self.n, 3))
+        self.d = np.empty((self.num_arms, self.n))
+        self.t = np.zeros(self.num_arms, dtype=np.int64)
+        self._clear(np.arange(self.num_arms))
+
+    @property
+    def state_dim(self) -> int:
+        return state_dim(self.n)
+
+    @property
+    def agent_obs_dim(self) -> int:
+        return agent_obs_dim(self.n)
+
+    @property
+    def action_dim(self) -> int:
+        return 3 * self.n
+
+    @property
+    def rest_tip_distance(self) -> float:
+        return float(self._rest_d[-1])
+
+    def _clear(self, arms: np.ndarray) -> None:
+        self.p[arms] = self._rest_p
+        self.f[arms] = 0.0
+        self.d[arms] = self._rest_d
+        self.t[arms] = 0
+
+    def reset(self) -> np.ndarray:
+        """Put every arm at rest; returns the state [B, 6n+3]."""
+        self.reset_arms(np.arange(self.num_arms))
+        return self.state()
+
+    def reset_arms(self, arms: np.ndarray) -> None:
+        """Write the rest state into ``arms`` (indices) in place."""
+        arms = np.asarray(arms, dtype=np.intp)
+        if arms.size:
+            self.sim.reset_arms(arms)
+            self._clear(arms)
+
+    def state(self) -> np.ndarray:
+        """Global state s = [p_1..p_n, f_1..f_n, g], [B, 6n+3]."""
+        batch = self.num_arms
+        return np.concatenate(
+            [self.p.reshape(batch, -1), self.f.reshape(batch, -1), np.broadcast_to(self.target, (batch, 3))],
+            axis=1,
+        )
+
+    def agent_observations(self, state: np.ndarray | None = None) -> np.ndarray:
+        """[B, n, 6n+4] per-agent observations of ``state`` (default: the current one)."""
+        return agent_observations(self.state() if state is None else state, self.n)
+
+    def applied_forces(self, actions: np.ndarray) -> np.ndarray:
+        """Forces [B, n, 3] the actuators produce for ``actions`` [B, 3n]: clipped, failures zeroed."""
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (self.num_arms, 3 * self.n):
+            raise ValueError(f"actions must have shape {(self.num_arms, 3 * self.n)}, got {actions.shape}")
+        if not np.isfinite(actions).all():
+            raise ValueError("actions must be finite")
+        f_max = self.task.f_max
+        forces = np.clip(actions, -f_max, f_max).reshape(self.num_arms, self.n, 3)
+        if self.failed_actuator is not None:
+            forces[self.t >= self.config.failure.step, self.failed_actuator] = 0.0
+        return forces
+
+    def step(self, actions: np.ndarray) -> StepResult:
+        """Apply ``actions`` [B, 3n] (N) for one control step."""
+        task = self.task
+        forces = self.applied_forces(actions)
+        node_forces = self._node_forces
+        node_forces[:] = 0.0
+        node_forces[:, self.nodes] = forces
+        if self.disturbance_step is not None:
+            hit = self.t == self.disturbance_step
+            node_forces[hit, self.config.disturbance.node] += self.config.disturbance.force
+        self.sim.set_forces(node_forces)
+        self.sim.advance()
+        self.t += 1
+
+        p = self.sim.positions[:, self.nodes]
+        unstable = ~np.isfinite(p).all(axis=(1, 2)) | (np.abs(p) > task.blowup_distance).any(axis=(1, 2))
+        p[unstable] = self.p[unstable]
+        d = np.linalg.norm(p - self.target, axis=-1)
+        delta = self.d - d
+        cost = np.linalg.norm(forces, axis=-1) / task.f_max
+        reward = task.lambda_d * delta[:, -1] - task.lambda_a * cost.mean(axis=1)
+        agent_rewards = 0.5 * task.lambda_d * (delta[:, -1:] + delta) - task.lambda_a * cost
+        self.p, self.f, self.d = p, forces, d
+
+        tip_distance = d[:, -1]
+        success = (tip_distance <= task.success_radius) & ~unstable
+        terminated = success | unstable
+        truncated = (self.t >= task.horizon) & ~terminated
+        final_state = self.state()
+        episode_step = self.t.copy()
+        action_norm = np.linalg.norm(forces.reshape(self.num_arms, -1), axis=1)
+
+        done = np.flatnonzero(terminated | truncated)
+        if self.autoreset:
+            self.reset_arms(done)
+            state = self.state()
+        else:
+            # A blown-up arm is put back at rest at once, so that no non-finite value stays in the block.
+            self.sim.reset_arms(np.flatnonzero(unstable))
+            state = final_state
+        return StepResult(
+            state=state,
+            final_state=final_state,
+            reward=reward,
+            agent_rewards=agent_rewards,
+            terminated=terminated,
+            truncated=truncated,
+            success=success,
+            unstable=unstable,
+            tip_distance=tip_distance,
+            episode_step=episode_step,
+            action_norm=action_norm,
+        )
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        """Everything needed to continue every arm mid-episode (for checkpoints)."""
+        sim = {f"sim.{k}": v for k, v in self.sim.get_state().items()}
+        return sim | {"p": self.p.copy(), "f": self.f.copy(), "d": self.d.copy(), "t": self.t.copy()}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        self.sim.set_state({k[4:]: v for k, v in state.items() if k.startswith("sim.")})
+        self.p[...] = state["p"]
+        self.f[...] = state["f"]
+        self.d[...] = state["d"]
+        self.t[...] = state["t"]
