@@ -1,0 +1,32 @@
+# softarm workflow configuration. Every key is described, with its default, in
+# workflow/schemas/config.schema.yaml; the Snakefile validates this file before any job runs.
+
+# Budget preset used by this run: smoke (tests), default (one machine), paper (full scale).
+budget: default
+
+grid:
+  archs: [ppo, mappo]
+  n: [2, 3, 4, 6, 8, 12]
+  seeds: [0]
+  scenarios: [nominal, disturbance, actuator_failure]
+
+# Overrides of softarm.config.EnvConfig; empty = the documented defaults (docs/physics.md).
+env:
+  physics: {}
+  task: {}
+  disturbance: {}
+  failure: {}
+
+# Overrides of the PPO/MAPPO hyperparameters (defaults = the paper's table).
+train: {}
+
+budgets:
+  smoke:
+    train: {updates: 3, rollout_steps: 512, num_arms: 8, checkpoint_every: 2}
+    evaluate: {episodes: 16, curve_episodes: 8, step_episodes: 2}
+  default:
+    train: {updates: 1000, rollout_steps: 2000, num_arms: 16, checkpoint_every: 200}
+    evaluate: {episodes: 1000, curve_episodes: 100, step_episodes: 20}
+  paper:
+    train: {updates: 10000, rollout_steps: 2000, num_arms: 16, checkpoint_every: 200}
+    evaluate: {episodes: 10000, curve_episodes: 100, step_episodes: 20}
