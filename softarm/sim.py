@@ -191,6 +191,10 @@ class BlockArmSimulator:
         """Node positions [B, N_NODES, 3] (m), a copy."""
         return self.collection.arm_positions.transpose(1, 2, 0).copy()
 
+    def node_positions(self, nodes: np.ndarray) -> np.ndarray:
+        """Positions [B, len(nodes), 3] (m) of the given nodes of every arm, a copy."""
+        return self.collection.arm_positions[:, :, nodes].transpose(1, 2, 0).copy()
+
     def reset_arms(self, arms: np.ndarray) -> None:
         """Write the rest state into the arms whose indices are in ``arms``, in place."""
         for b in np.asarray(arms, dtype=np.intp):
@@ -250,7 +254,7 @@ class NaiveArmSimulator:
         self.gravity = np.zeros((3, N_NODES))
         self.gravity[2] = -physics.gravity * self.rods[0].mass
         self.time = np.float64(0.0)
-        self._arrays = [state_arrays(rod) for rod in self.rods]
+        self._arrays = [state_arrays(next(c.final_systems())) for c in self.collections]
         self._rest = [{k: v.copy() for k, v in arrays.items()} for arrays in self._arrays]
 
     def reset_arms(self, arms: np.ndarray) -> None:
@@ -284,3 +288,6 @@ class NaiveArmSimulator:
     @property
     def positions(self) -> np.ndarray:
         return np.stack([rod.position_collection.T for rod in self.rods]).copy()
+
+    def node_positions(self, nodes: np.ndarray) -> np.ndarray:
+        return np.stack([rod.position_collection[:, nodes].T for rod in self.rods])

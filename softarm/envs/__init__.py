@@ -1,0 +1,16 @@
+"""Soft-arm environments: the batched task core, Gymnasium and PettingZoo adapters."""
+
+from softarm.envs.core import ArmBatch, StepResult, agent_observations, forcing_nodes
+from softarm.envs.gym_env import SoftArmEnv, SoftArmVectorEnv
+from softarm.envs.multiagent import SoftArmParallelEnv, parallel_env
+
+__all__ = [
+    "ArmBatch",
+    "SoftArmEnv",
+    "SoftArmParallelEnv",
+    "SoftArmVectorEnv",
+    "StepResult",
+    "agent_observations",
+    "forcing_nodes",
+    "parallel_env",
+]

@@ -215,21 +215,26 @@ class ArmBatch:
         task = self.task
         forces = self.applied_forces(actions)
         node_forces = self._node_forces
-        node_forces[:] = 0.0
-        node_forces[:, self.nodes] = forces
         if self.disturbance_step is not None:
-            hit = self.t == self.disturbance_step
-            node_forces[hit, self.config.disturbance.node] += self.config.disturbance.force
+            node = self.config.disturbance.node
+            node_forces[:, node] = 0.0
+            node_forces[:, self.nodes] = forces
+            node_forces[self.t == self.disturbance_step, node] += self.config.disturbance.force
+        else:
+            node_forces[:, self.nodes] = forces
         self.sim.set_forces(node_forces)
         self.sim.advance()
         self.t += 1
 
-        p = self.sim.positions[:, self.nodes]
-        unstable = ~np.isfinite(p).all(axis=(1, 2)) | (np.abs(p) > task.blowup_distance).any(axis=(1, 2))
-        p[unstable] = self.p[unstable]
-        d = np.linalg.norm(p - self.target, axis=-1)
+        p = self.sim.node_positions(self.nodes)
+        # NaN fails the comparison too, so this one test catches blow-ups and non-finite states.
+        unstable = ~(np.abs(p) <= task.blowup_distance).all(axis=(1, 2))
+        if unstable.any():
+            p[unstable] = self.p[unstable]
+        diff = p - self.target
+        d = np.sqrt(np.einsum("bni,bni->bn", diff, diff))
         delta = self.d - d
-        cost = np.linalg.norm(forces, axis=-1) / task.f_max
+        cost = np.sqrt(np.einsum("bni,bni->bn", forces, forces)) / task.f_max
         reward = task.lambda_d * delta[:, -1] - task.lambda_a * cost.mean(axis=1)
         agent_rewards = 0.5 * task.lambda_d * (delta[:, -1:] + delta) - task.lambda_a * cost
         self.p, self.f, self.d = p, forces, d
@@ -240,16 +245,16 @@ class ArmBatch:
         truncated = (self.t >= task.horizon) & ~terminated
         final_state = self.state()
         episode_step = self.t.copy()
-        action_norm = np.linalg.norm(forces.reshape(self.num_arms, -1), axis=1)
+        action_norm = np.sqrt(np.einsum("bn,bn->b", cost, cost)) * task.f_max
 
+        state = final_state
         done = np.flatnonzero(terminated | truncated)
-        if self.autoreset:
+        if self.autoreset and done.size:
             self.reset_arms(done)
             state = self.state()
-        else:
+        elif unstable.any():
             # A blown-up arm is put back at rest at once, so that no non-finite value stays in the block.
             self.sim.reset_arms(np.flatnonzero(unstable))
-            state = final_state
         return StepResult(
             state=state,
             final_state=final_state,

@@ -1,0 +1,41 @@
+"""Benchmarks behind ``softarm bench <target>``.
+
+Each target is a module here with ``add_arguments(parser)`` and ``run(args) -> dict``; the
+dict has a ``table`` (list of row dicts) and whatever summary numbers the target reports.
+Speed goals are ratios measured within one run, never absolute timings in tests.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+
+
+def pin_to_one_core() -> int | None:
+    """Run this process on a single core (the benchmarks are per-core); returns the core."""
+    if not hasattr(os, "sched_setaffinity"):
+        return None
+    core = min(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {core})
+    return core
+
+
+def rate(work: Callable[[], int], min_seconds: float) -> float:
+    """Units per second of calling ``work`` (which returns the units it did) for ``min_seconds``."""
+    units, start = 0, time.perf_counter()
+    while (elapsed := time.perf_counter() - start) < min_seconds:
+        units += work()
+    return units / elapsed
+
+
+def best_rates(works: dict[str, Callable[[], int]], min_seconds: float, repeats: int) -> dict[str, float]:
+    """Best rate of each work over ``repeats`` rounds; rounds interleave the works, so a load
+    change on a shared machine hits every row alike instead of one row."""
+    for work in works.values():
+        work()
+    best = dict.fromkeys(works, 0.0)
+    for _ in range(repeats):
+        for name, work in works.items():
+            best[name] = max(best[name], rate(work, min_seconds))
+    return best
