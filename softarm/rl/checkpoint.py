@@ -1,0 +1,135 @@
+"""Checkpoints: atomic writes, safe loads (``weights_only=True``), and the evaluator's policy loader.
+
+A checkpoint is a dict of tensors and primitive containers only (see
+:meth:`softarm.rl.train.Learner.payload`), so loading one never runs code.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from softarm.config import EnvConfig, from_mapping
+from softarm.rl.hparams import Hyperparams
+from softarm.rl.networks import build_agent
+from softarm.rl.rollout import RunningNorm
+
+FORMAT = "softarm-rl-checkpoint/1"
+NAME = re.compile(r"update_(\d{5,})\.pt")
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file that cannot be read (corrupted, truncated, or not a softarm checkpoint)."""
+
+
+def checkpoint_path(out: Path, update: int) -> Path:
+    return Path(out) / "checkpoints" / f"update_{update:05d}.pt"
+
+
+def list_checkpoints(out: Path) -> list[tuple[int, Path]]:
+    """(update, path) of every checkpoint file in ``out/checkpoints``, oldest first."""
+    folder = Path(out) / "checkpoints"
+    if not folder.is_dir():
+        return []
+    found = [(int(m.group(1)), p) for p in folder.iterdir() if (m := NAME.fullmatch(p.name))]
+    return sorted(found)
+
+
+def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
+    """Write ``payload`` to ``path`` atomically: temp file in the same folder, fsync, rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(path, lambda f: torch.save({"format": FORMAT, **payload}, f))
+
+
+def atomic_write(path: Path, write) -> None:
+    """Call ``write(file)`` on a temp file beside ``path``, fsync it, then ``os.replace`` it onto ``path``."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    dir_fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+
+
+def load_checkpoint(path: Path) -> dict[str, Any]:
+    """The payload in ``path``; :class:`CheckpointError` (one line, naming the file) if unreadable."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {path} does not exist")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # noqa: BLE001 - any unpickling failure means a damaged file
+        reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise CheckpointError(f"checkpoint {path} is corrupted or truncated ({reason[:200]})") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise CheckpointError(f"checkpoint {path} is not a softarm checkpoint ({FORMAT})")
+    return payload
+
+
+def newest_valid_checkpoint(out: Path) -> dict[str, Any] | None:
+    """The payload of the newest readable checkpoint in ``out`` (damaged newer ones are reported and skipped)."""
+    for _, path in reversed(list_checkpoints(out)):
+        try:
+            return load_checkpoint(path)
+        except CheckpointError as err:
+            print(f"softarm train: warning: skipping {err}", file=sys.stderr)
+    return None
+
+
+class TrainedPolicy:
+    """The actor of a checkpoint, acting on raw states like the baselines in :mod:`softarm.policies`.
+
+    Attributes ``arch``, ``n_sections``, ``update``, ``seed``, ``env_config`` and ``hparams`` let a
+    caller check the checkpoint is the one it expects. MAPPO: each agent's action depends only on
+    o_i and the messages c_i; no critic is built or loaded.
+    """
+
+    def __init__(self, payload: dict[str, Any], deterministic: bool = False) -> None:
+        config = payload["config"]
+        self.arch: str = payload["arch"]
+        self.n_sections: int = int(payload["n_sections"])
+        self.update: int = int(payload["update"])
+        self.seed: int = int(payload["seed"])
+        self.deterministic = deterministic
+        self.hparams = from_mapping(Hyperparams, config["train"], prefix="train")
+        self.env_config: EnvConfig = from_mapping(EnvConfig, config["env"], prefix="env")
+        self.f_max = self.env_config.task.f_max
+        self.agent = build_agent(self.arch, self.n_sections, self.hparams, critic=False)
+        actor_state = {k: v for k, v in payload["model"].items() if not k.startswith("critic.")}
+        self.agent.load_state_dict(actor_state)
+        self.agent.eval()
+        self.norm = RunningNorm(6 * self.n_sections + 3, self.hparams.normalize_obs)
+        self.norm.load_state_dict(payload["normalizer"])
+
+    def act(self, state: np.ndarray, rng: torch.Generator | None = None) -> np.ndarray:
+        """Forces [B, 3n] in N for raw states [B, 6n+3]; sampled (from ``rng``) unless deterministic."""
+        state = np.asarray(state, dtype=np.float64)
+        if state.ndim != 2 or state.shape[1] != 6 * self.n_sections + 3:
+            raise ValueError(f"state must have shape [B, {6 * self.n_sections + 3}], got {state.shape}")
+        with torch.no_grad():
+            u = self.agent.mean(self.norm(state))
+            if not self.deterministic:
+                u = u + torch.exp(self.agent.log_std) * torch.randn(u.shape, generator=rng)
+            return (self.f_max * torch.tanh(u)).reshape(state.shape[0], -1).double().numpy()
+
+
+def load_policy(path: str | Path, deterministic: bool = False) -> TrainedPolicy:
+    """The policy (actor only) of the checkpoint at ``path``."""
+    return TrainedPolicy(load_checkpoint(Path(path)), deterministic=deterministic)

@@ -1,0 +1,133 @@
+"""Hyperparameters and budget presets of the learners, as frozen dataclasses.
+
+Defaults are the paper's table (section III.A); ``config.yaml``'s ``train`` section overrides
+:class:`Hyperparams` and ``budgets.<name>.train`` overrides a :class:`Budget` preset, both
+through :func:`softarm.config.from_mapping` (unknown keys are rejected by name).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from softarm.config import from_mapping
+
+ARCHS = ("ppo", "mappo")
+
+
+@dataclass(frozen=True)
+class Hyperparams:
+    """PPO/MAPPO hyperparameters (shared by both architectures)."""
+
+    gamma: float = 0.99
+    """Discount factor."""
+    gae_lambda: float = 0.95
+    """GAE lambda."""
+    clip: float = 0.2
+    """Clipping range epsilon of the surrogate ratio."""
+    ent_coef: float = 0.01
+    """Weight of the entropy bonus (entropy of the pre-tanh Gaussian, summed per agent)."""
+    vf_coef: float = 0.5
+    """Weight of the value loss (mean squared error to the GAE returns)."""
+    max_grad_norm: float = 0.5
+    """Gradient-norm clip, applied to the actor's and the critic's parameters separately."""
+    actor_lr: float = 3.0e-4
+    """Adam learning rate of the actor(s), encoder and aggregator."""
+    critic_lr: float = 1.0e-3
+    """Adam learning rate of the critic."""
+    epochs: int = 5
+    """Passes over each rollout."""
+    minibatch_size: int = 8192
+    """Env steps per minibatch (capped at the rollout size; one sample holds all n agents)."""
+    actor_hidden: int = 128
+    """Width of the actor's two hidden Tanh layers."""
+    critic_hidden: int = 256
+    """Width of the critic's two hidden Tanh layers."""
+    msg_dim: int = 16
+    """MAPPO message width d_msg (encoder output, aggregator input and output)."""
+    encoder_hidden: int = 64
+    """MAPPO encoder 9 -> encoder_hidden -> msg_dim."""
+    aggregator_hidden: int = 32
+    """MAPPO aggregator msg_dim -> aggregator_hidden -> msg_dim."""
+    shared_actors: bool = False
+    """MAPPO: one actor shared by all agents (told apart by id_i) instead of n individual ones."""
+    init_log_std: float = -0.5
+    """Initial log standard deviation of the pre-tanh Gaussian (not given by the paper)."""
+    normalize_obs: bool = True
+    """Running mean/variance normalisation of the state (not given by the paper)."""
+    norm_adv: bool = True
+    """Normalise advantages per minibatch (standard PPO practice)."""
+
+    def __post_init__(self) -> None:
+        for name in ("gamma", "gae_lambda"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"train.{name} must be in [0, 1], got {value!r}")
+        for name in ("clip", "actor_lr", "critic_lr", "max_grad_norm"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"train.{name} must be a finite number > 0, got {value!r}")
+        for name in ("ent_coef", "vf_coef"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"train.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
+        for name in ("epochs", "minibatch_size", "actor_hidden", "critic_hidden", "msg_dim", "encoder_hidden",
+                     "aggregator_hidden"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"train.{name} must be an integer >= 1, got {getattr(self, name)!r}")
+        if not math.isfinite(self.init_log_std):
+            raise ValueError(f"train.init_log_std must be finite, got {self.init_log_std!r}")
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How much training one (arch, n, seed) run gets."""
+
+    updates: int
+    """PPO updates (one rollout each)."""
+    rollout_steps: int
+    """Env steps per update, in total over the vector of arms (rounded up to a multiple of num_arms)."""
+    num_arms: int
+    """Arms simulated side by side in one PyElastica block."""
+    checkpoint_every: int
+    """A checkpoint every this many updates (and at the last one)."""
+
+    def __post_init__(self) -> None:
+        for name in ("updates", "rollout_steps", "num_arms", "checkpoint_every"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"budget.{name} must be an integer >= 1, got {value!r}")
+
+    @property
+    def steps_per_arm(self) -> int:
+        """Rollout length T of each arm per update."""
+        return -(-self.rollout_steps // self.num_arms)
+
+
+BUDGETS = {
+    "smoke": Budget(updates=3, rollout_steps=512, num_arms=8, checkpoint_every=2),
+    "default": Budget(updates=1000, rollout_steps=2000, num_arms=16, checkpoint_every=200),
+    "paper": Budget(updates=10_000, rollout_steps=2000, num_arms=16, checkpoint_every=200),
+}
+"""Built-in presets; ``config.yaml`` ``budgets.<name>.train`` overrides their fields."""
+
+
+def resolve_hparams(config: dict[str, Any]) -> Hyperparams:
+    """The :class:`Hyperparams` of a loaded config mapping (its ``train`` section)."""
+    return from_mapping(Hyperparams, config.get("train"), prefix="train")
+
+
+def resolve_budget(config: dict[str, Any], name: str) -> Budget:
+    """Preset ``name`` overridden by ``config['budgets'][name]['train']``."""
+    if name not in BUDGETS:
+        raise ValueError(f"budget must be one of {', '.join(BUDGETS)}; got {name!r}")
+    budgets = config.get("budgets") or {}
+    if not isinstance(budgets, dict):
+        raise ValueError("budgets must be a mapping")
+    preset = budgets.get(name) or {}
+    if not isinstance(preset, dict):
+        raise ValueError(f"budgets.{name} must be a mapping")
+    overrides = preset.get("train") or {}
+    if not isinstance(overrides, dict):
+        raise ValueError(f"budgets.{name}.train must be a mapping")
+    return from_mapping(Budget, {**BUDGETS[name].__dict__, **overrides}, prefix=f"budgets.{name}.train")

@@ -1,0 +1,149 @@
+"""Policy and value modules of the two architectures.
+
+Both map the (normalised) global state s [*, 6n+3] to a Gaussian over pre-tanh actions
+u [*, H, A] and to values [*, H], with H "heads" that each have their own reward, ratio and
+advantage:
+
+- :class:`CentralisedPPO`: H = 1, A = 3n (one joint agent, the team reward);
+- :class:`DistributedMAPPO`: H = n, A = 3 (one head per agent, the per-agent rewards).
+
+The joint action is ``u.reshape(*, 3n)`` in both cases (agent i owns columns 3i..3i+2, the
+env's layout), and the force is ``f_max * tanh(u)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from torch import nn
+
+from softarm.envs.core import state_dim
+from softarm.rl.hparams import Hyperparams
+
+
+class StackedLinear(nn.Module):
+    """``stack`` independent linear layers applied as one batched op: x [*, S, in] -> [*, S, out].
+
+    ``stack == 1`` shares one layer across the S inputs (broadcast).
+    """
+
+    def __init__(self, stack: int, in_dim: int, out_dim: int, gain: float) -> None:
+        super().__init__()
+        self.weight = nn.Parameter(torch.empty(stack, in_dim, out_dim))
+        self.bias = nn.Parameter(torch.zeros(stack, out_dim))
+        for w in self.weight.data:
+            nn.init.orthogonal_(w.T, gain=gain)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.weight.shape[0] == 1:
+            return x @ self.weight[0] + self.bias[0]
+        return torch.einsum("...si,sio->...so", x, self.weight) + self.bias
+
+
+def mlp(in_dim: int, hidden: int, out_dim: int, out_gain: float, stack: int = 1, layers: int = 2) -> nn.Sequential:
+    """``layers`` hidden Tanh layers of width ``hidden`` (orthogonal init, as in cleanrl)."""
+    dims = [in_dim] + [hidden] * layers
+    modules: list[nn.Module] = []
+    for a, b in zip(dims[:-1], dims[1:]):
+        modules += [StackedLinear(stack, a, b, math.sqrt(2)), nn.Tanh()]
+    modules.append(StackedLinear(stack, dims[-1], out_dim, out_gain))
+    return nn.Sequential(*modules)
+
+
+class CentralisedPPO(nn.Module):
+    """One Tanh-Gaussian actor on s giving the joint action (3n), and V(s)."""
+
+    arch = "ppo"
+
+    def __init__(self, n_sections: int, hp: Hyperparams, critic: bool = True) -> None:
+        super().__init__()
+        self.n = n_sections
+        self.heads = 1
+        dim = state_dim(n_sections)
+        self.actor = mlp(dim, hp.actor_hidden, 3 * n_sections, 0.01)
+        self.log_std = nn.Parameter(torch.full((1, 3 * n_sections), hp.init_log_std))
+        self.critic = mlp(dim, hp.critic_hidden, 1, 1.0) if critic else None
+
+    def mean(self, s: torch.Tensor) -> torch.Tensor:
+        """s [*, 6n+3] -> mean of u [*, 1, 3n]."""
+        return self.actor(s).unsqueeze(-2)
+
+    def value(self, s: torch.Tensor) -> torch.Tensor:
+        """s [*, 6n+3] -> V(s) [*, 1]."""
+        return self.critic(s)
+
+    def actor_parameters(self) -> list[nn.Parameter]:
+        return [*self.actor.parameters(), self.log_std]
+
+
+def observation_index(n: int) -> torch.Tensor:
+    """[n, 6n+3] state indices of o_i without its id: [p_i, f_i, g, p_-i, f_-i] (the env's order)."""
+    p = np.arange(3 * n).reshape(n, 3)
+    f = 3 * n + p
+    g = np.arange(6 * n, 6 * n + 3)
+    rows = []
+    for i in range(n):
+        others = [j for j in range(n) if j != i]
+        rows.append(np.concatenate([p[i], f[i], g, p[others].ravel(), f[others].ravel()]))
+    return torch.as_tensor(np.stack(rows), dtype=torch.long)
+
+
+class DistributedMAPPO(nn.Module):
+    """n Tanh-Gaussian actors on [o_i; c_i], run as one batched computation, and a centralised critic.
+
+    c_i = f_agg(mean_{j != i} f_enc(x_j)) with x_j = [p_j, f_j, g] = o_j[1:10]; the encoder and
+    the aggregator are shared by all agents and learned end to end through the actors' loss.
+    The critic sees s and outputs one value per agent.
+    """
+
+    arch = "mappo"
+
+    def __init__(self, n_sections: int, hp: Hyperparams, critic: bool = True) -> None:
+        super().__init__()
+        n = self.n = n_sections
+        self.heads = n
+        obs_dim = 6 * n + 4
+        self.register_buffer("obs_index", observation_index(n), persistent=False)
+        self.register_buffer("ids", (torch.arange(n, dtype=torch.float32) / max(n - 1, 1)).unsqueeze(-1),
+                             persistent=False)
+        self.encoder = mlp(9, hp.encoder_hidden, hp.msg_dim, math.sqrt(2), layers=1)
+        self.aggregator = mlp(hp.msg_dim, hp.aggregator_hidden, hp.msg_dim, math.sqrt(2), layers=1)
+        self.actor = mlp(obs_dim + hp.msg_dim, hp.actor_hidden, 3, 0.01, stack=1 if hp.shared_actors else n)
+        self.log_std = nn.Parameter(torch.full((n, 3), hp.init_log_std))
+        self.critic = mlp(state_dim(n), hp.critic_hidden, n, 1.0) if critic else None
+
+    def observations(self, s: torch.Tensor) -> torch.Tensor:
+        """s [*, 6n+3] -> o [*, n, 6n+4], o_i = [id_i, p_i, f_i, g, p_-i, f_-i]."""
+        gathered = s[..., self.obs_index]
+        return torch.cat([self.ids.expand(*gathered.shape[:-1], 1), gathered], dim=-1)
+
+    def messages(self, o: torch.Tensor) -> torch.Tensor:
+        """o [*, n, 6n+4] -> c [*, n, msg_dim], from the mean of the other agents' encodings."""
+        m = self.encoder(o[..., 1:10])
+        if self.n == 1:
+            pooled = torch.zeros_like(m)
+        else:
+            pooled = (m.sum(dim=-2, keepdim=True) - m) / (self.n - 1)
+        return self.aggregator(pooled)
+
+    def mean(self, s: torch.Tensor) -> torch.Tensor:
+        """s [*, 6n+3] -> mean of u [*, n, 3]; actor i sees only o_i and c_i."""
+        o = self.observations(s)
+        return self.actor(torch.cat([o, self.messages(o)], dim=-1))
+
+    def value(self, s: torch.Tensor) -> torch.Tensor:
+        """s [*, 6n+3] -> one value per agent [*, n]."""
+        return self.critic(s)
+
+    def actor_parameters(self) -> list[nn.Parameter]:
+        return [*self.encoder.parameters(), *self.aggregator.parameters(), *self.actor.parameters(), self.log_std]
+
+
+ARCH_MODULES = {"ppo": CentralisedPPO, "mappo": DistributedMAPPO}
+
+
+def build_agent(arch: str, n_sections: int, hp: Hyperparams, critic: bool = True) -> CentralisedPPO | DistributedMAPPO:
+    """The modules of ``arch``; ``critic=False`` builds the actor side only (execution)."""
+    return ARCH_MODULES[arch](n_sections, hp, critic)

@@ -1,0 +1,256 @@
+"""The training loop of both architectures: rollout -> GAE -> clipped update -> log -> checkpoint.
+
+:func:`train` is what ``softarm train`` runs. Everything that evolves from one update to the
+next lives in a :class:`Learner`, whose :meth:`Learner.payload` is the checkpoint, so a run
+resumed from update k continues exactly as if it had never stopped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from softarm.config import EnvConfig, to_dict
+from softarm.configfile import env_config, load_config
+from softarm.envs.core import ArmBatch, check_n_sections, state_dim
+from softarm.rl.checkpoint import atomic_write, checkpoint_path, newest_valid_checkpoint, save_checkpoint
+from softarm.rl.hparams import ARCHS, BUDGETS, Budget, Hyperparams, resolve_budget, resolve_hparams
+from softarm.rl.networks import build_agent
+from softarm.rl.ppo import make_batch, make_optimizer, ppo_update
+from softarm.rl.rollout import RunningNorm, collect_rollout
+
+DETERMINISTIC_COLUMNS = (
+    "mean_return", "success_rate", "episode_length", "entropy", "policy_loss", "value_loss",
+    "approx_kl", "clip_fraction", "explained_variance",
+)
+TIMING_COLUMNS = ("wall_time_s", "env_steps_per_s", "samples_per_s")
+METRIC_COLUMNS = ("update", "env_steps", "wall_time_s", *DETERMINISTIC_COLUMNS, "env_steps_per_s", "samples_per_s")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One training run, fully resolved from the command line and ``config.yaml``."""
+
+    arch: str
+    n: int
+    seed: int
+    budget_name: str
+    budget: Budget
+    hparams: Hyperparams
+    env: EnvConfig
+
+    def resolved(self) -> dict[str, Any]:
+        """Plain nested dict of everything that determines the run (params, checkpoints)."""
+        return {
+            "arch": self.arch, "n": self.n, "seed": self.seed, "budget_name": self.budget_name,
+            "budget": to_dict(self.budget), "train": to_dict(self.hparams), "env": to_dict(self.env),
+        }
+
+    def config_hash(self) -> str:
+        """Hash of the configuration shared by a grid (budget, hyperparameters, env), not of arch/n/seed."""
+        shared = {k: v for k, v in self.resolved().items() if k in ("budget", "train", "env")}
+        return hashlib.sha256(json.dumps(shared, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def resolve_spec(arch: str, n: int, seed: int, budget: str, config_path: str | Path | None = None) -> RunSpec:
+    """Validate the inputs (ValueError/FileNotFoundError, one line) before anything is written."""
+    if arch not in ARCHS:
+        raise ValueError(f"arch must be one of {', '.join(ARCHS)}; got {arch!r}")
+    check_n_sections(n)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    if budget not in BUDGETS:
+        raise ValueError(f"budget must be one of {', '.join(BUDGETS)}; got {budget!r}")
+    config = load_config(config_path)
+    return RunSpec(arch, n, seed, budget, resolve_budget(config, budget), resolve_hparams(config), env_config(config))
+
+
+class Learner:
+    """Env, modules, optimiser, normaliser, RNGs and counters of one run (nominal scenario)."""
+
+    def __init__(self, spec: RunSpec) -> None:
+        torch.set_num_threads(1)
+        torch.manual_seed(spec.seed)
+        np.random.seed(spec.seed)
+        self.spec = spec
+        self.env = ArmBatch(spec.n, spec.budget.num_arms, "nominal", spec.env)
+        self.agent = build_agent(spec.arch, spec.n, spec.hparams)
+        self.optimizer = make_optimizer(self.agent, spec.hparams)
+        self.norm = RunningNorm(state_dim(spec.n), spec.hparams.normalize_obs)
+        self.generator = torch.Generator().manual_seed(spec.seed)
+        self.state = self.env.reset()
+        self.episode = {"return": np.zeros(spec.budget.num_arms)}
+        self.update = 0
+        self.env_steps = 0
+        self.history: dict[str, list[float]] = {k: [] for k in DETERMINISTIC_COLUMNS}
+
+    def step(self) -> dict[str, float]:
+        """One update: a rollout of every arm, GAE, the clipped update. Returns the update's metrics."""
+        spec = self.spec
+        t0 = time.perf_counter()
+        rollout, self.state, episodes = collect_rollout(
+            self.env, self.agent, self.norm, self.generator, self.state, self.episode,
+            spec.budget.steps_per_arm, team_reward=spec.arch == "ppo",
+        )
+        t1 = time.perf_counter()
+        batch = make_batch(self.agent, rollout, spec.hparams)
+        stats = ppo_update(self.agent, self.optimizer, batch, spec.hparams, self.generator)
+        t2 = time.perf_counter()
+        samples = batch.obs.shape[0]
+        self.update += 1
+        self.env_steps += samples
+        metrics = {**episodes._asdict(), **stats._asdict()}
+        for key in DETERMINISTIC_COLUMNS:
+            self.history[key].append(float(metrics[key]))
+        return {key: float(metrics[key]) for key in DETERMINISTIC_COLUMNS} | {
+            "env_steps_per_s": samples / (t1 - t0), "samples_per_s": samples / (t2 - t1)}
+
+    def payload(self) -> dict[str, Any]:
+        """The checkpoint: tensors and primitive containers only (``torch.load(weights_only=True)``)."""
+        legacy = np.random.get_state()
+        return {
+            "arch": self.spec.arch, "n_sections": self.spec.n, "seed": self.spec.seed,
+            "update": self.update, "env_steps": self.env_steps, "config": self.spec.resolved(),
+            "model": self.agent.state_dict(), "optimizer": self.optimizer.state_dict(),
+            "normalizer": self.norm.state_dict(),
+            "rng": {"torch": self.generator.get_state(), "torch_global": torch.get_rng_state(),
+                    "numpy": [legacy[0], torch.from_numpy(legacy[1].astype(np.int64)), *legacy[2:]]},
+            "env": {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in self.env.get_state().items()},
+            "episode": {k: torch.from_numpy(v.copy()) for k, v in self.episode.items()},
+            "history": {k: torch.tensor(v, dtype=torch.float64) for k, v in self.history.items()},
+        }
+
+    def load(self, payload: dict[str, Any]) -> None:
+        self.agent.load_state_dict(payload["model"])
+        self.optimizer.load_state_dict(payload["optimizer"])
+        self.norm.load_state_dict(payload["normalizer"])
+        rng = payload["rng"]
+        self.generator.set_state(rng["torch"])
+        torch.set_rng_state(rng["torch_global"])
+        np.random.set_state((rng["numpy"][0], rng["numpy"][1].numpy().astype(np.uint32), *rng["numpy"][2:]))
+        self.env.set_state({k: v.numpy() for k, v in payload["env"].items()})
+        self.state = self.env.state()
+        self.episode = {k: v.numpy().copy() for k, v in payload["episode"].items()}
+        self.history = {k: v.tolist() for k, v in payload["history"].items()}
+        self.update = int(payload["update"])
+        self.env_steps = int(payload["env_steps"])
+
+
+def git_commit() -> str | None:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10,
+                             cwd=Path(__file__).resolve().parent)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None
+
+
+def write_metrics(path: Path, rows: list[dict[str, float]]) -> None:
+    """``metrics.parquet``: one row per update, the columns of METRIC_COLUMNS, written atomically."""
+    import polars as pl
+
+    schema = {c: (pl.Int64 if c in ("update", "env_steps") else pl.Float64) for c in METRIC_COLUMNS}
+    frame = pl.DataFrame({c: [row[c] for row in rows] for c in METRIC_COLUMNS}, schema=schema)
+    atomic_write(path, lambda f: frame.write_parquet(f))
+
+
+def read_timings(path: Path) -> dict[int, dict[str, float]]:
+    """Timing columns of an earlier attempt's ``metrics.parquet``, by update (empty if absent)."""
+    if not path.is_file():
+        return {}
+    import polars as pl
+
+    try:
+        frame = pl.read_parquet(path, columns=["update", *TIMING_COLUMNS])
+    except Exception:  # noqa: BLE001 - a damaged file only loses timings, which are not reproducible anyway
+        return {}
+    return {row["update"]: row for row in frame.iter_rows(named=True)}
+
+
+def json_write(path: Path, data: dict[str, Any]) -> None:
+    atomic_write(path, lambda f: f.write((json.dumps(data, indent=2, allow_nan=True) + "\n").encode()))
+
+
+def train(spec: RunSpec, out: str | Path, progress: bool = True) -> dict[str, Any]:
+    """Train (or resume) the run ``spec`` into ``out``; returns the summary written to train_summary.json."""
+    from tqdm import tqdm
+
+    from softarm.tracking import Tracker
+
+    out = Path(out)
+    learner = Learner(spec)
+    payload = newest_valid_checkpoint(out)
+    if payload is not None:
+        if payload["config"] != spec.resolved():
+            raise ValueError(f"{out} holds checkpoints of a different run configuration; use another --out")
+        learner.load(payload)
+    (out / "checkpoints").mkdir(parents=True, exist_ok=True)
+    metrics_path = out / "metrics.parquet"
+    timings = read_timings(metrics_path)
+    rows = []
+    for i in range(learner.update):
+        timing = timings.get(i + 1, {})
+        rows.append({"update": i + 1, "env_steps": (i + 1) * spec.budget.steps_per_arm * spec.budget.num_arms}
+                    | {k: learner.history[k][i] for k in DETERMINISTIC_COLUMNS}
+                    | {k: timing.get(k, math.nan) for k in TIMING_COLUMNS})
+    wall_base = rows[-1]["wall_time_s"] if rows and rows[-1]["wall_time_s"] == rows[-1]["wall_time_s"] else 0.0
+
+    commit = git_commit()
+    tracking_path = out / "tracking.json"
+    previous_run = json.loads(tracking_path.read_text()).get("run_id") if tracking_path.is_file() else None
+    tracker = Tracker()
+    run_id = tracker.start(
+        run_name=f"{spec.arch}-n{spec.n}-s{spec.seed}",
+        params=spec.resolved(),
+        tags={"git_commit": commit or "unknown", "config_hash": spec.config_hash(), "arch": spec.arch,
+              "n": str(spec.n), "seed": str(spec.seed), "budget": spec.budget_name},
+        run_id=previous_run,
+    )
+    json_write(tracking_path, {"run_id": run_id, "tracking_uri": tracker.uri})
+
+    budget = spec.budget
+    start = time.perf_counter()
+    bar = tqdm(total=budget.updates, initial=learner.update, unit="upd", disable=not progress, dynamic_ncols=True)
+    try:
+        while learner.update < budget.updates:
+            metrics = learner.step()
+            row = {"update": learner.update, "env_steps": learner.env_steps,
+                   "wall_time_s": wall_base + time.perf_counter() - start} | metrics
+            rows.append(row)
+            tracker.log_metrics({k: row[k] for k in METRIC_COLUMNS if k != "update"}, step=learner.update)
+            bar.update(1)
+            bar.set_postfix(steps_s=f"{metrics['env_steps_per_s']:.0f}", ret=f"{metrics['mean_return']:.2f}",
+                            succ=f"{metrics['success_rate']:.2f}", refresh=False)
+            if learner.update % budget.checkpoint_every == 0 or learner.update == budget.updates:
+                # Metrics first: a kill between the two leaves Parquet rows past the checkpoint, never fewer.
+                write_metrics(metrics_path, rows)
+                save_checkpoint(checkpoint_path(out, learner.update), learner.payload())
+                tracker.flush()
+    except BaseException:
+        tracker.finish(status="KILLED")
+        raise
+    finally:
+        bar.close()
+    if not rows or not metrics_path.is_file():
+        write_metrics(metrics_path, rows)
+    tracker.finish()
+
+    wall = rows[-1]["wall_time_s"] if rows else 0.0
+    summary = {
+        "arch": spec.arch, "n": spec.n, "seed": spec.seed, "budget": spec.budget_name,
+        "updates": learner.update, "env_steps": learner.env_steps, "wall_time_s": wall,
+        "env_steps_per_s": float(np.nanmean([r["env_steps_per_s"] for r in rows])) if rows else math.nan,
+        "samples_per_s": float(np.nanmean([r["samples_per_s"] for r in rows])) if rows else math.nan,
+        "mlflow_run_id": run_id, "git_commit": commit, "config_hash": spec.config_hash(),
+    }
+    json_write(out / "train_summary.json", summary)
+    return summary

@@ -1,0 +1,135 @@
+"""MLflow tracking that never stops a training run.
+
+One MLflow run per training (experiment ``softarm``). The store defaults to
+``sqlite:///<cwd>/mlflow.db`` (so ``mlflow ui`` in the workflow root shows the runs);
+``MLFLOW_TRACKING_URI`` overrides it. Every store call is retried with backoff (two jobs on
+one SQLite file lock each other briefly); if the store stays unreachable, :class:`Tracker`
+prints one warning and turns itself off; the caller's Parquet file keeps the metrics.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import sys
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+EXPERIMENT = "softarm"
+T = TypeVar("T")
+
+
+def default_tracking_uri() -> str:
+    return os.environ.get("MLFLOW_TRACKING_URI") or f"sqlite:///{Path.cwd() / 'mlflow.db'}"
+
+
+def flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
+    """Nested mapping -> {"a.b": "value"} (MLflow params are flat strings)."""
+    flat: dict[str, str] = {}
+    for key, value in values.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat |= flatten(value, f"{name}.")
+        else:
+            flat[name] = str(value)
+    return flat
+
+
+class Tracker:
+    """A best-effort MLflow run: :meth:`start`, :meth:`log_metrics` (buffered), :meth:`flush`, :meth:`finish`."""
+
+    def __init__(self, uri: str | None = None, attempts: int = 6, backoff_s: float = 0.25) -> None:
+        # An HTTP store that does not answer must not stall training for minutes of retries.
+        os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "1")
+        os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
+        self.uri = uri or default_tracking_uri()
+        self.attempts = attempts
+        self.backoff_s = backoff_s
+        self.run_id: str | None = None
+        self.enabled = True
+        self._client = None
+        self._pending: list[tuple[str, float, int]] = []
+        self._jitter = random.Random()
+
+    def _call(self, what: str, fn: Callable[[], T]) -> T | None:
+        if not self.enabled:
+            return None
+        for attempt in range(self.attempts):
+            try:
+                return fn()
+            except Exception as err:  # noqa: BLE001 - any store failure is retried, then tolerated
+                if attempt == self.attempts - 1:
+                    reason = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
+                    print(
+                        f"softarm: warning: MLflow store {self.uri} unusable ({what}: {reason}); "
+                        "training goes on, metrics are in metrics.parquet",
+                        file=sys.stderr,
+                    )
+                    self.enabled = False
+                    return None
+                time.sleep(self.backoff_s * 2**attempt * (1 + self._jitter.random()))
+        return None
+
+    def _get_client(self):
+        if self._client is None:
+            from mlflow.tracking import MlflowClient
+
+            self._client = MlflowClient(tracking_uri=self.uri)
+        return self._client
+
+    def start(self, run_name: str, params: Mapping[str, Any], tags: Mapping[str, str], run_id: str | None = None) -> str | None:
+        """Open a new run (or reopen ``run_id`` on resume); returns its id, or None when tracking is off."""
+
+        def open_run() -> str:
+            client = self._get_client()
+            if run_id is not None:
+                client.update_run(run_id, status="RUNNING")
+                return run_id
+            experiment = client.get_experiment_by_name(EXPERIMENT)
+            if experiment is None:
+                try:
+                    experiment_id = client.create_experiment(EXPERIMENT)
+                except Exception:  # another job created it first
+                    experiment_id = client.get_experiment_by_name(EXPERIMENT).experiment_id
+            else:
+                experiment_id = experiment.experiment_id
+            run = client.create_run(experiment_id, run_name=run_name, tags=dict(tags))
+            return run.info.run_id
+
+        self.run_id = self._call("start run", open_run)
+        if self.run_id is not None and run_id is None:
+            self._log_params(flatten(params))
+        return self.run_id
+
+    def _log_params(self, params: dict[str, str]) -> None:
+        from mlflow.entities import Param
+
+        items = [Param(k, v) for k, v in sorted(params.items())]
+        for start in range(0, len(items), 100):
+            chunk = items[start : start + 100]
+            self._call("log params", lambda: self._get_client().log_batch(self.run_id, params=chunk))
+
+    def log_metrics(self, metrics: Mapping[str, float], step: int) -> None:
+        """Buffer one step's metrics (non-finite values are skipped; MLflow rejects NaN in some stores)."""
+        if self.enabled and self.run_id is not None:
+            self._pending += [(k, float(v), step) for k, v in metrics.items() if v == v and abs(v) != float("inf")]
+
+    def flush(self) -> None:
+        if not (self.enabled and self.run_id is not None and self._pending):
+            self._pending.clear()
+            return
+        from mlflow.entities import Metric
+
+        stamp = int(time.time() * 1000)
+        metrics = [Metric(k, v, stamp, s) for k, v, s in self._pending]
+        self._pending = []
+        for start in range(0, len(metrics), 1000):
+            chunk = metrics[start : start + 1000]
+            self._call("log metrics", lambda: self._get_client().log_batch(self.run_id, metrics=chunk))
+
+    def finish(self, status: str = "FINISHED") -> None:
+        self.flush()
+        if self.enabled and self.run_id is not None:
+            self._call("end run", lambda: self._get_client().set_terminated(self.run_id, status=status))
