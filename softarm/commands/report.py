@@ -1,0 +1,191 @@
+"""``softarm report``: the workflow's aggregation steps, one subcommand per kind of output.
+
+Every subcommand reads the lake (or the training jobs' files) and writes the paths it is
+given, so one Snakemake rule maps to one call. ``--n``/``--seeds``/``--archs`` restrict the
+lake to the configured grid (a lake may hold cells of an earlier, larger grid).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+FIGURES = ("metric-vs-n", "paper-comparison", "settling-time", "training-curves", "snapshots")
+
+
+def _filters(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--lake", default="results/lake", help="results lake root (default: %(default)s)")
+    parser.add_argument("--archs", nargs="+", help="keep these archs (learners and baselines)")
+    parser.add_argument("--n", nargs="+", type=int, help="keep these section counts")
+    parser.add_argument("--seeds", nargs="+", type=int, help="keep these training seeds (learners only)")
+    parser.add_argument("--n-boot", type=int, default=1000, help="bootstrap draws (default: %(default)s)")
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("report", help="aggregate the lake into tables and figures")
+    sub = parser.add_subparsers(dest="report_command", required=True, metavar="WHAT")
+
+    table = sub.add_parser("table", help="the paper's Table I (scenario1) or II (scenario2_3): .md, .tex, .csv")
+    table.add_argument("--which", required=True, choices=("scenario1", "scenario2_3"))
+    table.add_argument("--out", required=True, help="output stem: writes STEM.md, STEM.tex, STEM.csv")
+    _filters(table)
+    table.set_defaults(func=_table)
+
+    improvement = sub.add_parser("improvement", help="P(MAPPO beats PPO) per n and the crossover n")
+    improvement.add_argument("--out", required=True, help="output stem: STEM.md, STEM.csv, STEM.json")
+    improvement.add_argument("--figure", required=True, help="PNG of P(MAPPO better) vs n")
+    _filters(improvement)
+    improvement.set_defaults(func=_improvement)
+
+    figure = sub.add_parser("figure", help="one figure of the report (PNG)")
+    figure.add_argument("--which", required=True, choices=FIGURES)
+    figure.add_argument("--out", required=True, help="PNG path")
+    figure.add_argument("--curves", default="results/curves", help="lake of the checkpoint evaluations")
+    figure.add_argument("--config", help="config YAML whose env section gives the target and control_dt")
+    figure.add_argument("--snapshot-n", type=int, default=8, help="n of the snapshot episode (default: %(default)s)")
+    _filters(figure)
+    figure.set_defaults(func=_figure)
+
+    cost = sub.add_parser("training-cost", help="wall time, env steps/s, samples/s per (arch, n)")
+    cost.add_argument("--summaries", nargs="+", required=True, help="train_summary.json files")
+    cost.add_argument("--benchmarks", nargs="+", required=True, help="Snakemake benchmark TSVs, same order")
+    cost.add_argument("--out", required=True, help="output stem: STEM.md, STEM.csv")
+    cost.add_argument("--figure", required=True, help="PNG path")
+    cost.set_defaults(func=_training_cost)
+
+    write = sub.add_parser("write-config", help="write a JSON mapping as a YAML config file")
+    write.add_argument("--json", required=True, help="the mapping, as JSON")
+    write.add_argument("--out", required=True, help="YAML path")
+    write.set_defaults(func=_write_config)
+
+    init = sub.add_parser("init-tracking", help="create the MLflow store and experiment once, before any training")
+    init.add_argument("--uri", help="tracking URI (default: MLFLOW_TRACKING_URI or sqlite:///mlflow.db here)")
+    init.add_argument("--out", required=True, help="JSON file recording the URI and experiment id")
+    init.set_defaults(func=_init_tracking)
+
+
+def _restrict(frame, args, learners_only_seeds: bool = True):
+    import polars as pl
+
+    from softarm.report.data import LEARNERS
+
+    if args.archs:
+        frame = frame.filter(pl.col("arch").is_in(args.archs))
+    if args.n:
+        frame = frame.filter(pl.col("n").is_in(args.n))
+    if args.seeds:
+        keep = pl.col("seed").is_in(args.seeds)
+        frame = frame.filter(keep | ~pl.col("arch").is_in(LEARNERS) if learners_only_seeds else keep)
+    if frame.is_empty():
+        raise ValueError(f"no rows of the lake {args.lake} match the requested archs, n and seeds")
+    return frame
+
+
+def _final(args):
+    from softarm.report.data import final_episodes
+
+    return _restrict(final_episodes(args.lake), args)
+
+
+def _table(args) -> int:
+    import polars as pl
+
+    from softarm.report.tables import summarise, write_scenario_table
+
+    scenarios = ["nominal"] if args.which == "scenario1" else ["disturbance", "actuator_failure"]
+    episodes = _final(args).filter(pl.col("scenario").is_in(scenarios))
+    for path in write_scenario_table(summarise(episodes, n_boot=args.n_boot), args.which, Path(args.out)):
+        print(path)
+    return 0
+
+
+def _improvement(args) -> int:
+    from softarm.report import figures
+    from softarm.report.tables import mappo_vs_ppo, write_mappo_vs_ppo
+
+    rows, crossings = mappo_vs_ppo(_final(args), n_boot=args.n_boot)
+    if not rows:
+        raise ValueError("the lake holds no (scenario, n) with both ppo and mappo evaluations")
+    for path in write_mappo_vs_ppo(rows, crossings, Path(args.out)):
+        print(path)
+    print(figures.mappo_vs_ppo(rows, Path(args.figure)))
+    return 0
+
+
+def _figure(args) -> int:
+    import polars as pl
+
+    from softarm.configfile import env_config, load_config
+    from softarm.report import figures
+    from softarm.report.data import LEARNERS, read_table
+    from softarm.report.tables import summarise
+
+    env = env_config(load_config(args.config))
+    out = Path(args.out)
+    if args.which in ("metric-vs-n", "paper-comparison"):
+        episodes = _final(args)
+        if args.which == "paper-comparison":
+            episodes = episodes.filter(pl.col("scenario") == "nominal")
+        rows = summarise(episodes, n_boot=args.n_boot)
+        path = figures.metric_vs_n(rows, out) if args.which == "metric-vs-n" else figures.paper_comparison(rows, out)
+    elif args.which == "settling-time":
+        episodes = _final(args).filter(pl.col("scenario") == "disturbance")
+        path = figures.settling_time(episodes, env.task.control_dt, out)
+    elif args.which == "training-curves":
+        training = _restrict(read_table(args.lake, "training"), args)
+        curves = _restrict(read_table(args.curves, "episodes"), args)
+        path = figures.training_curves(training, curves, out)
+    else:
+        steps = _restrict(read_table(args.lake, "steps"), args)
+        steps = steps.filter((pl.col("scenario") == "nominal") & pl.col("arch").is_in(LEARNERS))
+        available = sorted(set(steps["n"].to_list()))
+        if not available:
+            raise ValueError("the lake's steps table holds no nominal episode of ppo or mappo")
+        n = args.snapshot_n if args.snapshot_n in available else max(available)
+        last = steps.filter(pl.col("n") == n)
+        last = last.filter(pl.col("update") == last["update"].max())
+        path = figures.snapshots(last, env.task.target, out)
+    print(path)
+    return 0
+
+
+def _training_cost(args) -> int:
+    from softarm.report import figures
+    from softarm.report.tables import training_cost, write_training_cost
+
+    rows = training_cost([Path(p) for p in args.summaries], [Path(p) for p in args.benchmarks])
+    for path in write_training_cost(rows, Path(args.out)):
+        print(path)
+    print(figures.training_cost(rows, Path(args.figure)))
+    return 0
+
+
+def _write_config(args) -> int:
+    import yaml
+
+    try:
+        mapping = json.loads(args.json)
+    except json.JSONDecodeError as err:
+        raise ValueError(f"--json is not valid JSON: {err}") from None
+    if not isinstance(mapping, dict):
+        raise ValueError("--json must hold a mapping")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(yaml.safe_dump(mapping, sort_keys=True))
+    return 0
+
+
+def _init_tracking(args) -> int:
+    from mlflow.tracking import MlflowClient
+
+    from softarm.tracking import EXPERIMENT, default_tracking_uri
+
+    uri = args.uri or default_tracking_uri()
+    client = MlflowClient(tracking_uri=uri)
+    experiment = client.get_experiment_by_name(EXPERIMENT)
+    experiment_id = experiment.experiment_id if experiment else client.create_experiment(EXPERIMENT)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"tracking_uri": uri, "experiment": EXPERIMENT, "experiment_id": experiment_id}) + "\n")
+    return 0

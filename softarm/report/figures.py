@@ -1,0 +1,232 @@
+"""Figures of the report (matplotlib, Agg backend; one PNG per function)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import polars as pl  # noqa: E402
+
+from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_OF_ARCH, paper_tables  # noqa: E402
+from softarm.report.data import LEARNERS  # noqa: E402
+from softarm.lake.query import wilson_interval  # noqa: E402
+from softarm.report.stats import bootstrap_ci  # noqa: E402
+
+COLORS = {"ppo": "tab:blue", "mappo": "tab:orange", "random": "tab:gray", "scripted": "tab:green"}
+LABELS = {"ppo": "Centralised PPO", "mappo": "Distributed MAPPO", "random": "Random", "scripted": "Scripted"}
+SCENARIO_LABELS = {"nominal": "S1 nominal", "disturbance": "S2 disturbance", "actuator_failure": "S3 actuator failure"}
+
+
+def _save(fig: plt.Figure, out: Path) -> Path:
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return out
+
+
+def _seed_band(frame: pl.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per update: mean over seeds and a 95 % bootstrap band over seeds (the mean itself for one seed)."""
+    updates, means, lows, highs = [], [], [], []
+    for (update,), part in sorted(frame.group_by(["update"]), key=lambda kv: kv[0]):
+        values = part[column].drop_nulls().cast(pl.Float64).to_numpy()
+        if values.size == 0:
+            continue
+        mean, low, high = bootstrap_ci([values[i : i + 1] for i in range(values.size)], n_boot=200)
+        updates.append(update), means.append(mean), lows.append(low), highs.append(high)
+    return np.array(updates), np.array(means), np.array(lows), np.array(highs)
+
+
+def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: Path) -> Path:
+    """Fig. 4: mean return, entropy (training metrics) and checkpoint success vs update, per n."""
+    ns = sorted(set(training["n"].to_list()) | set(curve_episodes["n"].to_list()))
+    fig, axes = plt.subplots(3, len(ns), figsize=(3.2 * len(ns), 8), squeeze=False, sharex="col")
+    for j, n in enumerate(ns):
+        for arch in LEARNERS:
+            color = COLORS[arch]
+            train = training.filter((pl.col("n") == n) & (pl.col("arch") == arch))
+            for i, column in enumerate(("mean_return", "entropy")):
+                if train.is_empty():
+                    continue
+                x, m, lo, hi = _seed_band(train, column)
+                axes[i, j].plot(x, m, color=color, label=LABELS[arch])
+                axes[i, j].fill_between(x, lo, hi, color=color, alpha=0.2)
+            curve = curve_episodes.filter((pl.col("n") == n) & (pl.col("arch") == arch))
+            if curve.is_empty():
+                continue
+            per_update = curve.group_by("update").agg(pl.col("success").sum().alias("k"),
+                                                      pl.len().alias("t")).sort("update")
+            rate = per_update["k"].to_numpy() / per_update["t"].to_numpy()
+            band = np.column_stack(wilson_interval(per_update["k"].to_numpy(), per_update["t"].to_numpy()))
+            x = per_update["update"].to_numpy()
+            axes[2, j].plot(x, 100 * rate, "o-", color=color, label=LABELS[arch], ms=3)
+            axes[2, j].fill_between(x, 100 * band[:, 0], 100 * band[:, 1], color=color, alpha=0.2)
+        axes[0, j].set_title(f"n = {n}")
+        axes[2, j].set_xlabel("update")
+    for i, label in enumerate(("mean return", "policy entropy", "checkpoint success (%)")):
+        axes[i, 0].set_ylabel(label)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Training curves (bands: 95 % CI over seeds; success: Wilson)")
+    return _save(fig, out)
+
+
+def metric_vs_n(rows: list[dict], out: Path) -> Path:
+    """Each metric vs n per scenario, with 95 % CIs, learners and baselines."""
+    scenarios = [s for s in SCENARIO_LABELS if any(r["scenario"] == s for r in rows)]
+    fig, axes = plt.subplots(len(METRICS), len(scenarios), figsize=(4 * len(scenarios), 11), squeeze=False)
+    for j, scenario in enumerate(scenarios):
+        for i, metric in enumerate(METRICS):
+            ax = axes[i, j]
+            for arch in ("ppo", "mappo", "scripted", "random"):
+                cell = sorted((r for r in rows if r["scenario"] == scenario and r["metric"] == metric
+                               and r["arch"] == arch), key=lambda r: r["n"])
+                if not cell:
+                    continue
+                x = np.array([r["n"] for r in cell])
+                m = np.array([r["mean"] for r in cell])
+                err = np.array([[r["mean"] - r["ci_low"] for r in cell], [r["ci_high"] - r["mean"] for r in cell]])
+                ax.errorbar(x, m, yerr=err, marker="o", capsize=3, color=COLORS[arch], label=LABELS[arch],
+                            linestyle="-" if arch in LEARNERS else "--")
+            ax.set_xticks(sorted({r["n"] for r in rows}))
+            if i == 0:
+                ax.set_title(SCENARIO_LABELS[scenario])
+            if j == 0:
+                ax.set_ylabel(METRIC_LABELS[metric])
+            if i == len(METRICS) - 1:
+                ax.set_xlabel("sections n")
+    axes[0, 0].legend(fontsize=8)
+    return _save(fig, out)
+
+
+def paper_comparison(rows: list[dict], out: Path) -> Path:
+    """Our Table I (95 % CI) beside the paper's published numbers (± sd where printed)."""
+    paper = [r for r in paper_tables() if r["scenario"] == "nominal"]
+    fig, axes = plt.subplots(1, len(METRICS), figsize=(4.2 * len(METRICS), 3.6), squeeze=False)
+    for i, metric in enumerate(METRICS):
+        ax = axes[0, i]
+        for arch in LEARNERS:
+            policy = POLICY_OF_ARCH[arch]
+            ours = sorted((r for r in rows if r["scenario"] == "nominal" and r["metric"] == metric
+                           and r["arch"] == arch), key=lambda r: r["n"])
+            if ours:
+                x = np.array([r["n"] for r in ours])
+                m = np.array([r["mean"] for r in ours])
+                err = np.array([[r["mean"] - r["ci_low"] for r in ours], [r["ci_high"] - r["mean"] for r in ours]])
+                ax.errorbar(x - 0.12, m, yerr=err, marker="o", capsize=3, color=COLORS[arch], label=f"{LABELS[arch]} (ours)")
+            published = sorted((r for r in paper if r["metric"] == metric and r["policy"] == policy),
+                               key=lambda r: r["n"])
+            x = np.array([r["n"] for r in published])
+            m = np.array([r["mean"] for r in published])
+            sd = np.array([r["sd"] or 0.0 for r in published])
+            ax.errorbar(x + 0.12, m, yerr=sd, marker="s", mfc="none", capsize=3, linestyle=":",
+                        color=COLORS[arch], label=f"{LABELS[arch]} (paper)")
+        ax.set_title(METRIC_LABELS[metric])
+        ax.set_xlabel("sections n")
+        ax.set_xticks([2, 3, 4, 6, 8, 12])
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Scenario 1: ours (95 % CI) vs the paper's Table I (± sd)")
+    return _save(fig, out)
+
+
+def snapshots(steps: pl.DataFrame, target: tuple[float, float, float], out: Path, frames: int = 6) -> Path:
+    """Fig. 3a: the rod at successive times, the tip path and the target, one panel per policy."""
+    episodes = steps.sort(["arch", "n", "seed", "episode"]).unique(["arch"], keep="first", maintain_order=True)
+    keys = [(r["arch"], r["n"], r["seed"], r["episode"]) for r in episodes.iter_rows(named=True)]
+    fig = plt.figure(figsize=(5 * len(keys), 4.5))
+    for k, (arch, n, seed, episode) in enumerate(keys):
+        ep = steps.filter((pl.col("arch") == arch) & (pl.col("n") == n) & (pl.col("seed") == seed)
+                          & (pl.col("episode") == episode)).sort("step")
+        ax = fig.add_subplot(1, len(keys), k + 1, projection="3d")
+        picks = np.unique(np.linspace(0, ep.height - 1, frames).round().astype(int))
+        cmap = plt.get_cmap("Blues")
+        for idx, row in enumerate(ep[picks.tolist()].iter_rows(named=True)):
+            nodes = np.asarray(row["nodes"]).reshape(-1, 3)
+            ax.plot(nodes[:, 0], nodes[:, 1], nodes[:, 2], color=cmap(0.35 + 0.65 * idx / max(1, len(picks) - 1)),
+                    lw=2, label=f"t = {row['time_s']:.2f} s")
+        ax.plot(ep["tip_x"], ep["tip_y"], ep["tip_z"], "k--", lw=1, label="tip path")
+        ax.scatter(*target, marker="*", s=150, color="red", label="target")
+        ax.set_title(f"{LABELS.get(arch, arch)}, n = {n}")
+        ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_zlabel("z [m]")
+        if k == 0:
+            ax.legend(fontsize=7, loc="upper left")
+    return _save(fig, out)
+
+
+def settling_time(episodes: pl.DataFrame, control_dt: float, out: Path) -> Path:
+    """Scenario 2: settling time after the impulse vs n (episodes that settle; 95 % CI) and share settled."""
+    disturbed = episodes.filter(pl.col("scenario") == "disturbance")
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for arch in ("ppo", "mappo", "scripted", "random"):
+        part = disturbed.filter(pl.col("arch") == arch)
+        xs, ms, errs, shares, share_err = [], [], [], [], []
+        for (n,), cell in sorted(part.group_by(["n"]), key=lambda kv: kv[0]):
+            settled = cell.filter(pl.col("settling_time").is_not_null())
+            k, t = settled.height, cell.height
+            low, high = (float(v) for v in wilson_interval(k, t))
+            shares.append(100 * k / t), share_err.append((100 * (k / t - low), 100 * (high - k / t)))
+            xs.append(n)
+            if settled.is_empty():
+                ms.append(np.nan), errs.append((0.0, 0.0))
+                continue
+            groups = [g["settling_time"].cast(pl.Float64).to_numpy() * control_dt
+                      for _, g in settled.group_by("seed")]
+            m, lo, hi = bootstrap_ci(groups, n_boot=500)
+            ms.append(m), errs.append((m - lo, hi - m))
+        if not xs:
+            continue
+        style = "-" if arch in LEARNERS else "--"
+        ax.errorbar(xs, ms, yerr=np.array(errs).T, marker="o", capsize=3, color=COLORS[arch], label=LABELS[arch],
+                    linestyle=style)
+        ax2.errorbar(xs, shares, yerr=np.array(share_err).T, marker="o", capsize=3, color=COLORS[arch],
+                     linestyle=style)
+    ax.set_xlabel("sections n"), ax.set_ylabel("settling time after impulse [s]")
+    ax2.set_xlabel("sections n"), ax2.set_ylabel("episodes that settle (%)")
+    ax.legend(fontsize=8)
+    fig.suptitle("Scenario 2: recovery from the mid-span impulse (95 % CI)")
+    return _save(fig, out)
+
+
+def mappo_vs_ppo(rows: list[dict], out: Path) -> Path:
+    """P(MAPPO improves on PPO) vs n per scenario, with 95 % bootstrap CIs."""
+    metrics = ("final_distance", "success_rate")
+    fig, axes = plt.subplots(1, len(metrics), figsize=(10, 3.8), squeeze=False)
+    for i, metric in enumerate(metrics):
+        ax = axes[0, i]
+        for scenario in SCENARIO_LABELS:
+            cell = sorted((r for r in rows if r["scenario"] == scenario and r["metric"] == metric), key=lambda r: r["n"])
+            if not cell:
+                continue
+            x = np.array([r["n"] for r in cell])
+            p = np.array([r["p_mappo_better"] for r in cell])
+            err = np.array([p - [r["ci_low"] for r in cell], [r["ci_high"] for r in cell] - p])
+            ax.errorbar(x, p, yerr=err, marker="o", capsize=3, label=SCENARIO_LABELS[scenario])
+        ax.axhline(0.5, color="k", lw=0.8, ls=":")
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_xlabel("sections n"), ax.set_ylabel("P(MAPPO better than PPO)")
+        ax.set_title(METRIC_LABELS[metric])
+    axes[0, 0].legend(fontsize=8)
+    return _save(fig, out)
+
+
+def training_cost(rows: list[dict], out: Path) -> Path:
+    """Wall time, env steps/s and learner samples/s per (arch, n)."""
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    ns = sorted({r["n"] for r in rows})
+    width = 0.38
+    for k, arch in enumerate(LEARNERS):
+        cell = {r["n"]: r for r in rows if r["arch"] == arch}
+        pos = np.arange(len(ns)) + (k - 0.5) * width
+        for ax, key, label in zip(axes, ("wall_time_s", "env_steps_per_s", "samples_per_s"),
+                                  ("training wall time [s]", "env steps / s", "learner samples / s")):
+            ax.bar(pos, [cell[n][key] if n in cell else np.nan for n in ns], width, color=COLORS[arch],
+                   label=LABELS[arch])
+            ax.set_ylabel(label)
+    for ax in axes:
+        ax.set_xticks(np.arange(len(ns)), [str(n) for n in ns])
+        ax.set_xlabel("sections n")
+    axes[0].legend(fontsize=8)
+    return _save(fig, out)

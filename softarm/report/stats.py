@@ -1,0 +1,128 @@
+"""Uncertainty for the report: every mean gets a 95 % interval.
+
+Pure numpy functions. Episodes are nested in seeds (trainings), so bootstrap intervals
+resample seeds first and then episodes within each drawn seed (a two-level bootstrap); with
+a single seed this reduces to the ordinary episode bootstrap. Success rates use the Wilson
+score interval, which stays inside [0, 1] and behaves at 0 % and 100 %.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+def _resample(groups: Sequence[np.ndarray], rng: np.random.Generator) -> np.ndarray:
+    """One two-level bootstrap draw: seeds with replacement, then episodes within each."""
+    picks = rng.integers(0, len(groups), size=len(groups))
+    return np.concatenate([groups[i][rng.integers(0, len(groups[i]), size=len(groups[i]))] for i in picks])
+
+
+def _check_groups(groups: Sequence[np.ndarray]) -> list[np.ndarray]:
+    arrays = [np.asarray(g, dtype=float) for g in groups]
+    if not arrays or any(a.size == 0 for a in arrays):
+        raise ValueError("bootstrap needs at least one non-empty group")
+    return arrays
+
+
+def bootstrap_ci(
+    groups: Sequence[np.ndarray],
+    statistic: Callable[[np.ndarray], float] = np.mean,
+    n_boot: int = 1000,
+    level: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float, float]:
+    """(estimate, low, high): percentile interval of ``statistic`` under the two-level bootstrap.
+
+    ``groups`` holds one array of per-episode values per seed.
+    """
+    arrays = _check_groups(groups)
+    rng = np.random.default_rng(seed)
+    estimate = float(statistic(np.concatenate(arrays)))
+    draws = np.array([statistic(_resample(arrays, rng)) for _ in range(n_boot)])
+    alpha = (1 - level) / 2
+    low, high = np.quantile(draws, [alpha, 1 - alpha])
+    return estimate, float(min(low, estimate)), float(max(high, estimate))
+
+
+def prob_greater(x: np.ndarray, y: np.ndarray) -> float:
+    """P(X > Y) + P(X = Y) / 2 over all pairs (the Mann-Whitney statistic over nx * ny), in O(N log N)."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.size == 0 or y.size == 0:
+        raise ValueError("prob_greater needs non-empty samples")
+    both = np.concatenate([x, y])
+    order = np.argsort(both, kind="mergesort")
+    ranks = np.empty(both.size)
+    sorted_vals = both[order]
+    # average ranks over ties, so ties count one half
+    _, first, counts = np.unique(sorted_vals, return_index=True, return_counts=True)
+    avg = first + (counts + 1) / 2.0
+    ranks[order] = np.repeat(avg, counts)
+    u = ranks[: x.size].sum() - x.size * (x.size + 1) / 2.0
+    return float(u / (x.size * y.size))
+
+
+def probability_of_improvement(
+    x_groups: Sequence[np.ndarray],
+    y_groups: Sequence[np.ndarray],
+    lower_is_better: bool = False,
+    n_boot: int = 1000,
+    level: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float, float]:
+    """(estimate, low, high) of P(X improves on Y), as in rliable (Agarwal et al., 2021).
+
+    Computed on episodes, with X and Y resampled independently by the two-level bootstrap.
+    ``lower_is_better`` flips the comparison (e.g. final distance).
+    """
+    xs = _check_groups(x_groups)
+    ys = _check_groups(y_groups)
+    sign = -1.0 if lower_is_better else 1.0
+    rng = np.random.default_rng(seed)
+    estimate = prob_greater(sign * np.concatenate(xs), sign * np.concatenate(ys))
+    draws = np.array(
+        [prob_greater(sign * _resample(xs, rng), sign * _resample(ys, rng)) for _ in range(n_boot)]
+    )
+    alpha = (1 - level) / 2
+    low, high = np.quantile(draws, [alpha, 1 - alpha])
+    return estimate, float(min(low, estimate)), float(max(high, estimate))
+
+
+def crossover(ns: Sequence[int], wins: Sequence[bool]) -> int | None:
+    """The smallest n from which the challenger wins at every larger n too; None if it never does."""
+    pairs = sorted(zip(ns, wins))
+    result = None
+    for n, win in reversed(pairs):
+        if not win:
+            break
+        result = n
+    return result
+
+
+def crossover_distribution(
+    ns: Sequence[int],
+    x_groups: Sequence[Sequence[np.ndarray]],
+    y_groups: Sequence[Sequence[np.ndarray]],
+    lower_is_better: bool = False,
+    n_boot: int = 500,
+    seed: int = 0,
+) -> tuple[int | None, dict[int | None, float]]:
+    """Crossover n (where P(X improves on Y) > 1/2 from there on) and its bootstrap distribution.
+
+    Returns the point estimate from the data and the fraction of bootstrap draws giving each
+    crossover value (``None``: no crossover within the grid).
+    """
+    xs = [_check_groups(g) for g in x_groups]
+    ys = [_check_groups(g) for g in y_groups]
+    sign = -1.0 if lower_is_better else 1.0
+    point = crossover(
+        ns, [prob_greater(sign * np.concatenate(x), sign * np.concatenate(y)) > 0.5 for x, y in zip(xs, ys)]
+    )
+    rng = np.random.default_rng(seed)
+    counts: dict[int | None, int] = {}
+    for _ in range(n_boot):
+        wins = [prob_greater(sign * _resample(x, rng), sign * _resample(y, rng)) > 0.5 for x, y in zip(xs, ys)]
+        value = crossover(ns, wins)
+        counts[value] = counts.get(value, 0) + 1
+    return point, {k: v / n_boot for k, v in counts.items()}

@@ -1,0 +1,263 @@
+"""The paper's Tables I and II for our runs, MAPPO vs PPO, and the training cost.
+
+Each summary row is one (scenario, metric, policy, n) cell: the mean, the sd over episodes
+(what the paper prints after ±), and a 95 % interval (two-level bootstrap over seeds and
+episodes; Wilson for success rates, which are in percent as in the paper).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import polars as pl
+
+from softarm.lake.query import wilson_interval
+from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_LABELS, POLICY_OF_ARCH
+from softarm.report.data import LEARNERS, seed_groups
+from softarm.report.stats import bootstrap_ci, crossover_distribution, probability_of_improvement
+
+COLUMN_OF_METRIC = {
+    "action_magnitude": "mean_action_magnitude",
+    "final_distance": "final_distance",
+    "episode_length": "episode_length",
+    "success_rate": "success",
+}
+DECIMALS = {"action_magnitude": 2, "final_distance": 4, "episode_length": 1, "success_rate": 2}
+"""Digits the paper prints for each metric."""
+SUMMARY_FIELDS = ("scenario", "metric", "arch", "policy", "n", "mean", "sd", "ci_low", "ci_high",
+                  "ci_method", "episodes", "seeds")
+
+
+def summarise(episodes: pl.DataFrame, n_boot: int = 1000) -> list[dict]:
+    """One row per (scenario, metric, arch, n) of the final-checkpoint episodes."""
+    rows = []
+    for (scenario, arch, n), cell in sorted(episodes.group_by(["scenario", "arch", "n"]), key=lambda kv: kv[0]):
+        seeds = cell["seed"].n_unique()
+        for metric in METRICS:
+            column = COLUMN_OF_METRIC[metric]
+            values = cell[column].cast(pl.Float64).to_numpy()
+            if metric == "success_rate":
+                low, high = (float(v) for v in wilson_interval(int(values.sum()), values.size))
+                mean, sd, low, high, method = 100 * values.mean(), None, 100 * low, 100 * high, "wilson"
+            else:
+                mean, low, high = bootstrap_ci(seed_groups(cell, column), n_boot=n_boot)
+                sd, method = float(values.std()), "bootstrap"
+            rows.append({
+                "scenario": scenario, "metric": metric, "arch": arch,
+                "policy": POLICY_OF_ARCH.get(arch, arch), "n": int(n), "mean": float(mean), "sd": sd,
+                "ci_low": float(low), "ci_high": float(high), "ci_method": method,
+                "episodes": int(values.size), "seeds": int(seeds),
+            })
+    return rows
+
+
+def _cell_text(row: dict | None, metric: str, with_ci: bool = True) -> str:
+    if row is None:
+        return "–"
+    d = DECIMALS[metric]
+    text = f"{row['mean']:.{d}f}"
+    if row["sd"] is not None and metric in ("final_distance", "episode_length"):
+        text += f" ± {row['sd']:.{d}f}"
+    if with_ci:
+        text += f" [{row['ci_low']:.{d}f}, {row['ci_high']:.{d}f}]"
+    return text
+
+
+def _index(rows: list[dict]) -> dict[tuple, dict]:
+    return {(r["scenario"], r["metric"], r["arch"], r["n"]): r for r in rows}
+
+
+def table_layout(rows: list[dict], columns: list[tuple[str, int]]) -> list[list[str]]:
+    """The paper's body: per metric a Centralised and a Distributed line; one column per (scenario, n)."""
+    index = _index(rows)
+    body = []
+    for metric in METRICS:
+        for arch in LEARNERS:
+            body.append([METRIC_LABELS[metric], POLICY_LABELS[POLICY_OF_ARCH[arch]]]
+                        + [_cell_text(index.get((s, metric, arch, n)), metric) for s, n in columns])
+    return body
+
+
+SCENARIO_TITLES = {"nominal": "Scenario 1", "disturbance": "Scenario 2", "actuator_failure": "Scenario 3"}
+
+
+def write_markdown(path: Path, title: str, columns: list[tuple[str, int]], body: list[list[str]]) -> None:
+    header = ["Metric", "Policy"] + [f"{SCENARIO_TITLES[s]} n={n}" for s, n in columns]
+    lines = [f"**{title}** Mean ± sd over episodes, [95 % CI] (bootstrap over seeds and episodes; "
+             "Wilson for success rates).", "",
+             "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in body]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _tex_escape(text: str) -> str:
+    return text.replace("%", r"\%").replace("±", r"$\pm$").replace("–", "--")
+
+
+def write_latex(path: Path, caption: str, columns: list[tuple[str, int]], body: list[list[str]]) -> None:
+    scenarios = list(dict.fromkeys(s for s, _ in columns))
+    spec = "|c|c|" + "|".join("c" * sum(1 for s, _ in columns if s == sc) for sc in scenarios) + "|"
+    lines = [r"\begin{table*}[ht]", r"\centering", rf"\caption{{{caption}}}", r"\resizebox{\textwidth}{!}{",
+             rf"\begin{{tabular}}{{{spec}}}", r"\hline",
+             r"\multirow{2}{*}{\textbf{Metric}} & \multirow{2}{*}{\textbf{Policy}} & "
+             + " & ".join(rf"\multicolumn{{{sum(1 for s, _ in columns if s == sc)}}}{{c|}}{{\textbf{{{SCENARIO_TITLES[sc]} ($n$)}}}}"
+                          for sc in scenarios) + r" \\",
+             " & & " + " & ".join(rf"\textbf{{{n}}}" for _, n in columns) + r" \\ \hline"]
+    for i in range(0, len(body), 2):
+        first, second = body[i], body[i + 1]
+        lines.append(rf"\multirow{{2}}{{*}}{{\textbf{{{_tex_escape(first[0])}}}}} & "
+                     + " & ".join(_tex_escape(c) for c in first[1:]) + r" \\")
+        lines.append(" & " + " & ".join(_tex_escape(c) for c in second[1:]) + r" \\ \hline")
+    lines += [r"\end{tabular}", "}", r"\end{table*}"]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def write_csv(path: Path, rows: list[dict], fields: tuple[str, ...] = SUMMARY_FIELDS) -> None:
+    with open(path, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(fields), extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def scenario_table(rows: list[dict], which: str, ns: list[int]) -> tuple[list[tuple[str, int]], str]:
+    """Columns and caption of Table I (``scenario1``) or Table II (``scenario2_3``)."""
+    if which == "scenario1":
+        return [("nominal", n) for n in ns], "Scenario 1 (nominal reaching), final checkpoints."
+    if which == "scenario2_3":
+        return ([("disturbance", n) for n in ns] + [("actuator_failure", n) for n in ns],
+                "Scenario 2 (recovery from disturbance) and Scenario 3 (actuator failure, every n).")
+    raise ValueError(f"unknown table {which!r}; expected scenario1 or scenario2_3")
+
+
+def write_scenario_table(rows: list[dict], which: str, out_stem: Path) -> list[Path]:
+    """Writes ``<out_stem>.md``, ``.tex`` and ``.csv``; returns their paths."""
+    ns = sorted({r["n"] for r in rows if r["arch"] in LEARNERS})
+    columns, caption = scenario_table(rows, which, ns)
+    scenarios = {s for s, _ in columns}
+    body = table_layout(rows, columns)
+    out_stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = [out_stem.with_suffix(s) for s in (".md", ".tex", ".csv")]
+    write_markdown(paths[0], caption, columns, body)
+    write_latex(paths[1], caption, columns, body)
+    write_csv(paths[2], [r for r in rows if r["scenario"] in scenarios])
+    return paths
+
+
+IMPROVEMENT_FIELDS = ("scenario", "metric", "n", "p_mappo_better", "ci_low", "ci_high", "episodes_ppo",
+                      "episodes_mappo")
+
+
+def mappo_vs_ppo(episodes: pl.DataFrame, n_boot: int = 1000) -> tuple[list[dict], list[dict]]:
+    """Per (scenario, n) P(MAPPO improves on PPO) on final distance and success, and the crossover n.
+
+    The crossover is the smallest n from which P > 1/2 at every larger n; its uncertainty is the
+    share of bootstrap draws giving each value.
+    """
+    rows, crossings = [], []
+    for (scenario,), part in sorted(episodes.filter(pl.col("arch").is_in(LEARNERS)).group_by(["scenario"])):
+        for metric, column, lower in (("final_distance", "final_distance", True), ("success_rate", "success", False)):
+            ns, xs, ys = [], [], []
+            for n in sorted(part["n"].unique().to_list()):
+                mappo = part.filter((pl.col("n") == n) & (pl.col("arch") == "mappo"))
+                ppo = part.filter((pl.col("n") == n) & (pl.col("arch") == "ppo"))
+                if mappo.is_empty() or ppo.is_empty():
+                    continue
+                x, y = seed_groups(mappo, column), seed_groups(ppo, column)
+                p, low, high = probability_of_improvement(x, y, lower_is_better=lower, n_boot=n_boot)
+                rows.append({"scenario": scenario, "metric": metric, "n": int(n), "p_mappo_better": p,
+                             "ci_low": low, "ci_high": high, "episodes_ppo": ppo.height,
+                             "episodes_mappo": mappo.height})
+                ns.append(int(n)), xs.append(x), ys.append(y)
+            if ns:
+                point, dist = crossover_distribution(ns, xs, ys, lower_is_better=lower, n_boot=max(100, n_boot // 2))
+                crossings.append({"scenario": scenario, "metric": metric, "crossover_n": point,
+                                  "bootstrap": {("none" if k is None else str(k)): v for k, v in dist.items()}})
+    return rows, crossings
+
+
+def write_mappo_vs_ppo(rows: list[dict], crossings: list[dict], out_stem: Path) -> list[Path]:
+    out_stem.parent.mkdir(parents=True, exist_ok=True)
+    md, csv_path = out_stem.with_suffix(".md"), out_stem.with_suffix(".csv")
+    write_csv(csv_path, rows, IMPROVEMENT_FIELDS)
+    lines = ["**Probability that distributed MAPPO improves on centralised PPO** (rliable-style "
+             "P(X > Y) over episodes, [95 % CI] by the two-level bootstrap; final distance: lower is better).", "",
+             "| Scenario | Metric | n | P(MAPPO better) | 95 % CI |", "|---|---|---|---|---|"]
+    lines += [f"| {r['scenario']} | {r['metric']} | {r['n']} | {r['p_mappo_better']:.3f} | "
+              f"[{r['ci_low']:.3f}, {r['ci_high']:.3f}] |" for r in rows]
+    lines += ["", "**Crossover n** (smallest n from which MAPPO wins, P > 1/2, at every larger n; "
+              "share of bootstrap draws per value).", "",
+              "| Scenario | Metric | Crossover n | Bootstrap distribution |", "|---|---|---|---|"]
+    for c in crossings:
+        dist = ", ".join(f"{k}: {v:.2f}" for k, v in sorted(c["bootstrap"].items(), key=lambda kv: -kv[1]))
+        point = "none" if c["crossover_n"] is None else c["crossover_n"]
+        lines.append(f"| {c['scenario']} | {c['metric']} | {point} | {dist} |")
+    md.write_text("\n".join(lines) + "\n")
+    json_path = out_stem.with_suffix(".json")
+    json_path.write_text(json.dumps(crossings, indent=2) + "\n")
+    return [md, csv_path, json_path]
+
+
+COST_FIELDS = ("arch", "n", "seeds", "updates", "env_steps", "wall_time_s", "wall_time_s_sd", "env_steps_per_s",
+               "samples_per_s", "job_wall_s", "job_max_rss_mb", "job_cpu_time_s")
+
+
+def read_benchmark(path: Path) -> dict[str, float]:
+    """The last line of a Snakemake benchmark TSV (s, max_rss in MB, cpu_time, ...)."""
+    lines = [ln for ln in Path(path).read_text().splitlines() if ln.strip()]
+    if len(lines) < 2:
+        raise ValueError(f"benchmark file {path} holds no measurement")
+    header, values = lines[0].split("\t"), lines[-1].split("\t")
+    out = {}
+    for key, value in zip(header, values):
+        try:
+            out[key] = float(value)
+        except ValueError:
+            out[key] = math.nan
+    return out
+
+
+def training_cost(summaries: list[Path], benchmarks: list[Path]) -> list[dict]:
+    """Per (arch, n): means over seeds of the training's own timings and of its Snakemake benchmark.
+
+    ``benchmarks[i]`` is the benchmark of the job that wrote ``summaries[i]``.
+    """
+    if len(summaries) != len(benchmarks):
+        raise ValueError(f"{len(summaries)} train summaries but {len(benchmarks)} benchmark files")
+    cells: dict[tuple[str, int], list[tuple[dict, dict]]] = {}
+    for summary_path, bench_path in zip(summaries, benchmarks):
+        summary = json.loads(Path(summary_path).read_text())
+        cells.setdefault((summary["arch"], int(summary["n"])), []).append((summary, read_benchmark(bench_path)))
+    rows = []
+    for (arch, n), runs in sorted(cells.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        wall = np.array([s["wall_time_s"] for s, _ in runs], dtype=float)
+        rows.append({
+            "arch": arch, "n": n, "seeds": len(runs),
+            "updates": int(np.mean([s["updates"] for s, _ in runs])),
+            "env_steps": int(np.mean([s["env_steps"] for s, _ in runs])),
+            "wall_time_s": float(wall.mean()), "wall_time_s_sd": float(wall.std()),
+            "env_steps_per_s": float(np.mean([s["env_steps_per_s"] for s, _ in runs])),
+            "samples_per_s": float(np.mean([s["samples_per_s"] for s, _ in runs])),
+            "job_wall_s": float(np.mean([b.get("s", math.nan) for _, b in runs])),
+            "job_max_rss_mb": float(np.mean([b.get("max_rss", math.nan) for _, b in runs])),
+            "job_cpu_time_s": float(np.mean([b.get("cpu_time", math.nan) for _, b in runs])),
+        })
+    return rows
+
+
+def write_training_cost(rows: list[dict], out_stem: Path) -> list[Path]:
+    out_stem.parent.mkdir(parents=True, exist_ok=True)
+    md, csv_path = out_stem.with_suffix(".md"), out_stem.with_suffix(".csv")
+    write_csv(csv_path, rows, COST_FIELDS)
+    lines = ["**Training cost** per (arch, n), mean over seeds: the training's own timings "
+             "(train_summary.json) and the Snakemake benchmark of the job (start-up included).", "",
+             "| Arch | n | Seeds | Updates | Env steps | Train wall [s] | Env steps/s | Samples/s | Job wall [s] | Max RSS [MB] |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines += [f"| {r['arch']} | {r['n']} | {r['seeds']} | {r['updates']} | {r['env_steps']} | "
+              f"{r['wall_time_s']:.1f} ± {r['wall_time_s_sd']:.1f} | {r['env_steps_per_s']:.0f} | "
+              f"{r['samples_per_s']:.0f} | {r['job_wall_s']:.1f} | {r['job_max_rss_mb']:.0f} |" for r in rows]
+    md.write_text("\n".join(lines) + "\n")
+    return [md, csv_path]

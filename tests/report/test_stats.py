@@ -1,0 +1,66 @@
+import numpy as np
+import pytest
+
+from softarm.lake.query import wilson_interval
+from softarm.report.stats import (
+    bootstrap_ci,
+    crossover,
+    crossover_distribution,
+    prob_greater,
+    probability_of_improvement,
+)
+
+
+def test_wilson_matches_known_value():
+    # 81 successes in 263 trials: Wilson 95 % interval (0.2553, 0.3662), the textbook example
+    low, high = wilson_interval(81, 263)
+    assert low == pytest.approx(0.2553, abs=1e-4)
+    assert high == pytest.approx(0.3662, abs=1e-4)
+
+
+def test_bootstrap_ci_contains_the_mean():
+    rng = np.random.default_rng(1)
+    groups = [rng.normal(loc=s, size=300) for s in (0.0, 0.2, 0.4)]
+    mean, low, high = bootstrap_ci(groups, n_boot=300)
+    assert mean == pytest.approx(np.concatenate(groups).mean())
+    assert low < mean < high
+    assert high - low < 1.0
+
+
+def test_bootstrap_over_seeds_is_wider_than_over_pooled_episodes():
+    rng = np.random.default_rng(2)
+    groups = [rng.normal(loc=s, size=500) for s in (0.0, 1.0, 2.0)]
+    _, low, high = bootstrap_ci(groups, n_boot=300)
+    _, plow, phigh = bootstrap_ci([np.concatenate(groups)], n_boot=300)
+    assert high - low > 2 * (phigh - plow)
+
+
+def test_bootstrap_rejects_empty():
+    with pytest.raises(ValueError):
+        bootstrap_ci([np.array([])])
+
+
+def test_prob_greater_counts_pairs_and_ties():
+    assert prob_greater(np.array([2.0, 3.0]), np.array([1.0])) == 1.0
+    assert prob_greater(np.array([1.0]), np.array([1.0])) == 0.5
+    x, y = np.array([1.0, 2.0, 3.0]), np.array([2.0, 2.0])
+    brute = np.mean([(a > b) + 0.5 * (a == b) for a in x for b in y])
+    assert prob_greater(x, y) == pytest.approx(brute)
+
+
+def test_probability_of_improvement_lower_is_better():
+    rng = np.random.default_rng(3)
+    small, large = [rng.normal(0.0, 0.1, 200)], [rng.normal(1.0, 0.1, 200)]
+    p, low, high = probability_of_improvement(small, large, lower_is_better=True, n_boot=100)
+    assert p > 0.99 and low <= p <= high
+
+
+def test_crossover():
+    assert crossover([2, 4, 8, 12], [False, True, True, True]) == 4
+    assert crossover([2, 4, 8], [True, False, True]) == 8
+    assert crossover([2, 4], [False, False]) is None
+    rng = np.random.default_rng(4)
+    xs = [[rng.normal(m, 0.1, 100)] for m in (0.0, 1.0, 1.0)]
+    ys = [[rng.normal(0.5, 0.1, 100)] for _ in range(3)]
+    point, dist = crossover_distribution([2, 4, 8], xs, ys, n_boot=50)
+    assert point == 4 and dist == {4: 1.0}

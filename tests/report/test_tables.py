@@ -1,0 +1,95 @@
+import csv
+
+import pytest
+
+from softarm.cli import main
+from softarm.paper_data import METRIC_LABELS, paper_tables
+from softarm.report.data import final_episodes
+from softarm.report.tables import summarise, table_layout
+
+PAPER_ROWS = [(METRIC_LABELS[m], p) for m in METRIC_LABELS for p in ("Centralised", "Distributed")]
+
+
+def test_paper_data_is_complete():
+    rows = paper_tables()
+    assert len(rows) == 2 * 4 * 6 * 2 + 2 * 4
+    cell = {(r["scenario"], r["metric"], r["policy"], r["n"]): r for r in rows}
+    assert cell[("nominal", "final_distance", "distributed", 6)]["mean"] == 0.0265
+    assert cell[("nominal", "final_distance", "distributed", 6)]["sd"] == 0.0002
+    assert cell[("actuator_failure", "episode_length", "centralised", 8)]["mean"] == 943.2
+    assert cell[("disturbance", "success_rate", "distributed", 12)]["mean"] == 96.0
+
+
+def test_summary_and_layout(synthetic_lake):
+    rows = summarise(final_episodes(synthetic_lake["lake"]), n_boot=100)
+    success = {(r["scenario"], r["arch"], r["n"]): r for r in rows if r["metric"] == "success_rate"}
+    cell = success[("nominal", "mappo", 8)]
+    assert cell["episodes"] == 400 and cell["seeds"] == 2 and cell["ci_method"] == "wilson"
+    assert cell["ci_low"] <= cell["mean"] <= cell["ci_high"] <= 100
+    body = table_layout(rows, [("nominal", n) for n in (2, 4, 8)])
+    assert [tuple(r[:2]) for r in body] == PAPER_ROWS
+    assert all(len(r) == 2 + 3 for r in body)
+
+
+def test_table_cli_writes_the_paper_layout(synthetic_lake, tmp_path):
+    stem = tmp_path / "scenario2_3"
+    assert main(["report", "table", "--which", "scenario2_3", "--lake", str(synthetic_lake["lake"]),
+                 "--out", str(stem), "--n-boot", "50"]) == 0
+    md = (tmp_path / "scenario2_3.md").read_text().splitlines()
+    header = [c.strip() for c in md[2].strip("|").split("|")]
+    assert header == ["Metric", "Policy"] + [f"Scenario 2 n={n}" for n in (2, 4, 8)] + [
+        f"Scenario 3 n={n}" for n in (2, 4, 8)]
+    body = [[c.strip() for c in line.strip("|").split("|")] for line in md[4:]]
+    assert [tuple(r[:2]) for r in body] == PAPER_ROWS
+    assert "±" in body[2][2] and "[" in body[2][2]
+    tex = (tmp_path / "scenario2_3.tex").read_text()
+    assert r"\begin{tabular}{|c|c|ccc|ccc|}" in tex and tex.count(r"\hline") == 6
+    with open(tmp_path / "scenario2_3.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert {r["scenario"] for r in rows} == {"disturbance", "actuator_failure"}
+    assert {r["arch"] for r in rows} == {"ppo", "mappo", "random", "scripted"}
+
+
+def test_filters_restrict_to_the_grid(synthetic_lake, tmp_path):
+    stem = tmp_path / "scenario1"
+    main(["report", "table", "--which", "scenario1", "--lake", str(synthetic_lake["lake"]), "--out", str(stem),
+          "--n", "2", "8", "--seeds", "0", "--n-boot", "20"])
+    with open(tmp_path / "scenario1.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert {int(r["n"]) for r in rows} == {2, 8}
+    assert {int(r["seeds"]) for r in rows if r["arch"] == "ppo"} == {1}
+
+
+def test_improvement_and_crossover(synthetic_lake, tmp_path):
+    assert main(["report", "improvement", "--lake", str(synthetic_lake["lake"]), "--out", str(tmp_path / "imp"),
+                 "--figure", str(tmp_path / "imp.png"), "--n-boot", "100"]) == 0
+    with open(tmp_path / "imp.csv") as handle:
+        rows = {(r["scenario"], r["metric"], int(r["n"])): float(r["p_mappo_better"]) for r in csv.DictReader(handle)}
+    assert rows[("nominal", "success_rate", 2)] < 0.5 < rows[("nominal", "success_rate", 8)]
+    assert "| nominal | success_rate | 4 |" in (tmp_path / "imp.md").read_text()
+    assert (tmp_path / "imp.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("which", ["metric-vs-n", "paper-comparison", "settling-time", "training-curves", "snapshots"])
+def test_figures(synthetic_lake, tmp_path, which):
+    out = tmp_path / f"{which}.png"
+    assert main(["report", "figure", "--which", which, "--lake", str(synthetic_lake["lake"]),
+                 "--curves", str(synthetic_lake["curves"]), "--out", str(out), "--n-boot", "20"]) == 0
+    assert out.stat().st_size > 10_000
+
+
+def test_training_cost(synthetic_lake, tmp_path):
+    args = ["report", "training-cost", "--summaries", *map(str, synthetic_lake["summaries"]),
+            "--benchmarks", *map(str, synthetic_lake["benchmarks"]), "--out", str(tmp_path / "cost"),
+            "--figure", str(tmp_path / "cost.png")]
+    assert main(args) == 0
+    with open(tmp_path / "cost.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 6 and float(rows[0]["job_wall_s"]) == pytest.approx(14.5)
+
+
+def test_training_cost_mismatch_is_a_usage_error(synthetic_lake, tmp_path, capsys):
+    args = ["report", "training-cost", "--summaries", str(synthetic_lake["summaries"][0]), "--benchmarks",
+            *map(str, synthetic_lake["benchmarks"][:2]), "--out", str(tmp_path / "c"), "--figure", str(tmp_path / "c.png")]
+    assert main(args) == 2
+    assert "1 train summaries but 2 benchmark files" in capsys.readouterr().err
