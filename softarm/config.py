@@ -37,9 +37,9 @@ class PhysicsParams:
     """Uniform cross-section radius [m]."""
     density: float = 1000.0
     """Mass density [kg/m^3] (water-like silicone)."""
-    youngs_modulus: float = 2.0e5
+    youngs_modulus: float = 1.0e6
     """Young's modulus E [Pa]."""
-    shear_modulus: float = 2.0e5 / 3.0
+    shear_modulus: float = 1.0e6 / 3.0
     """Shear modulus G [Pa]; E / (2 (1 + nu)) with Poisson ratio nu = 0.5 (incompressible)."""
     damping: float = 4.0
     """Uniform analytical linear damping constant [1/s] on linear and angular velocities."""
@@ -99,8 +99,8 @@ class DisturbanceParams:
 
     step: int = 30
     """Control step (0-based, within the episode) during which the impulse acts."""
-    force: tuple[float, float, float] = (0.0, -300.0, 0.0)
-    """Force held for that one control step [N]; impulse = force * control_dt."""
+    force: tuple[float, float, float] = (0.0, -707.1, -707.1)
+    """Force held for that one control step [N], 1000 N away from the target; impulse = force * control_dt (2 N s)."""
     node: int = N_ELEMENTS // 2
     """Node that receives the impulse (mid-span)."""
 

@@ -7,18 +7,25 @@ Speed goals are ratios measured within one run, never absolute timings in tests.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 
-def pin_to_one_core() -> int | None:
-    """Run this process on a single core (the benchmarks are per-core); returns the core."""
+@contextlib.contextmanager
+def one_core() -> Iterator[int | None]:
+    """Run the block on a single core (the benchmarks are per core); yields the core."""
     if not hasattr(os, "sched_setaffinity"):
-        return None
-    core = min(os.sched_getaffinity(0))
+        yield None
+        return
+    cores = os.sched_getaffinity(0)
+    core = min(cores)
     os.sched_setaffinity(0, {core})
-    return core
+    try:
+        yield core
+    finally:
+        os.sched_setaffinity(0, cores)
 
 
 def rate(work: Callable[[], int], min_seconds: float) -> float:
