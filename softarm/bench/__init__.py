@@ -15,7 +15,10 @@ from collections.abc import Callable, Iterator
 
 @contextlib.contextmanager
 def one_core() -> Iterator[int | None]:
-    """Run the block on a single core (the benchmarks are per core); yields the core."""
+    """Run the block on a single core (the benchmarks are per core); yields the core.
+
+    ``softarm bench`` wraps every target in it, so a target's ``run`` just measures.
+    """
     if not hasattr(os, "sched_setaffinity"):
         yield None
         return
@@ -46,3 +49,11 @@ def best_rates(works: dict[str, Callable[[], int]], min_seconds: float, repeats:
         for name, work in works.items():
             best[name] = max(best[name], rate(work, min_seconds))
     return best
+
+
+def pinned_core() -> int | None:
+    """The core this process is pinned to, or None when it may run on several."""
+    if not hasattr(os, "sched_getaffinity"):
+        return None
+    cores = os.sched_getaffinity(0)
+    return min(cores) if len(cores) == 1 else None

@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 from elastica import BaseSystemCollection, PositionVerlet
 
-from softarm.bench import best_rates, one_core
+from softarm.bench import best_rates, pinned_core
 from softarm.config import EnvConfig
 from softarm.envs.gym_env import SoftArmEnv, SoftArmVectorEnv
 from softarm.sim import N_NODES, BlockArmSimulator, make_rod, state_arrays
@@ -73,11 +73,6 @@ def _env_work(env, num_arms: int, n: int, rng: np.random.Generator):
 
 
 def run(args: argparse.Namespace) -> dict:
-    with one_core() as core:
-        return _measure(args, core)
-
-
-def _measure(args: argparse.Namespace, core: int | None) -> dict:
     config, n = EnvConfig(), args.n
     rng = np.random.default_rng(0)
     naive_env = gym.vector.SyncVectorEnv(
@@ -101,7 +96,7 @@ def _measure(args: argparse.Namespace, core: int | None) -> dict:
         "n_sections": n,
         "dt": config.physics.dt,
         "substeps": config.substeps,
-        "core": core,
+        "core": pinned_core(),
         "ratio_vs_naive": round(batched / naive, 2),
         "floor_over_batched": round(rates[("floor", REFERENCE_B)] / batched, 3),
     }

@@ -13,7 +13,7 @@ import argparse
 import tempfile
 import time
 
-from softarm.bench import pin_to_one_core
+from softarm.bench import one_core
 from softarm.config import EnvConfig
 from softarm.evaluate import DeterministicBaseline, RandomBaseline, run_episodes, write_evaluation
 from softarm.policies import ScriptedPolicy
@@ -37,14 +37,13 @@ def run(args: argparse.Namespace) -> dict:
     for name in ("fast_episodes", "slow_episodes", "batch_size"):
         if getattr(args, name) < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1")
-    core = pin_to_one_core()
     config = EnvConfig()
     policies = {
         "scripted": (DeterministicBaseline(ScriptedPolicy(args.n, config).act), args.fast_episodes),
         "random": (RandomBaseline(config), args.slow_episodes),
     }
     rows = []
-    with tempfile.TemporaryDirectory() as lake:
+    with one_core() as core, tempfile.TemporaryDirectory() as lake:
         for name, (policy, episodes) in policies.items():
             start = time.perf_counter()
             result = run_episodes(policy, args.n, args.scenario, episodes, seed=0, config=config,

@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from softarm.bench import pin_to_one_core
+from softarm.bench import pinned_core
 from softarm.configfile import load_config
 from softarm.rl.hparams import ARCHS, resolve_budget
 
@@ -56,7 +56,6 @@ def run(args: argparse.Namespace) -> dict:
     import torch
 
     torch.set_num_threads(1)
-    pin_to_one_core()
     config = load_config(args.config)
     paper = resolve_budget(config, "paper")
     table = [measure(arch, n, args.updates, config) for arch in ARCHS for n in sorted(args.n)]

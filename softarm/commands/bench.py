@@ -37,7 +37,10 @@ def _missing(target: str):
 
 def _runner(module):
     def func(args: argparse.Namespace) -> int:
-        result = module.run(args)
+        from softarm.bench import one_core
+
+        with one_core():
+            result = module.run(args)
         if args.json:
             print(json.dumps(result, indent=2))
         else:
