@@ -14,6 +14,8 @@ import sys
 
 COMMAND_MODULES = [
     "softarm.commands.bench",
+    "softarm.commands.evaluate",
+    "softarm.commands.lake",
     "softarm.commands.report",
     "softarm.commands.render",
 ]

@@ -1,0 +1,220 @@
+"""``softarm evaluate`` and ``softarm evaluate-curve``: evaluations into the results lake."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+DEFAULT_LAKE = "results/lake"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "evaluate",
+        help="evaluate a checkpoint or a baseline over many episodes into the lake",
+        description="Run E episodes of a controller in one scenario and write one row per episode to "
+        "LAKE/episodes/ (and per-step rows of the first --step-episodes episodes to LAKE/steps/).",
+    )
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--checkpoint", type=Path, help="trained policy file (softarm.rl.checkpoint)")
+    src.add_argument("--policy", choices=("random", "scripted"), help="a baseline instead of a checkpoint")
+    p.add_argument("--n", type=int, help="sections (required with --policy; with --checkpoint, the expected n)")
+    _common(p)
+    p.add_argument("--episode-start", type=int, default=0, help="first episode index A (default 0)")
+    p.add_argument("--update", type=int, help="update label for a baseline (default 0)")
+    p.set_defaults(func=run_evaluate)
+
+    c = subparsers.add_parser(
+        "evaluate-curve",
+        help="evaluate every checkpoint of a training run (learning curves)",
+        description="Evaluate RUN/checkpoints/update_*.pt in one process; rows go to LAKE/episodes/ "
+        "in each checkpoint's update= partition.",
+    )
+    c.add_argument("--run", type=Path, required=True, help="training run directory")
+    c.add_argument("--n", type=int, help="expected sections")
+    _common(c, curve=True)
+    c.set_defaults(func=run_curve)
+
+
+def _common(p: argparse.ArgumentParser, curve: bool = False) -> None:
+    p.add_argument("--scenario", required=True, help="nominal, disturbance or actuator_failure")
+    p.add_argument("--episodes", type=int, help="episodes E (default: the config budget's "
+                   f"{'curve_episodes' if curve else 'episodes'}, else {100 if curve else 1000})")
+    p.add_argument("--seed", type=int, required=True, help="evaluation seed (the action noise streams)")
+    p.add_argument("--out", type=Path, default=Path(DEFAULT_LAKE), help=f"lake root (default {DEFAULT_LAKE})")
+    p.add_argument("--config", type=Path, help="config.yaml (env overrides and budgets)")
+    p.add_argument("--budget", help="budget preset for the defaults (default: the config's 'budget')")
+    p.add_argument("--deterministic", action="store_true", help="use the mean action instead of sampling")
+    p.add_argument("--step-episodes", type=int, help="record per-step rows of episodes 0..K-1 "
+                   f"(default: the budget's step_episodes, else {0 if curve else 20})")
+    p.add_argument("--batch-size", type=int, default=1000, help="arms simulated at once (default 1000)")
+    p.add_argument("--arch-label", "--expect-arch", dest="arch_label",
+                   help="arch partition label; for a checkpoint, the arch it must have")
+    p.add_argument("--seed-label", type=int, help="training-seed partition label (default: the checkpoint's "
+                   "training seed; --seed for a baseline)")
+    p.add_argument("--expect-n", type=int, help="n the checkpoint must have (same as --n)")
+    p.add_argument("--no-mlflow", action="store_true", help=f"do not log to MLflow (or set {'SOFTARM_NO_MLFLOW'}=1)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _budget_default(args: argparse.Namespace, cfg: dict, key: str, fallback: int) -> int:
+    budget = args.budget or cfg.get("budget")
+    values = ((cfg.get("budgets") or {}).get(budget) or {}).get("evaluate") or {} if budget else {}
+    if args.budget and not (cfg.get("budgets") or {}).get(args.budget):
+        raise ValueError(f"budget {args.budget!r} is not in the config's budgets")
+    return int(values.get(key, fallback))
+
+
+def _positive(name: str, value: int, low: int) -> None:
+    if value < low:
+        raise ValueError(f"{name} must be >= {low}, got {value}")
+
+
+def _settings(args: argparse.Namespace, curve: bool) -> tuple[dict, int, int]:
+    from softarm.configfile import load_config
+    from softarm.envs.core import check_scenario
+
+    check_scenario(args.scenario)
+    cfg = load_config(args.config)
+    episodes = args.episodes if args.episodes is not None else _budget_default(
+        args, cfg, "curve_episodes" if curve else "episodes", 100 if curve else 1000)
+    steps = args.step_episodes if args.step_episodes is not None else _budget_default(
+        args, cfg, "step_episodes", 0 if curve else 20)
+    if curve and args.step_episodes is None:
+        steps = 0
+    _positive("--episodes", episodes, 1)
+    _positive("--step-episodes", steps, 0)
+    _positive("--batch-size", args.batch_size, 1)
+    return cfg, episodes, steps
+
+
+def _expected_n(args: argparse.Namespace) -> int | None:
+    if args.n is not None and args.expect_n is not None and args.n != args.expect_n:
+        raise ValueError(f"--n {args.n} and --expect-n {args.expect_n} disagree")
+    return args.expect_n if args.expect_n is not None else args.n
+
+
+def _load_checkpoint(path: Path, args: argparse.Namespace):
+    """The loaded checkpoint, checked against the asked arch and n."""
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {path} does not exist")
+    from softarm.rl.checkpoint import load_policy
+
+    loaded = load_policy(path, deterministic=args.deterministic)
+    n = _expected_n(args)
+    if args.arch_label is not None and loaded.arch != args.arch_label:
+        raise ValueError(f"checkpoint {path} is arch {loaded.arch!r}, expected {args.arch_label!r}")
+    if n is not None and loaded.n_sections != n:
+        raise ValueError(f"checkpoint {path} has n={loaded.n_sections}, expected n={n}")
+    return loaded
+
+
+def _evaluate_one(args, policy, cell: dict, env_cfg, episodes: int, episode_start: int, step_episodes: int,
+                  parent: str | None, source: str) -> dict:
+    from tqdm import tqdm
+
+    from softarm import evaluate as ev
+    from softarm.lake.query import format_frame, summarize
+
+    label = f"{cell['arch']} n={cell['n']} seed={cell['seed']} {cell['scenario']} update={cell['update']}"
+    with tqdm(total=episodes, desc=label, unit="ep", disable=True if args.quiet else None, file=sys.stderr) as bar:
+        result = ev.run_episodes(policy, int(cell["n"]), cell["scenario"], episodes, args.seed,
+                                 episode_start=episode_start, config=env_cfg, step_episodes=step_episodes,
+                                 batch_size=args.batch_size, progress=bar.update)
+    paths = ev.write_evaluation(args.out, result, cell, episode_start, episodes, args.seed)
+    import polars as pl
+
+    summary = summarize(pl.from_arrow(result.episodes).with_columns(**{k: pl.lit(v) for k, v in cell.items()}))
+    print(format_frame(summary))
+    for table, path in paths.items():
+        print(f"{table}: {path}")
+    if not (args.no_mlflow or os.environ.get(ev.MLFLOW_DISABLE_ENV) == "1"):
+        row = summary.row(0, named=True)
+        metrics = {k: v for k, v in row.items() if isinstance(v, (int, float)) and not isinstance(v, bool)
+                   and k != "deterministic"}
+        partition = str(Path(paths["episodes"]).parent.resolve())
+        ev.log_to_mlflow(
+            run_name=f"eval {label}",
+            params={**cell, "episodes": episodes, "episode_start": episode_start, "eval_seed": args.seed,
+                    "deterministic": policy.noise is None, "source": source, "batch_size": args.batch_size},
+            metrics=metrics,
+            tags={"softarm.kind": "evaluation", "softarm.lake_partition": partition,
+                  "softarm.lake_file": str(Path(paths["episodes"]).resolve())},
+            parent=parent,
+        )
+    return paths
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    from softarm import evaluate as ev
+    from softarm.configfile import env_config
+    from softarm.envs.core import check_n_sections
+
+    cfg, episodes, step_episodes = _settings(args, curve=False)
+    _positive("--episode-start", args.episode_start, 0)
+    if args.checkpoint is not None:
+        if args.update is not None:
+            raise ValueError("--update labels baselines only; a checkpoint has its own update")
+        loaded = _load_checkpoint(args.checkpoint, args)
+        env_cfg = env_config(cfg) if args.config else loaded.env_config
+        policy = ev.CheckpointPolicy(loaded, args.deterministic)
+        seed_label = args.seed_label if args.seed_label is not None else loaded.seed
+        cell = {"arch": loaded.arch, "n": loaded.n_sections, "update": int(loaded.update)}
+        parent, source = ev.parent_run_id(args.checkpoint), str(args.checkpoint.resolve())
+    else:
+        n = _expected_n(args)
+        if n is None:
+            raise ValueError("--policy needs --n")
+        check_n_sections(n)
+        if args.arch_label is not None and args.arch_label != args.policy:
+            raise ValueError(f"--arch-label {args.arch_label!r} does not match --policy {args.policy!r}")
+        env_cfg = env_config(cfg)
+        policy = _baseline(args.policy, n, env_cfg, args.deterministic)
+        seed_label = args.seed_label
+        cell = {"arch": args.policy, "n": n, "update": args.update or 0}
+        parent, source = None, args.policy
+    cell = {"arch": cell["arch"], "n": cell["n"], "seed": args.seed if seed_label is None else seed_label,
+            "scenario": args.scenario, "update": cell["update"]}
+    _evaluate_one(args, policy, cell, env_cfg, episodes, args.episode_start, step_episodes, parent, source)
+    return 0
+
+
+def _baseline(name: str, n: int, env_cfg, deterministic: bool):
+    from softarm import evaluate as ev
+    from softarm.policies import ScriptedPolicy
+
+    if name == "scripted":
+        return ev.DeterministicBaseline(ScriptedPolicy(n, env_cfg).act)
+    if deterministic:
+        raise ValueError("--deterministic has no meaning for the random policy")
+    return ev.RandomBaseline(env_cfg)
+
+
+def run_curve(args: argparse.Namespace) -> int:
+    from softarm import evaluate as ev
+    from softarm.configfile import env_config
+
+    cfg, episodes, step_episodes = _settings(args, curve=True)
+    if not args.run.is_dir():
+        raise FileNotFoundError(f"run directory {args.run} does not exist")
+    from softarm.rl.checkpoint import list_checkpoints
+
+    files = list_checkpoints(args.run)
+    if not files:
+        raise FileNotFoundError(f"no checkpoints {args.run}/checkpoints/update_*.pt")
+    # Load and check every checkpoint before the first evaluation writes anything.
+    loaded = [_load_checkpoint(path, args) for _, path in files]
+    archs = {(p.arch, p.n_sections) for p in loaded}
+    if len(archs) > 1:
+        raise ValueError(f"checkpoints of {args.run} disagree on (arch, n): {sorted(archs)}")
+    parent = ev.parent_run_id(files[0][1])
+    seed_label = args.seed_label if args.seed_label is not None else loaded[0].seed
+    for (_, path), policy in zip(files, loaded):
+        cell = {"arch": policy.arch, "n": policy.n_sections, "seed": args.seed if seed_label is None else seed_label,
+                "scenario": args.scenario, "update": int(policy.update)}
+        env_cfg = env_config(cfg) if args.config else policy.env_config
+        _evaluate_one(args, ev.CheckpointPolicy(policy, args.deterministic), cell, env_cfg, episodes, 0,
+                      step_episodes, parent, str(path.resolve()))
+    return 0

@@ -1,0 +1,77 @@
+"""``softarm lake``: summary, SQL and training ingest over the results lake."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from softarm.commands.evaluate import DEFAULT_LAKE
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("lake", help="query the results lake (summary, sql) and ingest training metrics")
+    sub = p.add_subparsers(dest="lake_command", required=True, metavar="ACTION")
+
+    s = sub.add_parser("summary", help="per-cell metric table of the episodes table")
+    s.add_argument("--lake", type=Path, default=Path(DEFAULT_LAKE), help=f"lake root (default {DEFAULT_LAKE})")
+    s.add_argument("--where", help="SQL filter on episodes rows, e.g. \"scenario = 'nominal' AND n >= 4\"")
+    s.add_argument("--by", help="comma-separated grouping keys (default arch,n,seed,scenario,update,deterministic)")
+    s.add_argument("--format", choices=("table", "csv", "json"), default="table")
+    s.set_defaults(func=run_summary)
+
+    q = sub.add_parser("sql", help="run DuckDB SQL over the tables episodes, steps, training")
+    q.add_argument("query")
+    q.add_argument("--lake", type=Path, default=Path(DEFAULT_LAKE), help=f"lake root (default {DEFAULT_LAKE})")
+    q.add_argument("--format", choices=("table", "csv", "json"), default="table")
+    q.set_defaults(func=run_sql)
+
+    t = sub.add_parser("ingest-training", help="copy a run's metrics.parquet into LAKE/training/")
+    t.add_argument("--run", type=Path, required=True, help="training run directory (holds metrics.parquet)")
+    t.add_argument("--arch", required=True)
+    t.add_argument("--n", type=int, required=True)
+    t.add_argument("--seed", type=int, required=True)
+    t.add_argument("--out", type=Path, default=Path(DEFAULT_LAKE), help=f"lake root (default {DEFAULT_LAKE})")
+    t.set_defaults(func=run_ingest)
+
+
+def _print(frame, fmt: str) -> None:
+    from softarm.lake.query import format_frame
+
+    if fmt == "csv":
+        print(frame.write_csv(), end="")
+    elif fmt == "json":
+        print(frame.write_json())
+    else:
+        print(format_frame(frame))
+
+
+def run_summary(args: argparse.Namespace) -> int:
+    from softarm.lake.query import SUMMARY_KEYS, lake_summary
+
+    by = tuple(k.strip() for k in args.by.split(",")) if args.by else SUMMARY_KEYS
+    _print(lake_summary(args.lake, args.where, by), args.format)
+    return 0
+
+
+def run_sql(args: argparse.Namespace) -> int:
+    from softarm.lake.query import sql
+
+    _print(sql(args.lake, args.query), args.format)
+    return 0
+
+
+def run_ingest(args: argparse.Namespace) -> int:
+    import pyarrow.parquet as pq
+
+    from softarm.envs.core import check_n_sections
+    from softarm.lake.io import write_table
+    from softarm.lake.schema import TRAINING
+
+    check_n_sections(args.n)
+    source = args.run / "metrics.parquet"
+    if not source.is_file():
+        raise FileNotFoundError(f"training metrics {source} do not exist")
+    table = pq.read_table(source)
+    path = write_table(args.out, TRAINING, {"arch": args.arch, "n": args.n, "seed": args.seed}, "part-0.parquet", table)
+    print(f"training: {path} ({table.num_rows} updates)")
+    return 0

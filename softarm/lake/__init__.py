@@ -1,0 +1,1 @@
+"""The results lake: hive-partitioned Parquet tables of evaluations and training runs."""

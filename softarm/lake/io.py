@@ -1,0 +1,64 @@
+"""Atomic writes into the lake.
+
+A file is written under a temporary name in ``<root>/.tmp/`` (outside every table's tree,
+and not ending in ".parquet", so no reader of a table or of ``<root>/**/*.parquet`` sees it;
+polars refuses a table directory holding files of another extension, so the temporary
+cannot sit beside the final file), flushed to disk, then moved into place with
+``os.replace`` (atomic within one file system). A process killed at any point leaves either
+no file or the whole file, plus at worst a temporary that :func:`remove_stale_temporaries`
+clears.
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from softarm.lake.schema import TableSpec, check_table
+
+TEMP_DIR = ".tmp"
+TEMP_SUFFIX = ".tmp"
+
+
+def partition_path(root: str | Path, spec: TableSpec, **partition: object) -> Path:
+    return Path(root) / spec.partition_dir(**partition)
+
+
+def write_table(root: str | Path, spec: TableSpec, partition: dict[str, object], filename: str, table: pa.Table) -> Path:
+    """Check ``table`` against ``spec`` and write it atomically as ``<partition>/<filename>``.
+
+    An existing file of that name is replaced (re-running a shard overwrites it whole).
+    """
+    if not filename.endswith(".parquet") or "/" in filename or filename.startswith((".", "_")):
+        raise ValueError(f"lake file name must be a plain name ending in .parquet, got {filename!r}")
+    table = check_table(spec, table)
+    directory = partition_path(root, spec, **partition)
+    temp_dir = Path(root) / TEMP_DIR
+    temp_dir.mkdir(parents=True, exist_ok=True)
+    temp = temp_dir / f"{spec.name}.{filename}.{os.getpid()}.{uuid.uuid4().hex[:8]}{TEMP_SUFFIX}"
+    final = directory / filename
+    try:
+        with open(temp, "wb") as handle:
+            pq.write_table(table, handle, compression="zstd")
+            handle.flush()
+            os.fsync(handle.fileno())
+        directory.mkdir(parents=True, exist_ok=True)
+        os.replace(temp, final)
+    finally:
+        temp.unlink(missing_ok=True)
+    return final
+
+
+def remove_stale_temporaries(root: str | Path) -> list[Path]:
+    """Delete temporaries left by killed writers in the lake at ``root``; returns what was removed.
+
+    Only safe while no writer is running on that lake.
+    """
+    stale = sorted(p for p in (Path(root) / TEMP_DIR).glob(f"*{TEMP_SUFFIX}") if p.is_file())
+    for path in stale:
+        path.unlink(missing_ok=True)
+    return stale

@@ -1,0 +1,133 @@
+"""Reading the lake and the metric functions over it (shared with the report).
+
+- :func:`scan` gives a table as a polars LazyFrame (hive partitions as columns);
+- :func:`summarize` gives the per-cell metric table of episodes rows;
+- :func:`wilson_interval` is the success-rate confidence interval;
+- :func:`sql` runs DuckDB SQL with the tables registered as ``episodes``, ``steps``, ``training``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import polars as pl
+
+from softarm.lake.schema import CELL_KEYS, TABLES
+
+SUMMARY_KEYS = (*CELL_KEYS, "deterministic")
+"""Default grouping of :func:`summarize`: one evaluated cell, sampled or mean actions apart."""
+
+
+def wilson_interval(successes: np.ndarray | int, total: np.ndarray | int, z: float = 1.96) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson score interval (default 95 %) of a binomial proportion; NaN where total is 0."""
+    k = np.asarray(successes, dtype=np.float64)
+    n = np.asarray(total, dtype=np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = k / n
+        denom = 1.0 + z * z / n
+        centre = (p + z * z / (2 * n)) / denom
+        half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+
+
+def table_files(lake: str | Path, table: str) -> list[Path]:
+    """The committed Parquet files of ``table`` (temporaries of running writers excluded)."""
+    if table not in TABLES:
+        raise ValueError(f"unknown lake table {table!r} (tables: {', '.join(TABLES)})")
+    root = Path(lake) / table
+    return sorted(p for p in root.rglob("*.parquet") if not p.name.startswith((".", "_")))
+
+
+def scan(lake: str | Path, table: str) -> pl.LazyFrame:
+    """``table`` of the lake at ``lake`` as a LazyFrame; FileNotFoundError when it has no file."""
+    if not table_files(lake, table):
+        raise FileNotFoundError(f"lake table {Path(lake) / table} has no Parquet files")
+    return pl.scan_parquet(Path(lake) / table, hive_partitioning=True)
+
+
+def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY_KEYS) -> pl.DataFrame:
+    """Per-group metrics of episodes rows (the paper's Tables I-II plus what they omit).
+
+    Columns: the ``by`` keys present, ``episodes``, ``success_rate`` with its Wilson 95 %
+    interval ``success_low``/``success_high``, ``final_distance_mean``/``_sd`` [m],
+    ``episode_length_mean``/``_sd`` [steps], ``action_magnitude_mean``/``_sd`` [N],
+    ``settling_time_mean``/``_sd`` [steps] over the episodes that settled, ``settled``
+    (their count), ``unstable_rate``, ``return_mean``. Standard deviations are sample ones (ddof=1).
+
+    An episode is identified by (cell, ``deterministic``, ``eval_seed``, ``episode``) and is the
+    same row wherever it was computed, so rows repeated by overlapping evaluations (a learning
+    curve point and the final evaluation of one checkpoint) count once.
+    """
+    lazy = episodes.lazy()
+    names = lazy.collect_schema().names()
+    keys = [k for k in by if k in names]
+    identity = [k for k in (*SUMMARY_KEYS, "eval_seed", "episode") if k in names]
+    lazy = lazy.unique(subset=identity, keep="first")
+    out = (
+        lazy.group_by(keys)
+        .agg(
+            pl.len().alias("episodes"),
+            pl.col("success").sum().alias("successes"),
+            pl.col("success").mean().alias("success_rate"),
+            pl.col("final_distance").mean().alias("final_distance_mean"),
+            pl.col("final_distance").std().alias("final_distance_sd"),
+            pl.col("episode_length").mean().alias("episode_length_mean"),
+            pl.col("episode_length").std().alias("episode_length_sd"),
+            pl.col("mean_action_magnitude").mean().alias("action_magnitude_mean"),
+            pl.col("mean_action_magnitude").std().alias("action_magnitude_sd"),
+            pl.col("settling_time").mean().alias("settling_time_mean"),
+            pl.col("settling_time").std().alias("settling_time_sd"),
+            pl.col("settling_time").count().alias("settled"),
+            pl.col("unstable").mean().alias("unstable_rate"),
+            pl.col("return").mean().alias("return_mean"),
+        )
+        .sort(keys)
+        .collect()
+    )
+    low, high = wilson_interval(out["successes"].to_numpy(), out["episodes"].to_numpy())
+    return out.with_columns(success_low=pl.Series(low), success_high=pl.Series(high)).select(
+        *keys, "episodes", "success_rate", "success_low", "success_high",
+        "final_distance_mean", "final_distance_sd", "episode_length_mean", "episode_length_sd",
+        "action_magnitude_mean", "action_magnitude_sd", "settling_time_mean", "settling_time_sd",
+        "settled", "unstable_rate", "return_mean",
+    )
+
+
+def lake_summary(lake: str | Path, where: str | None = None, by: Sequence[str] = SUMMARY_KEYS) -> pl.DataFrame:
+    """:func:`summarize` of the lake's episodes, filtered first by the SQL expression ``where``."""
+    frame = scan(lake, "episodes")
+    if where:
+        try:
+            frame = frame.filter(pl.sql_expr(where))
+        except Exception as err:  # polars raises several error types for a bad expression
+            raise ValueError(f"bad --where expression {where!r}: {str(err).splitlines()[0]}") from None
+    return summarize(frame, by)
+
+
+def sql(lake: str | Path, query: str) -> pl.DataFrame:
+    """Run DuckDB SQL over the lake; each table with files is a view of that name."""
+    import duckdb
+
+    con = duckdb.connect()
+    for name in TABLES:
+        if table_files(lake, name):
+            pattern = str(Path(lake).resolve() / name / "**" / "*.parquet").replace("'", "''")
+            con.execute(
+                f"CREATE VIEW {name} AS SELECT * FROM read_parquet('{pattern}', hive_partitioning=1, union_by_name=1)"
+            )
+    try:
+        relation = con.sql(query)
+        return pl.DataFrame() if relation is None else pl.from_arrow(relation.to_arrow_table())
+    except duckdb.Error as err:
+        raise ValueError(f"SQL error: {str(err).splitlines()[0]}") from None
+    finally:
+        con.close()
+
+
+def format_frame(frame: pl.DataFrame, float_precision: int = 4) -> str:
+    """A whole frame as a text table (all rows and columns)."""
+    with pl.Config(tbl_rows=-1, tbl_cols=-1, fmt_str_lengths=80, float_precision=float_precision,
+                   tbl_width_chars=1000, tbl_hide_dataframe_shape=True, tbl_hide_column_data_types=True):
+        return str(frame)

@@ -1,0 +1,131 @@
+"""Every table of the results lake, defined once.
+
+The lake is hive-partitioned Parquet: ``<root>/<table>/<key>=<value>/.../<file>.parquet``.
+Partition keys live only in the directory names (readers with hive partitioning add them
+as columns); the files hold the columns below. :func:`check_table` is applied to every
+table before it is written, so a file in the lake always has exactly its table's schema.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pyarrow as pa
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    name: str
+    partition_keys: tuple[str, ...]
+    schema: pa.Schema
+    """Columns stored in each file (the partition keys excluded)."""
+
+    def partition_dir(self, **values: object) -> str:
+        """Relative directory ``name/k1=v1/k2=v2/...`` of one partition; every key is required."""
+        missing = [k for k in self.partition_keys if k not in values]
+        extra = sorted(set(values) - set(self.partition_keys))
+        if missing or extra:
+            raise ValueError(f"{self.name} partition needs exactly {self.partition_keys}; missing {missing}, extra {extra}")
+        parts = [self.name]
+        for key in self.partition_keys:
+            value = str(values[key])
+            if not value or "/" in value or "=" in value or value.startswith((".", "_")):
+                raise ValueError(f"partition value {key}={value!r} is not a valid directory name")
+            parts.append(f"{key}={value}")
+        return "/".join(parts)
+
+
+CELL_KEYS = ("arch", "n", "seed", "scenario", "update")
+"""Partition keys of the evaluation tables: one evaluated cell (seed is the training seed)."""
+
+EPISODES = TableSpec(
+    name="episodes",
+    partition_keys=CELL_KEYS,
+    schema=pa.schema(
+        [
+            pa.field("episode", pa.int64(), nullable=False),
+            pa.field("eval_seed", pa.int64(), nullable=False),
+            pa.field("deterministic", pa.bool_(), nullable=False),
+            pa.field("success", pa.bool_(), nullable=False),
+            pa.field("unstable", pa.bool_(), nullable=False),
+            pa.field("truncated", pa.bool_(), nullable=False),
+            pa.field("episode_length", pa.int64(), nullable=False),
+            pa.field("final_distance", pa.float64(), nullable=False),
+            pa.field("min_distance", pa.float64(), nullable=False),
+            pa.field("mean_action_magnitude", pa.float64(), nullable=False),
+            pa.field("return", pa.float64(), nullable=False),
+            pa.field("onset_step", pa.int64()),
+            pa.field("settling_time", pa.int64()),
+            pa.field("failed_actuator", pa.int64()),
+            pa.field("failure_step", pa.int64()),
+        ]
+    ),
+)
+
+STEPS = TableSpec(
+    name="steps",
+    partition_keys=CELL_KEYS,
+    schema=pa.schema(
+        [
+            pa.field("episode", pa.int64(), nullable=False),
+            pa.field("eval_seed", pa.int64(), nullable=False),
+            pa.field("deterministic", pa.bool_(), nullable=False),
+            pa.field("step", pa.int64(), nullable=False),
+            pa.field("time_s", pa.float64(), nullable=False),
+            pa.field("tip_x", pa.float64(), nullable=False),
+            pa.field("tip_y", pa.float64(), nullable=False),
+            pa.field("tip_z", pa.float64(), nullable=False),
+            pa.field("distance", pa.float64(), nullable=False),
+            pa.field("reward", pa.float64()),
+            pa.field("action_magnitude", pa.float64(), nullable=False),
+            pa.field("forces", pa.list_(pa.float64()), nullable=False),
+            pa.field("nodes", pa.list_(pa.float64()), nullable=False),
+        ]
+    ),
+)
+
+TRAINING = TableSpec(
+    name="training",
+    partition_keys=("arch", "n", "seed"),
+    schema=pa.schema(
+        [pa.field("update", pa.int64(), nullable=False), pa.field("env_steps", pa.int64(), nullable=False)]
+        + [
+            pa.field(name, pa.float64())
+            for name in (
+                "wall_time_s",
+                "mean_return",
+                "success_rate",
+                "episode_length",
+                "entropy",
+                "policy_loss",
+                "value_loss",
+                "approx_kl",
+                "clip_fraction",
+                "explained_variance",
+                "env_steps_per_s",
+                "samples_per_s",
+            )
+        ]
+    ),
+)
+
+TABLES = {spec.name: spec for spec in (EPISODES, STEPS, TRAINING)}
+
+
+def check_table(spec: TableSpec, table: pa.Table) -> pa.Table:
+    """``table`` with its columns in ``spec`` order; ValueError naming the first mismatch.
+
+    Types must match exactly (no silent casts), and non-nullable columns must hold no nulls.
+    """
+    names = table.column_names
+    missing = [f.name for f in spec.schema if f.name not in names]
+    extra = [c for c in names if c not in spec.schema.names]
+    if missing or extra:
+        raise ValueError(f"{spec.name} table: missing columns {missing}, unexpected columns {extra}")
+    for field in spec.schema:
+        column = table.column(field.name)
+        if column.type != field.type:
+            raise ValueError(f"{spec.name}.{field.name} must be {field.type}, got {column.type}")
+        if not field.nullable and column.null_count:
+            raise ValueError(f"{spec.name}.{field.name} must not hold nulls ({column.null_count} found)")
+    return table.select(spec.schema.names).cast(spec.schema)
