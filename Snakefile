@@ -1,0 +1,24 @@
+# softarm: centralised PPO vs distributed MAPPO on a PyElastica soft arm (arXiv 2511.02192).
+# snakemake --cores 2 reproduces everything; snakemake --config budget=smoke is the quick check.
+from snakemake.utils import min_version, validate
+
+min_version("9.0")
+
+
+configfile: "config.yaml"
+
+
+validate(config, schema="workflow/schemas/config.schema.yaml")
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/train.smk"
+include: "workflow/rules/evaluate.smk"
+include: "workflow/rules/aggregate.smk"
+include: "workflow/rules/report.smk"
+
+
+rule all:
+    input:
+        all_targets(),
+    default_target: True

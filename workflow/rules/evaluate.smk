@@ -1,0 +1,115 @@
+# Evaluation: every checkpoint (learning curves, one job per training to pay the start-up
+# once), the final checkpoint in each scenario, and the baselines per (n, scenario).
+
+
+rule env_config:
+    output:
+        config="results/config/env.yaml",
+    log:
+        "logs/env_config.log",
+    benchmark:
+        "benchmarks/env_config.tsv"
+    params:
+        cfg=env_config_json(),
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    conda:
+        "../../envs/report.yaml"
+    shell:
+        "softarm report write-config --json {params.cfg:q} --out {output.config} > {log} 2>&1"
+
+
+rule evaluate_curve:
+    input:
+        checkpoints=rules.train.output.checkpoints,
+        config=rules.env_config.output.config,
+        tracking=rules.mlflow_init.output.tracking,
+    output:
+        # A lake of its own: the nominal evaluation of the last checkpoint would otherwise
+        # share a partition with rule evaluate's.
+        episodes=directory("results/curves/episodes/arch={arch}/n={n}/seed={seed}/scenario=nominal"),
+    log:
+        "logs/evaluate_curve/{arch}_n{n}_seed{seed}.log",
+    benchmark:
+        "benchmarks/evaluate_curve/{arch}_n{n}_seed{seed}.tsv"
+    params:
+        run=lambda w, input: os.path.dirname(input.checkpoints),
+        episodes=EVAL_BUDGET["curve_episodes"],
+        eval_seed=EVAL_SEED,
+        deterministic=DETERMINISTIC,
+        uri=TRACKING_URI,
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=60,
+    conda:
+        "../../envs/learn.yaml"
+    shell:
+        "OMP_NUM_THREADS={threads} MLFLOW_TRACKING_URI={params.uri:q} "
+        "softarm evaluate-curve --run {params.run} --n {wildcards.n} --scenario nominal "
+        "--episodes {params.episodes} --seed {params.eval_seed} --seed-label {wildcards.seed} "
+        "--step-episodes 0 {params.deterministic} --config {input.config} --out results/curves --quiet > {log} 2>&1"
+
+
+rule evaluate:
+    input:
+        checkpoints=rules.train.output.checkpoints,
+        config=rules.env_config.output.config,
+        tracking=rules.mlflow_init.output.tracking,
+    output:
+        episodes=directory(f"results/lake/episodes/{CELL}"),
+        steps=directory(f"results/lake/steps/{CELL}"),
+    log:
+        "logs/evaluate/{arch}_n{n}_seed{seed}_{scenario}.log",
+    benchmark:
+        "benchmarks/evaluate/{arch}_n{n}_seed{seed}_{scenario}.tsv"
+    params:
+        checkpoint=lambda w, input: f"{input.checkpoints}/update_{FINAL_UPDATE:05d}.pt",
+        episodes=EVAL_BUDGET["episodes"],
+        step_episodes=EVAL_BUDGET["step_episodes"],
+        eval_seed=EVAL_SEED,
+        deterministic=DETERMINISTIC,
+        uri=TRACKING_URI,
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=120,
+    conda:
+        "../../envs/learn.yaml"
+    shell:
+        "OMP_NUM_THREADS={threads} MLFLOW_TRACKING_URI={params.uri:q} "
+        "softarm evaluate --checkpoint {params.checkpoint} --arch-label {wildcards.arch} --n {wildcards.n} "
+        "--scenario {wildcards.scenario} --episodes {params.episodes} --step-episodes {params.step_episodes} "
+        "--seed {params.eval_seed} --seed-label {wildcards.seed} {params.deterministic} "
+        "--config {input.config} --out results/lake --quiet > {log} 2>&1"
+
+
+rule evaluate_baseline:
+    input:
+        config=rules.env_config.output.config,
+        tracking=rules.mlflow_init.output.tracking,
+    output:
+        episodes=directory(f"results/lake/episodes/{BASELINE_CELL}"),
+        steps=directory(f"results/lake/steps/{BASELINE_CELL}"),
+    log:
+        "logs/evaluate_baseline/{policy}_n{n}_{scenario}.log",
+    benchmark:
+        "benchmarks/evaluate_baseline/{policy}_n{n}_{scenario}.tsv"
+    params:
+        episodes=EVAL_BUDGET["episodes"],
+        step_episodes=EVAL_BUDGET["step_episodes"],
+        eval_seed=EVAL_SEED,
+        uri=TRACKING_URI,
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=60,
+    conda:
+        "../../envs/learn.yaml"
+    shell:
+        "MLFLOW_TRACKING_URI={params.uri:q} "
+        "softarm evaluate --policy {wildcards.policy} --n {wildcards.n} --scenario {wildcards.scenario} "
+        "--episodes {params.episodes} --step-episodes {params.step_episodes} --seed {params.eval_seed} "
+        "--seed-label 0 --config {input.config} --out results/lake --quiet > {log} 2>&1"

@@ -1,0 +1,144 @@
+# Figures: each reads only the lake partitions it plots.
+
+
+rule figure_training_curves:
+    input:
+        training=learner_runs("results/lake/training/arch={arch}/n={n}/seed={seed}"),
+        curves=learner_runs("results/curves/episodes/arch={arch}/n={n}/seed={seed}/scenario=nominal"),
+    output:
+        figure=report("results/figures/training_curves.png", caption="../report/training_curves.rst",
+                      category="Figures"),
+    log:
+        "logs/figures/training_curves.log",
+    benchmark:
+        "benchmarks/figures/training_curves.tsv"
+    params:
+        grid=GRID_FILTER,
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../../envs/report.yaml"
+    shell:
+        "softarm report figure --which training-curves --lake results/lake --curves results/curves "
+        "{params.grid} --out {output.figure} > {log} 2>&1"
+
+
+rule figure_metric_vs_n:
+    input:
+        episodes=final_evals(),
+    output:
+        figure=report("results/figures/metric_vs_n.png", caption="../report/metric_vs_n.rst", category="Figures"),
+    log:
+        "logs/figures/metric_vs_n.log",
+    benchmark:
+        "benchmarks/figures/metric_vs_n.tsv"
+    params:
+        grid=GRID_FILTER,
+        n_boot=N_BOOT,
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=30,
+    conda:
+        "../../envs/report.yaml"
+    shell:
+        "softarm report figure --which metric-vs-n --lake results/lake {params.grid} --n-boot {params.n_boot} "
+        "--out {output.figure} > {log} 2>&1"
+
+
+rule figure_paper_comparison:
+    input:
+        episodes=final_evals(["nominal"], baselines=False),
+    output:
+        figure=report("results/figures/paper_comparison.png", caption="../report/paper_comparison.rst",
+                      category="Figures"),
+    log:
+        "logs/figures/paper_comparison.log",
+    benchmark:
+        "benchmarks/figures/paper_comparison.tsv"
+    params:
+        grid=GRID_FILTER,
+        n_boot=N_BOOT,
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=30,
+    conda:
+        "../../envs/report.yaml"
+    shell:
+        "softarm report figure --which paper-comparison --lake results/lake {params.grid} "
+        "--n-boot {params.n_boot} --out {output.figure} > {log} 2>&1"
+
+
+rule figure_settling_time:
+    input:
+        episodes=final_evals(["disturbance"]),
+        config=rules.env_config.output.config,
+    output:
+        figure=report("results/figures/settling_time.png", caption="../report/settling_time.rst", category="Figures"),
+    log:
+        "logs/figures/settling_time.log",
+    benchmark:
+        "benchmarks/figures/settling_time.tsv"
+    params:
+        grid=GRID_FILTER,
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../../envs/report.yaml"
+    shell:
+        "softarm report figure --which settling-time --lake results/lake --config {input.config} {params.grid} "
+        "--out {output.figure} > {log} 2>&1"
+
+
+rule figure_snapshots:
+    input:
+        steps=[f"results/lake/steps/arch={a}/n={RENDER_N}/seed={SEEDS[0]}/scenario=nominal" for a in ARCHS],
+        config=rules.env_config.output.config,
+    output:
+        figure=report("results/figures/snapshots.png", caption="../report/snapshots.rst", category="Figures"),
+    log:
+        "logs/figures/snapshots.log",
+    benchmark:
+        "benchmarks/figures/snapshots.tsv"
+    params:
+        render_n=RENDER_N,
+        seed=SEEDS[0],
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../../envs/report.yaml"
+    shell:
+        "softarm report figure --which snapshots --lake results/lake --config {input.config} "
+        "--n {params.render_n} --seeds {params.seed} --snapshot-n {params.render_n} --out {output.figure} > {log} 2>&1"
+
+
+rule render:
+    input:
+        checkpoints=f"results/runs/{{arch}}/n{{n}}/seed{SEEDS[0]}/checkpoints",
+        config=rules.env_config.output.config,
+    output:
+        gif=report("results/figures/episode_{arch}_n{n}.gif", caption="../report/episode.rst", category="Animations"),
+    log:
+        "logs/render/{arch}_n{n}.log",
+    benchmark:
+        "benchmarks/render/{arch}_n{n}.tsv"
+    params:
+        checkpoint=lambda w, input: f"{input.checkpoints}/update_{FINAL_UPDATE:05d}.pt",
+        eval_seed=EVAL_SEED,
+        deterministic=DETERMINISTIC,
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../../envs/learn.yaml"
+    shell:
+        "OMP_NUM_THREADS={threads} softarm render --checkpoint {params.checkpoint} --scenario nominal "
+        "--seed {params.eval_seed} {params.deterministic} --config {input.config} --out {output.gif} > {log} 2>&1"
