@@ -25,7 +25,7 @@ from scipy.special import ndtri
 
 from softarm.config import EnvConfig
 from softarm.envs.core import ArmBatch, StepResult, check_n_sections, check_scenario
-from softarm.lake.schema import EPISODES, STEPS
+from softarm.lake.schema import EPISODES, STEPS, check_table
 
 # splitmix64 constants (Steele, Lea and Flood 2014).
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -277,7 +277,7 @@ def _episode_table(finished, env: ArmBatch, seed: int, deterministic: bool) -> p
         "failed_actuator": pa.array(np.full(count, env.failed_actuator or 0), pa.int64(), mask=np.full(count, not failure)),
         "failure_step": pa.array(np.full(count, env.config.failure.step), pa.int64(), mask=np.full(count, not failure)),
     }
-    return pa.table(columns).select(EPISODES.schema.names)
+    return check_table(EPISODES, pa.table(columns))
 
 
 def _steps_table(rows: list[dict[str, np.ndarray]], seed: int, deterministic: bool, control_dt: float) -> pa.Table:
@@ -294,7 +294,7 @@ def _steps_table(rows: list[dict[str, np.ndarray]], seed: int, deterministic: bo
                                         pa.array(values.ravel(), pa.float64()))
 
     step = cat["step"][order]
-    return pa.table({
+    return check_table(STEPS, pa.table({
         "episode": pa.array(cat["episode"][order], pa.int64()),
         "eval_seed": pa.array(np.full(count, seed), pa.int64()),
         "deterministic": pa.array(np.full(count, deterministic), pa.bool_()),
@@ -308,7 +308,7 @@ def _steps_table(rows: list[dict[str, np.ndarray]], seed: int, deterministic: bo
         "action_magnitude": pa.array(cat["action_magnitude"][order].astype(np.float64)),
         "forces": lists(cat["forces"]),
         "nodes": lists(cat["nodes"]),
-    })
+    }))
 
 
 class CheckpointPolicy:
