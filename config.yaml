@@ -9,6 +9,7 @@ grid:
   n: [2, 3, 4, 6, 8, 12]
   seeds: [0]
   scenarios: [nominal, disturbance, actuator_failure]
+  baselines: [random, scripted]
 
 # Overrides of softarm.config.EnvConfig; empty = the documented defaults (docs/physics.md).
 env:
@@ -19,6 +20,15 @@ env:
 
 # Overrides of the PPO/MAPPO hyperparameters (defaults = the paper's table).
 train: {}
+
+# How evaluations act: the noise streams' seed, and sampled (false) or mean (true) actions.
+evaluation: {seed: 1000, deterministic: false}
+
+# MLflow store; sqlite:///mlflow.db is mlflow.db in the workflow root (`mlflow ui` finds it).
+tracking: {uri: "sqlite:///mlflow.db"}
+
+# Bootstrap draws per CI; n of the GIFs and snapshots (the largest grid n if not in the grid).
+report: {n_boot: 1000, render_n: 8}
 
 budgets:
   smoke:

@@ -6,6 +6,4 @@ latency-wait: 60
 retries: 1
 rerun-incomplete: true
 printshellcmds: true
-default-resources:
-  slurm_partition: ""
-  slurm_account: ""
+# Site settings go on the command line, e.g. --default-resources slurm_account=ACC slurm_partition=PART

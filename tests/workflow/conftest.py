@@ -1,0 +1,7 @@
+import pytest
+from workflow_helpers import copy_workflow
+
+
+@pytest.fixture
+def workdir(tmp_path):
+    return copy_workflow(tmp_path)

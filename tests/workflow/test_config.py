@@ -1,0 +1,45 @@
+"""The config is validated, naming the bad key, before any job runs; the workflow lints clean."""
+
+import pytest
+
+from workflow_helpers import snakemake
+
+
+@pytest.mark.parametrize(
+    ("override", "expected"),
+    [
+        ({"grid": {"archs": ["ppo", "sac"]}}, ["'sac' is not one of", "['grid']['archs']"]),
+        ({"grid": {"n": [0]}}, ["0 is less than the minimum of 1", "['grid']['n']"]),
+        ({"grid": {"n": [2, 13]}}, ["13 is greater than the maximum of 12", "['grid']['n']"]),
+        ({"budgets": {"smoke": {"train": {"updates": -5}}}}, ["['budgets']['smoke']['train']['updates']"]),
+        ({"budgets": {"default": {"evaluate": {"episodes": 0}}}}, ["['budgets']['default']['evaluate']['episodes']"]),
+        ({"gird": {"n": [2]}}, ["'gird' was unexpected"]),
+        ({"grid": {"scenarios": ["nominal", "wind"]}}, ["'wind' is not one of", "['grid']['scenarios']"]),
+        ({"grid": {"seeds": "zero"}}, ["'zero' is not of type 'array'", "['grid']['seeds']"]),
+        ({"budget": "huge"}, ["'huge' is not one of", "['budget']"]),
+        ({"train": {"ent_coef": -1}}, ["train.ent_coef"]),
+        ({"train": {"entcoef": 0.1}}, ["unknown key train.entcoef"]),
+        ({"env": {"task": {"horizon": 0}}}, ["task.horizon"]),
+    ],
+)
+def test_bad_config_stops_before_any_job(workdir, override, expected):
+    result = snakemake(workdir, "-n", overrides=override)
+    assert result.returncode != 0
+    output = result.stdout + result.stderr
+    for text in expected:
+        assert text in output
+    assert "Job stats" not in output
+    assert not (workdir / "results").exists()
+
+
+def test_defaults_fill_missing_sections(workdir):
+    config = (workdir / "config.yaml").read_text()
+    (workdir / "config.yaml").write_text(config.split("# How evaluations act")[0] + "budgets:" + config.split("\nbudgets:")[1])
+    result = snakemake(workdir, "-n", "--config", "budget=smoke")
+    assert result.returncode == 0, result.stderr
+
+
+def test_lint_is_clean(workdir):
+    result = snakemake(workdir, "--lint")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "Congratulations, your workflow is in a good condition!" in result.stdout + result.stderr

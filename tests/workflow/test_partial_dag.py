@@ -1,0 +1,38 @@
+"""Partial rebuilds on a fresh checkout (dry runs): a target builds only what it needs."""
+
+from workflow_helpers import job_counts, snakemake
+
+SETUP = {"mlflow_init": 1, "train_config": 1, "env_config": 1}
+
+
+def dry(workdir, *targets):
+    result = snakemake(workdir, "-n", *targets, "--config", "budget=smoke")
+    assert result.returncode == 0, result.stderr[-3000:]
+    return job_counts(result.stdout + result.stderr)
+
+
+def test_one_cell_trains_and_evaluates_only_that_cell(workdir):
+    counts = dry(workdir, "results/lake/episodes/arch=ppo/n=4/seed=0/scenario=disturbance")
+    assert counts == {**SETUP, "train": 1, "evaluate": 1}
+
+
+def test_table_one_evaluates_only_the_nominal_scenario(workdir):
+    counts = dry(workdir, "results/tables/scenario1.md")
+    assert counts == {**SETUP, "train": 12, "evaluate": 12, "evaluate_baseline": 12, "table_scenario1": 1}
+
+
+def test_settling_time_figure_needs_only_the_disturbance_scenario(workdir):
+    counts = dry(workdir, "results/figures/settling_time.png")
+    assert counts == {**SETUP, "train": 12, "evaluate": 12, "evaluate_baseline": 12, "figure_settling_time": 1}
+
+
+def test_training_curves_need_no_scenario_evaluation(workdir):
+    counts = dry(workdir, "results/figures/training_curves.png")
+    assert counts == {"mlflow_init": 1, "train_config": 1, "env_config": 1, "train": 12, "evaluate_curve": 12,
+                      "ingest_training": 12, "figure_training_curves": 1}
+
+
+def test_full_workflow_dag(workdir):
+    counts = dry(workdir)
+    assert counts["train"] == 12 and counts["evaluate"] == 36 and counts["evaluate_baseline"] == 36
+    assert counts["evaluate_curve"] == 12 and counts["render"] == 2

@@ -1,0 +1,113 @@
+"""The smoke workflow end to end, then partial rebuilds as dry runs on its results."""
+
+import copy
+import sqlite3
+import time
+
+import pytest
+from workflow_helpers import copy_workflow, job_counts, snakemake
+
+from softarm.cli import build_parser
+
+NEEDED = {"train", "evaluate", "evaluate-curve", "lake", "report", "render"}
+COMMANDS = set(build_parser()._subparsers._group_actions[0].choices)
+pytestmark = pytest.mark.skipif(not NEEDED <= COMMANDS,
+                                reason=f"softarm subcommands missing: {sorted(NEEDED - COMMANDS)}")
+
+# The full smoke grid works too (README); one n keeps the test at about 3 minutes.
+BASE = {"budget": "smoke", "grid": {"archs": ["ppo", "mappo"], "n": [2], "seeds": [0],
+                                    "scenarios": ["nominal", "disturbance", "actuator_failure"],
+                                    "baselines": ["random", "scripted"]}}
+SETUP = {"mlflow_init", "train_config", "env_config"}
+
+
+def merged(**changes):
+    config = copy.deepcopy(BASE)
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(config.get(key), dict):
+            config[key].update(value)
+        else:
+            config[key] = value
+    return config
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    workdir = copy_workflow(tmp_path_factory.mktemp("smoke"))
+    start = time.monotonic()
+    result = snakemake(workdir, "--cores", "2", overrides=BASE, timeout=900)
+    elapsed = time.monotonic() - start
+    assert result.returncode == 0, result.stderr[-5000:]
+    print(f"smoke workflow (n=[2]) wall time: {elapsed:.0f} s")
+    return workdir
+
+
+def dry(workdir, *targets, **changes):
+    result = snakemake(workdir, "-n", *targets, overrides=merged(**changes))
+    assert result.returncode == 0, result.stderr[-3000:]
+    return job_counts(result.stdout + result.stderr)
+
+
+def test_outputs(smoke):
+    for name in ("scenario1", "scenario2_3"):
+        for ext in ("md", "tex", "csv"):
+            assert (smoke / "results/tables" / f"{name}.{ext}").stat().st_size > 0
+    for name in ("training_curves", "metric_vs_n", "paper_comparison", "snapshots", "settling_time",
+                 "training_cost", "mappo_vs_ppo"):
+        assert (smoke / "results/figures" / f"{name}.png").stat().st_size > 10_000
+    for arch in ("ppo", "mappo"):
+        assert (smoke / f"results/figures/episode_{arch}_n2.gif").stat().st_size > 0
+    md = (smoke / "results/tables/scenario1.md").read_text()
+    assert "| Success Rate (%) | Distributed |" in md
+    assert "mappo | 2 |" in (smoke / "results/tables/training_cost.md").read_text()
+
+
+def test_mlflow_has_training_and_nested_evaluation_runs(smoke):
+    with sqlite3.connect(smoke / "mlflow.db") as db:
+        experiments = db.execute("SELECT name FROM experiments").fetchall()
+        runs = db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+        nested = db.execute("SELECT COUNT(*) FROM tags WHERE key = 'mlflow.parentRunId'").fetchone()[0]
+    assert ("softarm",) in experiments
+    assert runs >= 2 + 2 * 3 and nested >= 2 * 3
+
+
+def test_nothing_to_do_after_a_run(smoke):
+    assert dry(smoke) == {}
+
+
+def test_deleted_figure_rebuilds_alone(smoke):
+    (smoke / "results/figures/settling_time.png").unlink()
+    assert dry(smoke, "results/figures/settling_time.png") == {"figure_settling_time": 1}
+
+
+def test_adding_an_n_runs_only_its_jobs(smoke):
+    counts = dry(smoke, grid={"n": [2, 3]})
+    assert counts["train"] == 2 and counts["evaluate"] == 6 and counts["evaluate_baseline"] == 6
+    assert counts["evaluate_curve"] == 2 and counts["ingest_training"] == 2
+    assert not SETUP & set(counts)
+
+
+def test_adding_a_seed_runs_only_its_trainings(smoke):
+    counts = dry(smoke, grid={"seeds": [0, 1]})
+    assert counts["train"] == 2 and counts["evaluate"] == 6 and "evaluate_baseline" not in counts
+    assert "render" not in counts
+
+
+def test_hyperparameter_change_reruns_trainings_not_baselines(smoke):
+    counts = dry(smoke, train={"ent_coef": 0.02})
+    assert counts["train_config"] == 1 and counts["train"] == 2 and counts["evaluate"] == 6
+    assert "evaluate_baseline" not in counts and "env_config" not in counts and "mlflow_init" not in counts
+
+
+def test_evaluation_budget_change_reruns_evaluations_only(smoke):
+    budgets = {"smoke": {"train": {"updates": 3, "rollout_steps": 512, "num_arms": 8, "checkpoint_every": 2},
+                         "evaluate": {"episodes": 20, "curve_episodes": 8, "step_episodes": 2}}}
+    counts = dry(smoke, budgets={**_budgets(smoke), **budgets})
+    assert "train" not in counts and counts["evaluate"] == 6 and counts["evaluate_baseline"] == 6
+    assert "evaluate_curve" not in counts
+
+
+def _budgets(workdir):
+    import yaml
+
+    return yaml.safe_load((workdir / "config.yaml").read_text())["budgets"]

@@ -1,0 +1,52 @@
+"""Running the Snakemake workflow in a temporary copy of the repository's workflow files."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+REPO = Path(__file__).resolve().parents[2]
+BIN = Path(sys.executable).parent
+WORKFLOW_FILES = ("Snakefile", "config.yaml", "workflow", "envs")
+
+
+def copy_workflow(dest: Path) -> Path:
+    for name in WORKFLOW_FILES:
+        src = REPO / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name)
+        else:
+            shutil.copy(src, dest / name)
+    return dest
+
+
+def snakemake(workdir: Path, *args: str, overrides: dict | None = None, timeout: int = 600):
+    """Run snakemake in ``workdir`` (softarm on PATH); ``overrides`` is merged over config.yaml."""
+    cmd = [str(BIN / "snakemake"), *args]
+    if overrides is not None:
+        (workdir / "override.yaml").write_text(yaml.safe_dump(overrides))
+        cmd += ["--configfile", "config.yaml", "override.yaml"]
+    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
+    return subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def job_counts(output: str) -> dict[str, int]:
+    """The 'Job stats' table of a (dry) run: rule -> jobs; empty when nothing is to be done."""
+    counts = {}
+    if "Job stats:" not in output:
+        return counts
+    table = output.split("Job stats:", 1)[1]
+    for line in table.splitlines()[3:]:
+        match = re.fullmatch(r"\s*(\w+)\s+(\d+)\s*", line)
+        if not match or match.group(1) == "total":
+            break
+        counts[match.group(1)] = int(match.group(2))
+    return counts
+
+
