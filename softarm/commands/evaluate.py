@@ -48,23 +48,25 @@ def _common(p: argparse.ArgumentParser, curve: bool = False) -> None:
     p.add_argument("--budget", help="budget preset for the defaults (default: the config's 'budget')")
     p.add_argument("--deterministic", action="store_true", help="use the mean action instead of sampling")
     p.add_argument("--step-episodes", type=int, help="record per-step rows of episodes 0..K-1 "
-                   f"(default: the budget's step_episodes, else {0 if curve else 20})")
+                   f"(default: {'0' if curve else 'the budget step_episodes, else 20'})")
     p.add_argument("--batch-size", type=int, default=1000, help="arms simulated at once (default 1000)")
     p.add_argument("--arch-label", "--expect-arch", dest="arch_label",
                    help="arch partition label; for a checkpoint, the arch it must have")
     p.add_argument("--seed-label", type=int, help="training-seed partition label (default: the checkpoint's "
                    "training seed; --seed for a baseline)")
     p.add_argument("--expect-n", type=int, help="n the checkpoint must have (same as --n)")
-    p.add_argument("--no-mlflow", action="store_true", help=f"do not log to MLflow (or set {'SOFTARM_NO_MLFLOW'}=1)")
+    p.add_argument("--no-mlflow", action="store_true", help="do not log to MLflow (or set SOFTARM_NO_MLFLOW=1)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _budget_default(args: argparse.Namespace, cfg: dict, key: str, fallback: int) -> int:
-    budget = args.budget or cfg.get("budget")
-    values = ((cfg.get("budgets") or {}).get(budget) or {}).get("evaluate") or {} if budget else {}
-    if args.budget and not (cfg.get("budgets") or {}).get(args.budget):
+    """``budgets.<budget>.evaluate.<key>`` of the config (budget: --budget, else the config's), else ``fallback``."""
+    budgets = cfg.get("budgets") or {}
+    if args.budget and args.budget not in budgets:
         raise ValueError(f"budget {args.budget!r} is not in the config's budgets")
-    return int(values.get(key, fallback))
+    budget = args.budget or cfg.get("budget")
+    evaluate = (budgets.get(budget) or {}).get("evaluate") or {}
+    return int(evaluate.get(key, fallback))
 
 
 def _positive(name: str, value: int, low: int) -> None:
@@ -80,10 +82,9 @@ def _settings(args: argparse.Namespace, curve: bool) -> tuple[dict, int, int]:
     cfg = load_config(args.config)
     episodes = args.episodes if args.episodes is not None else _budget_default(
         args, cfg, "curve_episodes" if curve else "episodes", 100 if curve else 1000)
-    steps = args.step_episodes if args.step_episodes is not None else _budget_default(
-        args, cfg, "step_episodes", 0 if curve else 20)
-    if curve and args.step_episodes is None:
-        steps = 0
+    steps = args.step_episodes
+    if steps is None:
+        steps = 0 if curve else _budget_default(args, cfg, "step_episodes", 20)
     _positive("--episodes", episodes, 1)
     _positive("--step-episodes", steps, 0)
     _positive("--batch-size", args.batch_size, 1)
