@@ -134,7 +134,7 @@ def _evaluate_one(args, policy, cell: dict, env_cfg, episodes: int, episode_star
     if not (args.no_mlflow or os.environ.get(ev.MLFLOW_DISABLE_ENV) == "1"):
         row = summary.row(0, named=True)
         metrics = {k: v for k, v in row.items() if isinstance(v, (int, float)) and not isinstance(v, bool)
-                   and k != "deterministic"}
+                   and k not in cell}
         partition = str(Path(paths["episodes"]).parent.resolve())
         ev.log_to_mlflow(
             run_name=f"eval {label}",
