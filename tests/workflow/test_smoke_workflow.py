@@ -111,3 +111,9 @@ def _budgets(workdir):
     import yaml
 
     return yaml.safe_load((workdir / "config.yaml").read_text())["budgets"]
+
+
+def test_report_is_self_contained(smoke):
+    result = snakemake(smoke, "--report", "report.html", overrides=BASE)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert (smoke / "report.html").stat().st_size > 100_000
