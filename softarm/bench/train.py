@@ -71,5 +71,6 @@ def run(args: argparse.Namespace) -> dict:
         "projected_paper_hours": round(sum(projection.values()) / args.cores, 2),
         "projected_hours_per_training": {k: round(v, 2) for k, v in projection.items()},
         "cores": args.cores,
+        "core": pinned_core(),
         "paper_budget": dataclasses.asdict(paper),
     }

@@ -46,7 +46,22 @@ def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
     """Write ``payload`` to ``path`` atomically: temp file in the same folder, fsync, rename."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(path, lambda f: torch.save({"format": FORMAT, **payload}, f))
+    atomic_write(path, lambda f: torch.save(canonical({"format": FORMAT, **payload}), f))
+
+
+def canonical(obj: Any) -> Any:
+    """``obj`` with every string interned, so pickle's memo (hence the bytes) depends only on the values.
+
+    Without this a resumed run, whose optimiser keys come from an unpickled checkpoint, would
+    write the same values with different back-references than an uninterrupted run.
+    """
+    if isinstance(obj, str):
+        return sys.intern(obj)
+    if isinstance(obj, dict):
+        return {canonical(k): canonical(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(canonical(v) for v in obj)
+    return obj
 
 
 def atomic_write(path: Path, write) -> None:

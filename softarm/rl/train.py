@@ -27,6 +27,7 @@ from softarm.rl.hparams import ARCHS, BUDGETS, Budget, Hyperparams, resolve_budg
 from softarm.rl.networks import build_agent
 from softarm.rl.ppo import make_batch, make_optimizer, ppo_update
 from softarm.rl.rollout import RunningNorm, collect_rollout
+from softarm.tracking import Tracker
 
 DETERMINISTIC_COLUMNS = (
     "mean_return", "success_rate", "episode_length", "entropy", "policy_loss", "value_loss",
@@ -124,7 +125,7 @@ class Learner:
             "normalizer": self.norm.state_dict(),
             "rng": {"torch": self.generator.get_state(), "torch_global": torch.get_rng_state(),
                     "numpy": [legacy[0], torch.from_numpy(legacy[1].astype(np.int64)), *legacy[2:]]},
-            "env": {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in self.env.get_state().items()},
+            "env": {k: torch.from_numpy(v.copy(order="C")) for k, v in self.env.get_state().items()},
             "episode": {k: torch.from_numpy(v.copy()) for k, v in self.episode.items()},
             "history": {k: torch.tensor(v, dtype=torch.float64) for k, v in self.history.items()},
         }
@@ -180,11 +181,12 @@ def json_write(path: Path, data: dict[str, Any]) -> None:
     atomic_write(path, lambda f: f.write((json.dumps(data, indent=2, allow_nan=True) + "\n").encode()))
 
 
-def train(spec: RunSpec, out: str | Path, progress: bool = True) -> dict[str, Any]:
-    """Train (or resume) the run ``spec`` into ``out``; returns the summary written to train_summary.json."""
-    from tqdm import tqdm
+def train(spec: RunSpec, out: str | Path, progress: bool = True, tracker: Tracker | None = None) -> dict[str, Any]:
+    """Train (or resume) the run ``spec`` into ``out``; returns the summary written to train_summary.json.
 
-    from softarm.tracking import Tracker
+    ``tracker`` defaults to a :class:`softarm.tracking.Tracker` on the default store.
+    """
+    from tqdm import tqdm
 
     out = Path(out)
     learner = Learner(spec)
@@ -207,7 +209,7 @@ def train(spec: RunSpec, out: str | Path, progress: bool = True) -> dict[str, An
     commit = git_commit()
     tracking_path = out / "tracking.json"
     previous_run = json.loads(tracking_path.read_text()).get("run_id") if tracking_path.is_file() else None
-    tracker = Tracker()
+    tracker = tracker or Tracker()
     run_id = tracker.start(
         run_name=f"{spec.arch}-n{spec.n}-s{spec.seed}",
         params=spec.resolved(),

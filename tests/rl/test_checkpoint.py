@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+import torch
+
+from softarm.rl.checkpoint import CheckpointError, load_checkpoint, load_policy
+from softarm.rl.train import resolve_spec, train
+
+from rl_helpers import write_config
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    config = write_config(out / "config.yaml", budget={"updates": 2, "rollout_steps": 64, "num_arms": 4,
+                                                       "checkpoint_every": 1})
+    paths = {}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{out / 'mlflow.db'}")
+        for arch in ("ppo", "mappo"):
+            train(resolve_spec(arch, 3, 0, "smoke", config), out / arch, progress=False)
+            paths[arch] = out / arch / "checkpoints" / "update_00002.pt"
+    return paths
+
+
+def test_checkpoints_load_with_weights_only(trained):
+    for arch, path in trained.items():
+        payload = torch.load(path, weights_only=True)
+        assert payload["arch"] == arch and payload["update"] == 2 and payload["n_sections"] == 3
+        assert {"model", "optimizer", "normalizer", "rng", "env", "config"} <= set(payload)
+        assert payload["env"]["t"].shape == (4,)
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage", "empty"])
+def test_damaged_checkpoint_gives_one_line_error(trained, tmp_path, damage):
+    data = trained["ppo"].read_bytes()
+    bad = tmp_path / "update_00002.pt"
+    bad.write_bytes({"truncate": data[: len(data) // 2], "garbage": b"\x80\x02not a checkpoint", "empty": b""}[damage])
+    with pytest.raises(CheckpointError) as err:
+        load_checkpoint(bad)
+    message = str(err.value)
+    assert str(bad) in message and "\n" not in message and "corrupted or truncated" in message
+
+
+def test_policy_loader_uses_actor_only(trained):
+    for arch, path in trained.items():
+        policy = load_policy(path, deterministic=True)
+        assert (policy.arch, policy.n_sections, policy.update) == (arch, 3, 2)
+        assert policy.agent.critic is None
+        assert policy.env_config.task.f_max == 15.0
+        state = np.random.default_rng(0).normal(size=(5, 21))
+        a = policy.act(state)
+        assert a.shape == (5, 9) and np.all(np.abs(a) <= 15.0)
+        np.testing.assert_array_equal(a, policy.act(state))
+        stochastic = load_policy(path)
+        a1 = stochastic.act(state, torch.Generator().manual_seed(3))
+        a2 = stochastic.act(state, torch.Generator().manual_seed(3))
+        np.testing.assert_array_equal(a1, a2)
+        assert not np.allclose(a1, a)
+
+
+def test_policy_rejects_wrong_state_width(trained):
+    with pytest.raises(ValueError, match="shape"):
+        load_policy(trained["mappo"]).act(np.zeros((2, 15)))
+
+
+def test_resume_refuses_a_different_run(trained, tmp_path):
+    out = trained["ppo"].parents[1]
+    spec = resolve_spec("ppo", 3, 1, "smoke", None)
+    with pytest.raises(ValueError, match="different run"):
+        train(spec, out, progress=False)
