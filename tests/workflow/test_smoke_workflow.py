@@ -78,6 +78,8 @@ def test_nothing_to_do_after_a_run(smoke):
 def test_deleted_figure_rebuilds_alone(smoke):
     (smoke / "results/figures/settling_time.png").unlink()
     assert dry(smoke, "results/figures/settling_time.png") == {"figure_settling_time": 1}
+    result = snakemake(smoke, "--cores", "1", "results/figures/settling_time.png", overrides=BASE)
+    assert result.returncode == 0 and (smoke / "results/figures/settling_time.png").is_file()
 
 
 def test_adding_an_n_runs_only_its_jobs(smoke):
