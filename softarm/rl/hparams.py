@@ -106,8 +106,9 @@ class Budget:
 
 BUDGETS = {
     "smoke": Budget(updates=3, rollout_steps=512, num_arms=8, checkpoint_every=2),
-    "default": Budget(updates=1000, rollout_steps=2000, num_arms=16, checkpoint_every=200),
-    "paper": Budget(updates=10_000, rollout_steps=2000, num_arms=16, checkpoint_every=200),
+    # One machine: 300 updates reach 100 % success at n = 2 and 8 (docs/interpretation.md) in ~1/33 of the paper's steps.
+    "default": Budget(updates=300, rollout_steps=2000, num_arms=32, checkpoint_every=100),
+    "paper": Budget(updates=10_000, rollout_steps=2000, num_arms=32, checkpoint_every=200),
 }
 """Built-in presets; ``config.yaml`` ``budgets.<name>.train`` overrides their fields."""
 
