@@ -14,6 +14,7 @@ import sys
 
 COMMAND_MODULES = [
     "softarm.commands.bench",
+    "softarm.commands.physics",
     "softarm.commands.train",
     "softarm.commands.evaluate",
     "softarm.commands.lake",
