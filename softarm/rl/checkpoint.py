@@ -98,6 +98,14 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     return payload
 
 
+def remove_stale_temp_files(out: Path) -> None:
+    """Delete temp files a killed :func:`atomic_write` left in ``out/checkpoints``."""
+    folder = Path(out) / "checkpoints"
+    if folder.is_dir():
+        for tmp in folder.glob(".update_*.tmp"):
+            tmp.unlink(missing_ok=True)
+
+
 def newest_valid_checkpoint(out: Path) -> dict[str, Any] | None:
     """The payload of the newest readable checkpoint in ``out`` (damaged newer ones are reported and skipped)."""
     for _, path in reversed(list_checkpoints(out)):
@@ -145,6 +153,13 @@ class TrainedPolicy:
             return (self.f_max * torch.tanh(u)).reshape(state.shape[0], -1).double().numpy()
 
 
-def load_policy(path: str | Path, deterministic: bool = False) -> TrainedPolicy:
-    """The policy (actor only) of the checkpoint at ``path``."""
-    return TrainedPolicy(load_checkpoint(Path(path)), deterministic=deterministic)
+def load_policy(
+    path: str | Path, deterministic: bool = False, arch: str | None = None, n_sections: int | None = None
+) -> TrainedPolicy:
+    """The policy (actor only) of the checkpoint at ``path``; ValueError if it is not of ``arch`` / ``n_sections``."""
+    policy = TrainedPolicy(load_checkpoint(Path(path)), deterministic=deterministic)
+    if arch is not None and policy.arch != arch:
+        raise ValueError(f"checkpoint {path} is a {policy.arch} policy, expected {arch}")
+    if n_sections is not None and policy.n_sections != n_sections:
+        raise ValueError(f"checkpoint {path} has n={policy.n_sections}, expected n={n_sections}")
+    return policy

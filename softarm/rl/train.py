@@ -22,7 +22,13 @@ import torch
 from softarm.config import EnvConfig, to_dict
 from softarm.configfile import env_config, load_config
 from softarm.envs.core import ArmBatch, check_n_sections, state_dim
-from softarm.rl.checkpoint import atomic_write, checkpoint_path, newest_valid_checkpoint, save_checkpoint
+from softarm.rl.checkpoint import (
+    atomic_write,
+    checkpoint_path,
+    newest_valid_checkpoint,
+    remove_stale_temp_files,
+    save_checkpoint,
+)
 from softarm.rl.hparams import ARCHS, BUDGETS, Budget, Hyperparams, resolve_budget, resolve_hparams
 from softarm.rl.networks import build_agent
 from softarm.rl.ppo import make_batch, make_optimizer, ppo_update
@@ -196,6 +202,7 @@ def train(spec: RunSpec, out: str | Path, progress: bool = True, tracker: Tracke
             raise ValueError(f"{out} holds checkpoints of a different run configuration; use another --out")
         learner.load(payload)
     (out / "checkpoints").mkdir(parents=True, exist_ok=True)
+    remove_stale_temp_files(out)
     metrics_path = out / "metrics.parquet"
     timings = read_timings(metrics_path)
     rows = []

@@ -58,6 +58,14 @@ def test_policy_loader_uses_actor_only(trained):
         assert not np.allclose(a1, a)
 
 
+def test_policy_loader_checks_expected_arch_and_n(trained):
+    assert load_policy(trained["ppo"], arch="ppo", n_sections=3).arch == "ppo"
+    with pytest.raises(ValueError, match="expected mappo"):
+        load_policy(trained["ppo"], arch="mappo")
+    with pytest.raises(ValueError, match="expected n=8"):
+        load_policy(trained["mappo"], n_sections=8)
+
+
 def test_policy_rejects_wrong_state_width(trained):
     with pytest.raises(ValueError, match="shape"):
         load_policy(trained["mappo"]).act(np.zeros((2, 15)))
