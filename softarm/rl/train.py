@@ -211,12 +211,14 @@ def train(spec: RunSpec, out: str | Path, progress: bool = True, tracker: Tracke
         rows.append({"update": i + 1, "env_steps": (i + 1) * spec.budget.steps_per_arm * spec.budget.num_arms}
                     | {k: learner.history[k][i] for k in DETERMINISTIC_COLUMNS}
                     | {k: timing.get(k, math.nan) for k in TIMING_COLUMNS})
-    wall_base = rows[-1]["wall_time_s"] if rows and rows[-1]["wall_time_s"] == rows[-1]["wall_time_s"] else 0.0
+    wall_base = rows[-1]["wall_time_s"] if rows and not math.isnan(rows[-1]["wall_time_s"]) else 0.0
 
     commit = git_commit()
     tracking_path = out / "tracking.json"
-    previous_run = json.loads(tracking_path.read_text()).get("run_id") if tracking_path.is_file() else None
     tracker = tracker or Tracker()
+    previous = json.loads(tracking_path.read_text()) if tracking_path.is_file() else {}
+    # Resume the same MLflow run only in the same store.
+    previous_run = previous.get("run_id") if previous.get("tracking_uri") == tracker.uri else None
     run_id = tracker.start(
         run_name=f"{spec.arch}-n{spec.n}-s{spec.seed}",
         params=spec.resolved(),
@@ -249,7 +251,7 @@ def train(spec: RunSpec, out: str | Path, progress: bool = True, tracker: Tracke
         raise
     finally:
         bar.close()
-    if not rows or not metrics_path.is_file():
+    if not metrics_path.is_file():  # a finished run whose Parquet file was removed
         write_metrics(metrics_path, rows)
     tracker.finish()
 
