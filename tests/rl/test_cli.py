@@ -3,7 +3,7 @@ import pytest
 from softarm import cli
 from softarm.commands.train import main
 
-from rl_helpers import write_config
+from rl_helpers import ROOT, write_config
 
 
 def test_train_is_a_softarm_command():
@@ -39,3 +39,14 @@ def test_bad_config_key_exits_2(tmp_path, capsys, section, values, fragment):
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and fragment in err
     assert not out.exists()
+
+
+def test_project_config_budgets_resolve_and_match_the_presets():
+    from softarm.configfile import load_config
+    from softarm.rl.hparams import BUDGETS, resolve_budget, resolve_hparams
+
+    config = load_config(ROOT / "config.yaml")
+    assert resolve_hparams(config).clip == 0.2
+    for name in ("default", "paper"):
+        assert resolve_budget(config, name) == BUDGETS[name]
+    assert resolve_budget(config, "paper").updates == 10_000 and BUDGETS["paper"].checkpoint_every == 200
