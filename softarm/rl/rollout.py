@@ -111,7 +111,7 @@ def collect_rollout(
     final_obs = torch.empty(steps, batch, dim)
     means = torch.empty(steps, batch, heads, 3 * env.n // heads)
     us = torch.empty_like(means)
-    rewards = torch.empty(steps, batch, heads, dtype=torch.float64)
+    rewards = torch.empty(steps, batch, heads)
     terminated = np.empty((steps, batch), dtype=np.float32)
     done = np.empty((steps, batch), dtype=np.float32)
     returns, lengths, successes = [], [], []
@@ -138,7 +138,7 @@ def collect_rollout(
                 lengths.extend(result.episode_step[ended])
                 successes.extend(result.success[ended])
                 episode["return"][ended] = 0.0
-    rollout = Rollout(obs, final_obs, means, us, rewards.float(), torch.from_numpy(terminated), torch.from_numpy(done))
+    rollout = Rollout(obs, final_obs, means, us, rewards, torch.from_numpy(terminated), torch.from_numpy(done))
     stats = EpisodeStats(
         mean_return=float(np.mean(returns)) if returns else math.nan,
         success_rate=float(np.mean(successes)) if successes else math.nan,
