@@ -9,6 +9,7 @@ prints one warning and turns itself off; the caller's Parquet file keeps the met
 
 from __future__ import annotations
 
+import math
 import os
 import random
 import sys
@@ -40,7 +41,8 @@ def flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
 class Tracker:
     """A best-effort MLflow run: :meth:`start`, :meth:`log_metrics` (buffered), :meth:`flush`, :meth:`finish`."""
 
-    def __init__(self, uri: str | None = None, attempts: int = 6, backoff_s: float = 0.25) -> None:
+    def __init__(self, uri: str | None = None, attempts: int = 6, backoff_s: float = 0.25,
+                 flush_every_s: float = 30.0) -> None:
         # An HTTP store that does not answer must not stall training for minutes of retries.
         os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "1")
         os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
@@ -52,6 +54,8 @@ class Tracker:
         self._client = None
         self._pending: list[tuple[str, float, int]] = []
         self._jitter = random.Random()
+        self.flush_every_s = flush_every_s
+        self._last_flush = time.monotonic()
 
     def _call(self, what: str, fn: Callable[[], T]) -> T | None:
         if not self.enabled:
@@ -112,11 +116,14 @@ class Tracker:
             self._call("log params", lambda: self._get_client().log_batch(self.run_id, params=chunk))
 
     def log_metrics(self, metrics: Mapping[str, float], step: int) -> None:
-        """Buffer one step's metrics (non-finite values are skipped; MLflow rejects NaN in some stores)."""
+        """Buffer one step's metrics, sent every ``flush_every_s`` (non-finite values are skipped)."""
         if self.enabled and self.run_id is not None:
-            self._pending += [(k, float(v), step) for k, v in metrics.items() if v == v and abs(v) != float("inf")]
+            self._pending += [(k, float(v), step) for k, v in metrics.items() if math.isfinite(v)]
+            if time.monotonic() - self._last_flush > self.flush_every_s:
+                self.flush()
 
     def flush(self) -> None:
+        self._last_flush = time.monotonic()
         if not (self.enabled and self.run_id is not None and self._pending):
             self._pending.clear()
             return

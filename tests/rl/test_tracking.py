@@ -47,3 +47,18 @@ def test_two_trainings_share_one_sqlite_store(tmp_path):
         assert run.data.tags["n"] == str(2 + i) and run.data.tags["arch"] == "ppo" and "config_hash" in run.data.tags
         assert run.data.params["train.clip"] == "0.2"
         assert len(client.get_metric_history(run_id, "entropy")) == 3
+
+
+def test_tracker_sends_metrics_periodically_and_skips_nan(tmp_path):
+    import mlflow
+
+    uri = f"sqlite:///{tmp_path / 'm.db'}"
+    tracker = Tracker(uri, flush_every_s=0.0)
+    run_id = tracker.start("t", params={"a": {"b": 1}}, tags={"arch": "ppo"})
+    tracker.log_metrics({"x": 1.0, "y": float("nan")}, step=1)
+    client = mlflow.tracking.MlflowClient(uri)
+    assert [m.value for m in client.get_metric_history(run_id, "x")] == [1.0]  # sent before finish
+    assert client.get_metric_history(run_id, "y") == []
+    assert client.get_run(run_id).data.params == {"a.b": "1"}
+    tracker.finish()
+    assert client.get_run(run_id).info.status == "FINISHED"
