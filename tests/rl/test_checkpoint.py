@@ -5,7 +5,7 @@ import torch
 from softarm.rl.checkpoint import CheckpointError, load_checkpoint, load_policy
 from softarm.rl.train import resolve_spec, train
 
-from rl_helpers import write_config
+from tests.rl.rl_helpers import write_config
 
 
 @pytest.fixture(scope="module")

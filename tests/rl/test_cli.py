@@ -3,7 +3,7 @@ import pytest
 from softarm import cli
 from softarm.commands.train import main
 
-from rl_helpers import ROOT, write_config
+from tests.rl.rl_helpers import ROOT, write_config
 
 
 def test_train_is_a_softarm_command():

@@ -9,7 +9,7 @@ from softarm.rl.checkpoint import load_policy
 from softarm.rl.train import resolve_spec, train
 from softarm.tracking import Tracker
 
-from rl_helpers import write_config
+from tests.rl.rl_helpers import write_config
 
 # A target 0.2 m from the rest tip, a short horizon: reachable within a few updates.
 EASY = {"task": {"target": [0.95, 0.15, 0.1], "horizon": 200}}

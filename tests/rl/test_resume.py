@@ -6,7 +6,7 @@ import polars as pl
 
 from softarm.rl.train import resolve_spec, train
 
-from rl_helpers import ROOT, run_train, train_command, write_config
+from tests.rl.rl_helpers import ROOT, run_train, train_command, write_config
 
 BUDGET = {"updates": 12, "rollout_steps": 512, "num_arms": 8, "checkpoint_every": 3}
 DETERMINISTIC = ["update", "env_steps", "mean_return", "success_rate", "episode_length", "entropy", "policy_loss",

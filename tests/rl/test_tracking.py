@@ -7,7 +7,7 @@ import polars as pl
 from softarm.rl.train import METRIC_COLUMNS, resolve_spec, train
 from softarm.tracking import Tracker
 
-from rl_helpers import ROOT, train_command, write_config
+from tests.rl.rl_helpers import ROOT, train_command, write_config
 
 TINY = {"updates": 3, "rollout_steps": 64, "num_arms": 4, "checkpoint_every": 2}
 
@@ -62,3 +62,25 @@ def test_tracker_sends_metrics_periodically_and_skips_nan(tmp_path):
     assert client.get_run(run_id).data.params == {"a.b": "1"}
     tracker.finish()
     assert client.get_run(run_id).info.status == "FINISHED"
+
+
+def test_sigterm_marks_the_mlflow_run_killed(tmp_path):
+    import signal
+    import time
+
+    import mlflow
+
+    uri = f"sqlite:///{tmp_path / 'm.db'}"
+    config = write_config(tmp_path / "c.yaml", budget={**TINY, "updates": 100000, "checkpoint_every": 1000})
+    out = tmp_path / "run"
+    proc = subprocess.Popen(train_command(out, config), cwd=ROOT, env={**os.environ, "MLFLOW_TRACKING_URI": uri},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while not (out / "tracking.json").exists():
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=60) == 128 + signal.SIGTERM
+    run_id = json.loads((out / "tracking.json").read_text())["run_id"]
+    assert mlflow.tracking.MlflowClient(uri).get_run(run_id).info.status == "KILLED"

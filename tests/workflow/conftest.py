@@ -1,5 +1,5 @@
 import pytest
-from workflow_helpers import copy_workflow
+from tests.workflow.workflow_helpers import copy_workflow
 
 
 @pytest.fixture

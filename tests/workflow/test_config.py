@@ -2,7 +2,7 @@
 
 import pytest
 
-from workflow_helpers import snakemake
+from tests.workflow.workflow_helpers import snakemake
 
 
 @pytest.mark.parametrize(

@@ -1,6 +1,6 @@
 """Partial rebuilds on a fresh checkout (dry runs): a target builds only what it needs."""
 
-from workflow_helpers import job_counts, snakemake
+from tests.workflow.workflow_helpers import job_counts, snakemake
 
 SETUP = {"mlflow_init": 1, "train_config": 1, "env_config": 1}
 

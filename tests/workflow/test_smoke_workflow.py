@@ -5,7 +5,7 @@ import sqlite3
 import time
 
 import pytest
-from workflow_helpers import copy_workflow, job_counts, snakemake
+from tests.workflow.workflow_helpers import copy_workflow, job_counts, snakemake
 
 from softarm.cli import build_parser
 
