@@ -9,12 +9,15 @@ prints one warning and turns itself off; the caller's Parquet file keeps the met
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import random
+import signal
 import sys
+import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -36,6 +39,21 @@ def flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
         else:
             flat[name] = str(value)
     return flat
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Hold SIGTERM/SIGINT until the block ends, so a kill never interrupts a store transaction
+    (one cut short would keep its SQLite lock and block the final status update)."""
+    deferred = {signal.SIGTERM, signal.SIGINT}
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, deferred)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 class Tracker:
@@ -62,7 +80,8 @@ class Tracker:
             return None
         for attempt in range(self.attempts):
             try:
-                return fn()
+                with _signals_deferred():
+                    return fn()
             except Exception as err:  # noqa: BLE001 - any store failure is retried, then tolerated
                 if attempt == self.attempts - 1:
                     reason = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]

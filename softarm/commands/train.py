@@ -23,9 +23,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
+def _exit_on_sigterm(signum, frame) -> None:
+    raise SystemExit(128 + signum)
+
+
 def run(args: argparse.Namespace) -> int:
+    import signal
+
     from softarm.rl.train import resolve_spec, train
 
+    # SIGTERM (a cancelled workflow job) unwinds like Ctrl-C, so the MLflow run is marked KILLED.
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     spec = resolve_spec(args.arch, args.n, args.seed, args.budget, args.config)
     summary = train(spec, args.out, progress=not args.no_progress)
     print(f"trained {summary['arch']} n={summary['n']} seed={summary['seed']}: {summary['updates']} updates, "
