@@ -1,9 +1,9 @@
 """The ``softarm`` command line.
 
 Each subcommand lives in a module of :mod:`softarm.commands` that defines
-``register(subparsers)``; the module is imported only when listed here, so adding a command
-is one line. Heavy imports (torch, mlflow) stay inside the command functions, so
-``softarm --help`` is fast.
+``register(subparsers)``; adding a command is one line in :data:`COMMANDS`. A run imports only
+its command's module, and heavy imports (torch, mlflow) stay inside the command functions, so
+a workflow job does not pay for the other commands' dependencies.
 """
 
 from __future__ import annotations
@@ -12,38 +12,40 @@ import argparse
 import importlib
 import sys
 
-COMMAND_MODULES = [
-    "softarm.commands.bench",
-    "softarm.commands.physics",
-    "softarm.commands.train",
-    "softarm.commands.evaluate",
-    "softarm.commands.lake",
-    "softarm.commands.report",
-    "softarm.commands.render",
-]
+COMMANDS = {
+    "bench": "softarm.commands.bench",
+    "physics": "softarm.commands.physics",
+    "train": "softarm.commands.train",
+    "evaluate": "softarm.commands.evaluate",
+    "evaluate-curve": "softarm.commands.evaluate",
+    "lake": "softarm.commands.lake",
+    "report": "softarm.commands.report",
+    "render": "softarm.commands.render",
+}
+"""Command name -> the module that registers it."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser with every command, or with only ``command``'s module (a job runs one
+    command; registering the others would import their dependencies for nothing)."""
     parser = argparse.ArgumentParser(
         prog="softarm",
         description="Centralised PPO vs distributed MAPPO control of a PyElastica soft arm.",
     )
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMAND_MODULES:
+    modules = [COMMANDS[command]] if command in COMMANDS else list(dict.fromkeys(COMMANDS.values()))
+    for name in modules:
         importlib.import_module(name).register(subparsers)
     return parser
 
 
-class UsageError(Exception):
-    """Bad input from the user: printed as one line, exit status 2."""
-
-
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser(argv[0] if argv else None)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (UsageError, ValueError, FileNotFoundError) as err:
+    except (ValueError, FileNotFoundError) as err:
         print(f"softarm {args.command}: error: {err}", file=sys.stderr)
         return 2
 

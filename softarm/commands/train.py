@@ -39,23 +39,3 @@ def run(args: argparse.Namespace) -> int:
     print(f"trained {summary['arch']} n={summary['n']} seed={summary['seed']}: {summary['updates']} updates, "
           f"{summary['env_steps']} env steps in {summary['wall_time_s']:.1f} s -> {args.out}")
     return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``softarm train`` on its own (``python -m softarm.commands.train``), with the CLI's error handling."""
-    import sys
-
-    from softarm.cli import UsageError
-
-    parser = argparse.ArgumentParser(prog="softarm")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(["train", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return int(args.func(args) or 0)
-    except (UsageError, ValueError, FileNotFoundError) as err:
-        print(f"softarm train: error: {err}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -17,9 +17,9 @@ def write_config(path: Path, budget: dict | None = None, train: dict | None = No
 
 
 def train_command(out: Path, config: Path, arch: str = "ppo", n: int = 2) -> list[str]:
-    """``softarm train`` through the train command module alone (other commands may be mid-edit)."""
-    code = "import sys; from softarm.commands.train import main; sys.exit(main(sys.argv[1:]))"
-    return [sys.executable, "-c", code, "--arch", arch, "--n", str(n), "--seed", "0", "--budget", "smoke",
+    """``softarm train`` as a user types it, through the CLI entry point."""
+    code = "import sys; from softarm.cli import main; sys.exit(main(sys.argv[1:]))"
+    return [sys.executable, "-c", code, "train", "--arch", arch, "--n", str(n), "--seed", "0", "--budget", "smoke",
             "--out", str(out), "--config", str(config), "--no-progress"]
 
 

@@ -1,13 +1,18 @@
 import pytest
 
 from softarm import cli
-from softarm.commands.train import main
-
 from tests.rl.rl_helpers import ROOT, write_config
 
 
-def test_train_is_a_softarm_command():
-    assert "softarm.commands.train" in cli.COMMAND_MODULES
+def main(argv):
+    return cli.main(["train", *argv])
+
+
+def test_train_is_a_softarm_command(capsys):
+    assert cli.COMMANDS["train"] == "softarm.commands.train"
+    with pytest.raises(SystemExit):
+        cli.main(["train", "--help"])
+    assert "--arch" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(
