@@ -14,7 +14,6 @@ stays full. Episode ``i`` depends only on (policy, scenario, seed, i):
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Protocol
@@ -381,59 +380,24 @@ MLFLOW_DISABLE_ENV = "SOFTARM_NO_MLFLOW"
 """Set to 1 to turn MLflow logging of evaluations off (tests, quick runs)."""
 
 
-def tracking_uri() -> str:
-    """MLFLOW_TRACKING_URI if set, else the SQLite store ``mlflow.db`` in the working directory."""
-    import os
+def log_cell_summary(summary: dict[str, object], cell: dict[str, object], partition: str | Path,
+                     parent: str | None, params: dict[str, object]) -> str | None:
+    """Log the summary row of one evaluated cell to MLflow, nested under its training run.
 
-    return os.environ.get("MLFLOW_TRACKING_URI") or f"sqlite:///{Path.cwd() / 'mlflow.db'}"
-
-
-def parent_run_id(checkpoint: str | Path) -> str | None:
-    """The training run's MLflow id from ``<run>/train_summary.json`` (checkpoint in ``<run>/checkpoints/``)."""
-    path = Path(checkpoint).resolve()
-    for directory in (path.parent, path.parent.parent):
-        summary = directory / "train_summary.json"
-        if summary.is_file():
-            try:
-                return json.loads(summary.read_text()).get("mlflow_run_id")
-            except (OSError, ValueError):
-                return None
-    return None
-
-
-def log_to_mlflow(run_name: str, params: dict[str, object], metrics: dict[str, float], tags: dict[str, str],
-                  parent: str | None) -> str | None:
-    """Log one evaluation run (nested under ``parent`` when given); returns its id.
-
-    Tracking is best effort: any failure of the store is a warning, never an error.
+    The run's key is the lake partition plus the noise seed and action mode, so logging the
+    same evaluation again replaces its run.
     """
-    import warnings
+    from softarm.tracking import log_evaluation
 
-    try:
-        import mlflow
-        from mlflow.tracking import MlflowClient
-
-        mlflow.set_tracking_uri(tracking_uri())
-        client = MlflowClient()
-        experiment_id = None
-        if parent:
-            experiment_id = client.get_run(parent).info.experiment_id
-        else:
-            experiment = client.get_experiment_by_name("softarm")
-            experiment_id = experiment.experiment_id if experiment else client.create_experiment("softarm")
-        run_tags = dict(tags)
-        if parent:
-            run_tags["mlflow.parentRunId"] = parent
-        run = client.create_run(experiment_id, run_name=run_name, tags=run_tags)
-        run_id = run.info.run_id
-        for key, value in params.items():
-            client.log_param(run_id, key, value)
-        for key, value in metrics.items():
-            if value is not None and np.isfinite(value):
-                client.log_metric(run_id, key, float(value))
-        client.set_terminated(run_id)
-        return run_id
-    except Exception as err:  # an unreachable or broken store must not fail an evaluation
-        warnings.warn(f"MLflow logging skipped ({tracking_uri()}): {str(err).splitlines()[0] if str(err) else err!r}",
-                      stacklevel=2)
-        return None
+    metrics = {k: float(v) for k, v in summary.items()
+               if isinstance(v, (int, float)) and not isinstance(v, bool) and v is not None and k not in cell}
+    label = " ".join(f"{k}={cell[k]}" for k in ("arch", "n", "seed", "scenario", "update"))
+    key = f"{Path(partition).resolve()}|eval_seed={params.get('eval_seed')}|deterministic={summary.get('deterministic')}"
+    return log_evaluation(
+        run_name=f"eval {label}",
+        params={**cell, **params},
+        metrics=metrics,
+        tags={"softarm.kind": "evaluation", "softarm.lake_partition": str(Path(partition).resolve())},
+        parent=parent,
+        key=key,
+    )

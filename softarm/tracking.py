@@ -1,10 +1,11 @@
-"""MLflow tracking that never stops a training run.
+"""MLflow tracking that never stops a training run or an evaluation.
 
-One MLflow run per training (experiment ``softarm``). The store defaults to
+One MLflow run per training (experiment ``softarm``), and one per evaluation nested under its
+training run (:func:`log_evaluation`). The store defaults to
 ``sqlite:///<cwd>/mlflow.db`` (so ``mlflow ui`` in the workflow root shows the runs);
 ``MLFLOW_TRACKING_URI`` overrides it. Every store call is retried with backoff (two jobs on
 one SQLite file lock each other briefly); if the store stays unreachable, :class:`Tracker`
-prints one warning and turns itself off; the caller's Parquet file keeps the metrics.
+prints one warning and turns itself off; the caller's Parquet files keep the metrics.
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ class Tracker:
     """A best-effort MLflow run: :meth:`start`, :meth:`log_metrics` (buffered), :meth:`flush`, :meth:`finish`."""
 
     def __init__(self, uri: str | None = None, attempts: int = 6, backoff_s: float = 0.25,
-                 flush_every_s: float = 30.0) -> None:
+                 flush_every_s: float = 30.0, fallback: str = "training goes on, metrics are in metrics.parquet") -> None:
         # An HTTP store that does not answer must not stall training for minutes of retries.
         os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "1")
         os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
@@ -73,6 +74,8 @@ class Tracker:
         self._pending: list[tuple[str, float, int]] = []
         self._jitter = random.Random()
         self.flush_every_s = flush_every_s
+        self.fallback = fallback
+        """What the one warning says happens instead when the store is unusable."""
         self._last_flush = time.monotonic()
 
     def _call(self, what: str, fn: Callable[[], T]) -> T | None:
@@ -86,8 +89,7 @@ class Tracker:
                 if attempt == self.attempts - 1:
                     reason = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
                     print(
-                        f"softarm: warning: MLflow store {self.uri} unusable ({what}: {reason}); "
-                        "training goes on, metrics are in metrics.parquet",
+                        f"softarm: warning: MLflow store {self.uri} unusable ({what}: {reason}); {self.fallback}",
                         file=sys.stderr,
                     )
                     self.enabled = False
@@ -159,3 +161,52 @@ class Tracker:
         self.flush()
         if self.enabled and self.run_id is not None:
             self._call("end run", lambda: self._get_client().set_terminated(self.run_id, status=status))
+
+
+EVAL_KEY_TAG = "softarm.eval_key"
+
+
+def log_evaluation(
+    run_name: str,
+    params: Mapping[str, Any],
+    metrics: Mapping[str, float],
+    tags: Mapping[str, str],
+    parent: str | None,
+    key: str,
+    tracker: Tracker | None = None,
+) -> str | None:
+    """Log one evaluation as a finished run nested under the training run ``parent``.
+
+    ``key`` names the evaluation (lake partition and noise seed); an earlier run with the same
+    key is deleted first, so re-logging an evaluation replaces it instead of doubling it.
+    Returns the run id, or None when the store is unusable (one warning, never an error).
+    """
+    tracker = tracker or Tracker(fallback="the evaluation goes on, its results are in the lake")
+
+    def drop_earlier() -> None:
+        client = tracker._get_client()
+        experiment = client.get_experiment_by_name(EXPERIMENT)
+        if experiment is None:
+            return
+        quoted = key.replace("'", "\\'")
+        for run in client.search_runs([experiment.experiment_id], f"tags.`{EVAL_KEY_TAG}` = '{quoted}'"):
+            client.delete_run(run.info.run_id)
+
+    tracker._call("replace evaluation run", drop_earlier)
+    run_tags = {**tags, EVAL_KEY_TAG: key} | ({"mlflow.parentRunId": parent} if parent else {})
+    tracker.start(run_name, params, run_tags)
+    tracker.log_metrics(metrics, step=0)
+    tracker.finish()
+    run_id, tracker.run_id = tracker.run_id, None
+    return run_id
+
+
+def training_run_id(run_dir: str | Path) -> str | None:
+    """The MLflow run id a training recorded in ``run_dir/train_summary.json`` (None if absent)."""
+    import json
+
+    summary = Path(run_dir) / "train_summary.json"
+    try:
+        return json.loads(summary.read_text()).get("mlflow_run_id")
+    except (OSError, ValueError):
+        return None

@@ -29,13 +29,8 @@ SHORT = EnvConfig(task=TaskParams(horizon=40), disturbance=DisturbanceParams(ste
 
 
 def softarm(*argv: str) -> int:
-    """The CLI with only this package's commands (others' modules may be mid-edit)."""
-    saved = cli.COMMAND_MODULES
-    cli.COMMAND_MODULES = ["softarm.commands.evaluate", "softarm.commands.lake"]
-    try:
-        return cli.main(list(argv))
-    finally:
-        cli.COMMAND_MODULES = saved
+    """The ``softarm`` CLI, in process."""
+    return cli.main(list(argv))
 
 
 @pytest.fixture(autouse=True)
@@ -299,13 +294,46 @@ def test_mlflow_run_nested_under_training_run(tmp_path, trained_run, monkeypatch
     assert run.data.params["arch"] == "mappo" and run.data.params["eval_seed"] == "0"
 
 
+def test_lake_log_mlflow_logs_each_evaluation_once_nested_under_its_training(tmp_path, trained_run, monkeypatch):
+    import shutil
+
+    from mlflow.tracking import MlflowClient
+
+    db = tmp_path / "mlflow.db"
+    shutil.copy(trained_run.parent / "mlflow.db", db)
+    uri = f"sqlite:///{db}"
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", uri)
+    lake, config = tmp_path / "lake", str(_config(tmp_path))
+    ckpt = str(trained_run / "checkpoints" / "update_00003.pt")
+    for scenario in ("nominal", "disturbance"):
+        assert softarm("evaluate", "--checkpoint", ckpt, "--scenario", scenario, "--episodes", "2", "--seed", "0",
+                       "--config", config, "--out", str(lake), "--quiet") == 0
+    assert softarm("evaluate", "--policy", "random", "--n", "3", "--scenario", "nominal", "--episodes", "2",
+                   "--seed", "0", "--config", config, "--out", str(lake), "--quiet") == 0
+    monkeypatch.delenv("SOFTARM_NO_MLFLOW")
+    out = tmp_path / "logged.json"
+    for _ in range(2):  # logging again replaces the runs instead of doubling them
+        assert softarm("lake", "log-mlflow", "--lake", str(lake), "--runs", str(trained_run.parent / "{arch}"),
+                       "--out", str(out)) == 0
+    assert len(json.loads(out.read_text())) == 3
+    parent = json.loads((trained_run / "train_summary.json").read_text())["mlflow_run_id"]
+    client = MlflowClient(uri)
+    runs = client.search_runs([client.get_run(parent).info.experiment_id], "tags.`softarm.kind` = 'evaluation'")
+    runs = [r for r in runs if r.data.tags["softarm.lake_partition"].startswith(str(lake.resolve()))]
+    assert len(runs) == 3
+    nested = sorted(r.data.params["scenario"] for r in runs if r.data.tags.get("mlflow.parentRunId") == parent)
+    assert nested == ["disturbance", "nominal"]
+    assert all(r.data.metrics["episodes"] == 2 for r in runs)
+
+
 def test_unreachable_mlflow_store_only_warns(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("MLFLOW_TRACKING_URI", "http://127.0.0.1:9")
     monkeypatch.setenv("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
     monkeypatch.setenv("MLFLOW_HTTP_REQUEST_TIMEOUT", "2")
     monkeypatch.delenv("SOFTARM_NO_MLFLOW")
     lake = tmp_path / "lake"
-    with pytest.warns(UserWarning, match="MLflow logging skipped"):
-        assert softarm("evaluate", "--policy", "scripted", "--n", "2", "--scenario", "nominal", "--episodes", "2",
-                       "--seed", "0", "--config", str(_config(tmp_path)), "--out", str(lake), "--quiet") == 0
+    assert softarm("evaluate", "--policy", "scripted", "--n", "2", "--scenario", "nominal", "--episodes", "2",
+                   "--seed", "0", "--config", str(_config(tmp_path)), "--out", str(lake), "--quiet") == 0
+    warnings = [line for line in capsys.readouterr().err.splitlines() if "MLflow store" in line]
+    assert len(warnings) == 1 and "the evaluation goes on" in warnings[0]
     assert len(list((lake / "episodes").rglob("*.parquet"))) == 1

@@ -1,12 +1,11 @@
 """The physics study of docs/physics.md as tests: convergence in dt, stability, a real task."""
 
-import dataclasses
 
 import numpy as np
 import pytest
 
-from softarm.config import EnvConfig, PhysicsParams
-from softarm.envs.core import ArmBatch, forcing_nodes
+from softarm.config import EnvConfig
+from softarm.envs.core import ArmBatch
 from softarm.physics_study import convergence, full_force_stability
 from softarm.policies import RandomPolicy, ScriptedPolicy
 

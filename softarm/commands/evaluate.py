@@ -7,6 +7,8 @@ import os
 import sys
 from pathlib import Path
 
+from softarm.tracking import training_run_id
+
 DEFAULT_LAKE = "results/lake"
 
 
@@ -132,18 +134,10 @@ def _evaluate_one(args, policy, cell: dict, env_cfg, episodes: int, episode_star
     for table, path in paths.items():
         print(f"{table}: {path}")
     if not (args.no_mlflow or os.environ.get(ev.MLFLOW_DISABLE_ENV) == "1"):
-        row = summary.row(0, named=True)
-        metrics = {k: v for k, v in row.items() if isinstance(v, (int, float)) and not isinstance(v, bool)
-                   and k not in cell}
-        partition = str(Path(paths["episodes"]).parent.resolve())
-        ev.log_to_mlflow(
-            run_name=f"eval {label}",
-            params={**cell, "episodes": episodes, "episode_start": episode_start, "eval_seed": args.seed,
+        ev.log_cell_summary(
+            summary.row(0, named=True), cell, Path(paths["episodes"]).parent, parent,
+            params={"episodes": episodes, "episode_start": episode_start, "eval_seed": args.seed,
                     "deterministic": policy.noise is None, "source": source, "batch_size": args.batch_size},
-            metrics=metrics,
-            tags={"softarm.kind": "evaluation", "softarm.lake_partition": partition,
-                  "softarm.lake_file": str(Path(paths["episodes"]).resolve())},
-            parent=parent,
         )
     return paths
 
@@ -163,7 +157,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         policy = ev.CheckpointPolicy(loaded, args.deterministic)
         seed_label = args.seed_label if args.seed_label is not None else loaded.seed
         cell = {"arch": loaded.arch, "n": loaded.n_sections, "update": int(loaded.update)}
-        parent, source = ev.parent_run_id(args.checkpoint), str(args.checkpoint.resolve())
+        parent, source = training_run_id(args.checkpoint.resolve().parent.parent), str(args.checkpoint.resolve())
     else:
         n = _expected_n(args)
         if n is None:
@@ -210,7 +204,7 @@ def run_curve(args: argparse.Namespace) -> int:
     archs = {(p.arch, p.n_sections) for p in loaded}
     if len(archs) > 1:
         raise ValueError(f"checkpoints of {args.run} disagree on (arch, n): {sorted(archs)}")
-    parent = ev.parent_run_id(files[0][1])
+    parent = training_run_id(args.run)
     seed_label = args.seed_label if args.seed_label is not None else loaded[0].seed
     for (_, path), policy in zip(files, loaded):
         cell = {"arch": policy.arch, "n": policy.n_sections, "seed": args.seed if seed_label is None else seed_label,

@@ -33,6 +33,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--out", type=Path, default=Path(DEFAULT_LAKE), help=f"lake root (default {DEFAULT_LAKE})")
     t.set_defaults(func=run_ingest)
 
+    m = sub.add_parser("log-mlflow", help="log every evaluated cell of the lakes to MLflow, nested under its training")
+    m.add_argument("--lake", type=Path, action="append", required=True, help="lake root (repeatable)")
+    m.add_argument("--runs", default="results/runs/{arch}/n{n}/seed{seed}",
+                   help="training run directory of a cell, a pattern of arch, n, seed")
+    m.add_argument("--out", type=Path, required=True, help="JSON list of the logged runs (written last)")
+    m.set_defaults(func=run_log_mlflow)
+
 
 def _print(frame, fmt: str) -> None:
     from softarm.lake.query import format_frame
@@ -74,4 +81,32 @@ def run_ingest(args: argparse.Namespace) -> int:
     table = pq.read_table(source)
     path = write_table(args.out, TRAINING, {"arch": args.arch, "n": args.n, "seed": args.seed}, "part-0.parquet", table)
     print(f"training: {path} ({table.num_rows} updates)")
+    return 0
+
+
+def run_log_mlflow(args: argparse.Namespace) -> int:
+    """One process logs every evaluation of a workflow: one store connection instead of one
+    per evaluation job, and no two jobs contending for the SQLite file."""
+    import json
+
+    from softarm.atomic import write_text
+    from softarm.evaluate import log_cell_summary
+    from softarm.lake.query import SUMMARY_KEYS, scan, summarize
+    from softarm.lake.schema import CELL_KEYS
+    from softarm.tracking import training_run_id
+
+    logged = []
+    for lake in args.lake:
+        keys = (*SUMMARY_KEYS, "eval_seed")
+        for row in summarize(scan(lake, "episodes"), by=keys).iter_rows(named=True):
+            cell = {k: row[k] for k in CELL_KEYS}
+            partition = Path(lake, "episodes", *(f"{k}={cell[k]}" for k in CELL_KEYS))
+            baseline = cell["arch"] in ("random", "scripted")
+            parent = None if baseline else training_run_id(args.runs.format(**cell))
+            run_id = log_cell_summary(row, cell, partition, parent,
+                                      params={"episodes": row["episodes"], "eval_seed": row["eval_seed"]})
+            logged.append({"partition": str(partition), "eval_seed": row["eval_seed"], "run_id": run_id,
+                           "parent_run_id": parent})
+    write_text(args.out, json.dumps(logged, indent=1) + "\n")
+    print(f"{len(logged)} evaluation runs logged -> {args.out}")
     return 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from softarm.atomic import atomic_write
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("render", help="animate one episode (GIF)")
@@ -83,8 +85,7 @@ def run(args: argparse.Namespace) -> int:
         fig.canvas.draw()
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
     plt.close(fig)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    imageio.mimsave(args.out, frames, duration=1.0 / args.fps, loop=0)
+    atomic_write(args.out, lambda handle: imageio.mimsave(handle, frames, format="GIF", duration=1.0 / args.fps, loop=0))
     print(f"{args.out}: {len(frames)} frames, success={episode['success']}, "
           f"final distance {episode['final_distance']:.4f} m, {episode['episode_length']} steps")
     return 0

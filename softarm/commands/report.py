@@ -11,6 +11,8 @@ import argparse
 import json
 from pathlib import Path
 
+from softarm.atomic import write_text
+
 FIGURES = ("metric-vs-n", "paper-comparison", "settling-time", "training-curves", "snapshots")
 
 
@@ -170,9 +172,7 @@ def _write_config(args) -> int:
         raise ValueError(f"--json is not valid JSON: {err}") from None
     if not isinstance(mapping, dict):
         raise ValueError("--json must hold a mapping")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(yaml.safe_dump(mapping, sort_keys=True))
+    write_text(args.out, yaml.safe_dump(mapping, sort_keys=True))
     return 0
 
 
@@ -185,7 +185,5 @@ def _init_tracking(args) -> int:
     client = MlflowClient(tracking_uri=uri)
     experiment = client.get_experiment_by_name(EXPERIMENT)
     experiment_id = experiment.experiment_id if experiment else client.create_experiment(EXPERIMENT)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"tracking_uri": uri, "experiment": EXPERIMENT, "experiment_id": experiment_id}) + "\n")
+    write_text(args.out, json.dumps({"tracking_uri": uri, "experiment": EXPERIMENT, "experiment_id": experiment_id}) + "\n")
     return 0

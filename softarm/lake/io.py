@@ -11,13 +11,12 @@ clears.
 
 from __future__ import annotations
 
-import os
-import uuid
 from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from softarm.atomic import atomic_write
 from softarm.lake.schema import TableSpec, check_table
 
 TEMP_DIR = ".tmp"
@@ -37,20 +36,11 @@ def write_table(root: str | Path, spec: TableSpec, partition: dict[str, object],
         raise ValueError(f"lake file name must be a plain name ending in .parquet, got {filename!r}")
     table = check_table(spec, table)
     directory = partition_path(root, spec, **partition)
-    temp_dir = Path(root) / TEMP_DIR
-    temp_dir.mkdir(parents=True, exist_ok=True)
-    temp = temp_dir / f"{spec.name}.{filename}.{os.getpid()}.{uuid.uuid4().hex[:8]}{TEMP_SUFFIX}"
-    final = directory / filename
-    try:
-        with open(temp, "wb") as handle:
-            pq.write_table(table, handle, compression="zstd")
-            handle.flush()
-            os.fsync(handle.fileno())
-        directory.mkdir(parents=True, exist_ok=True)
-        os.replace(temp, final)
-    finally:
-        temp.unlink(missing_ok=True)
-    return final
+    return atomic_write(
+        directory / filename,
+        lambda handle: pq.write_table(table, handle, compression="zstd"),
+        temp_dir=Path(root) / TEMP_DIR,
+    )
 
 
 def remove_stale_temporaries(root: str | Path) -> list[Path]:

@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 import polars as pl  # noqa: E402
 
 from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_OF_ARCH, paper_tables  # noqa: E402
+from softarm.atomic import atomic_write  # noqa: E402
 from softarm.report.data import LEARNERS  # noqa: E402
 from softarm.lake.query import wilson_interval  # noqa: E402
 from softarm.report.stats import bootstrap_ci  # noqa: E402
@@ -22,9 +23,7 @@ SCENARIO_LABELS = {"nominal": "S1 nominal", "disturbance": "S2 disturbance", "ac
 
 
 def _save(fig: plt.Figure, out: Path) -> Path:
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120, bbox_inches="tight")
+    out = atomic_write(out, lambda handle: fig.savefig(handle, format="png", dpi=120, bbox_inches="tight"))
     plt.close(fig)
     return out
 

@@ -8,6 +8,7 @@ episodes; Wilson for success rates, which are in percent as in the paper).
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from pathlib import Path
@@ -15,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
+from softarm.atomic import write_text
 from softarm.lake.query import wilson_interval
 from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_LABELS, POLICY_OF_ARCH
 from softarm.report.data import LEARNERS, seed_groups
@@ -91,7 +93,7 @@ def write_markdown(path: Path, title: str, columns: list[tuple[str, int]], body:
              "Wilson for success rates).", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in body]
-    path.write_text("\n".join(lines) + "\n")
+    write_text(path, "\n".join(lines) + "\n")
 
 
 def _tex_escape(text: str) -> str:
@@ -113,14 +115,15 @@ def write_latex(path: Path, caption: str, columns: list[tuple[str, int]], body: 
                      + " & ".join(_tex_escape(c) for c in first[1:]) + r" \\")
         lines.append(" & " + " & ".join(_tex_escape(c) for c in second[1:]) + r" \\ \hline")
     lines += [r"\end{tabular}", "}", r"\end{table*}"]
-    path.write_text("\n".join(lines) + "\n")
+    write_text(path, "\n".join(lines) + "\n")
 
 
 def write_csv(path: Path, rows: list[dict], fields: tuple[str, ...] = SUMMARY_FIELDS) -> None:
-    with open(path, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(fields), extrasaction="ignore")
-        writer.writeheader()
-        writer.writerows(rows)
+    buffer = io.StringIO(newline="")
+    writer = csv.DictWriter(buffer, fieldnames=list(fields), extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text(path, buffer.getvalue())
 
 
 def scenario_table(rows: list[dict], which: str, ns: list[int]) -> tuple[list[tuple[str, int]], str]:
@@ -195,9 +198,9 @@ def write_mappo_vs_ppo(rows: list[dict], crossings: list[dict], out_stem: Path) 
         dist = ", ".join(f"{k}: {v:.2f}" for k, v in sorted(c["bootstrap"].items(), key=lambda kv: -kv[1]))
         point = "none" if c["crossover_n"] is None else c["crossover_n"]
         lines.append(f"| {c['scenario']} | {c['metric']} | {point} | {dist} |")
-    md.write_text("\n".join(lines) + "\n")
+    write_text(md, "\n".join(lines) + "\n")
     json_path = out_stem.with_suffix(".json")
-    json_path.write_text(json.dumps(crossings, indent=2) + "\n")
+    write_text(json_path, json.dumps(crossings, indent=2) + "\n")
     return [md, csv_path, json_path]
 
 
@@ -259,5 +262,5 @@ def write_training_cost(rows: list[dict], out_stem: Path) -> list[Path]:
     lines += [f"| {r['arch']} | {r['n']} | {r['seeds']} | {r['updates']} | {r['env_steps']} | "
               f"{r['wall_time_s']:.1f} ± {r['wall_time_s_sd']:.1f} | {r['env_steps_per_s']:.0f} | "
               f"{r['samples_per_s']:.0f} | {r['job_wall_s']:.1f} | {r['job_max_rss_mb']:.0f} |" for r in rows]
-    md.write_text("\n".join(lines) + "\n")
+    write_text(md, "\n".join(lines) + "\n")
     return [md, csv_path]

@@ -6,16 +6,15 @@ A checkpoint is a dict of tensors and primitive containers only (see
 
 from __future__ import annotations
 
-import os
 import re
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
+from softarm.atomic import atomic_write
 from softarm.config import EnvConfig, from_mapping
 from softarm.rl.hparams import Hyperparams
 from softarm.rl.networks import build_agent
@@ -62,25 +61,6 @@ def canonical(obj: Any) -> Any:
     if isinstance(obj, (list, tuple)):
         return type(obj)(canonical(v) for v in obj)
     return obj
-
-
-def atomic_write(path: Path, write) -> None:
-    """Call ``write(file)`` on a temp file beside ``path``, fsync it, then ``os.replace`` it onto ``path``."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    dir_fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(dir_fd)
-    finally:
-        os.close(dir_fd)
 
 
 def load_checkpoint(path: Path) -> dict[str, Any]:

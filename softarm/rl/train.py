@@ -22,8 +22,8 @@ import torch
 from softarm.config import EnvConfig, to_dict
 from softarm.configfile import env_config, load_config
 from softarm.envs.core import ArmBatch, check_n_sections, state_dim
+from softarm.atomic import atomic_write
 from softarm.rl.checkpoint import (
-    atomic_write,
     checkpoint_path,
     newest_valid_checkpoint,
     remove_stale_temp_files,

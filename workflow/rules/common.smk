@@ -85,6 +85,7 @@ def all_targets():
         "results/figures/paper_comparison.png",
         "results/figures/snapshots.png",
         *[f"results/figures/episode_{arch}_n{RENDER_N}.gif" for arch in ARCHS],
+        "results/mlflow/evaluations.json",
     ]
     if {"disturbance", "actuator_failure"} & set(SCENARIOS):
         targets += [f"results/tables/scenario2_3.{ext}" for ext in ("md", "tex", "csv")]

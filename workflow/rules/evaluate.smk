@@ -1,5 +1,6 @@
 # Evaluation: every checkpoint (learning curves, one job per training to pay the start-up
-# once), the final checkpoint in each scenario, and the baselines per (n, scenario).
+# once), the final checkpoint in each scenario, and the baselines per (n, scenario). The jobs
+# write the lake only; rule mlflow_evaluations logs them all to MLflow in one process.
 
 
 rule env_config:
@@ -50,7 +51,7 @@ rule evaluate_curve:
         "OMP_NUM_THREADS={threads} MLFLOW_TRACKING_URI={params.uri:q} "
         "softarm evaluate-curve --run {params.run} --n {wildcards.n} --scenario nominal "
         "--episodes {params.episodes} --seed {params.eval_seed} --seed-label {wildcards.seed} "
-        "--step-episodes 0 {params.deterministic} --config {input.config} --out results/curves --quiet > {log} 2>&1"
+        "--step-episodes 0 {params.deterministic} --config {input.config} --out results/curves --quiet --no-mlflow > {log} 2>&1"
 
 
 rule evaluate:
@@ -83,7 +84,7 @@ rule evaluate:
         "softarm evaluate --checkpoint {params.checkpoint} --arch-label {wildcards.arch} --n {wildcards.n} "
         "--scenario {wildcards.scenario} --episodes {params.episodes} --step-episodes {params.step_episodes} "
         "--seed {params.eval_seed} --seed-label {wildcards.seed} {params.deterministic} "
-        "--config {input.config} --out results/lake --quiet > {log} 2>&1"
+        "--config {input.config} --out results/lake --quiet --no-mlflow > {log} 2>&1"
 
 
 rule evaluate_baseline:
@@ -112,4 +113,32 @@ rule evaluate_baseline:
         "MLFLOW_TRACKING_URI={params.uri:q} "
         "softarm evaluate --policy {wildcards.policy} --n {wildcards.n} --scenario {wildcards.scenario} "
         "--episodes {params.episodes} --step-episodes {params.step_episodes} --seed {params.eval_seed} "
-        "--seed-label 0 --config {input.config} --out results/lake --quiet > {log} 2>&1"
+        "--seed-label 0 --config {input.config} --out results/lake --quiet --no-mlflow > {log} 2>&1"
+
+
+rule mlflow_evaluations:
+    # One MLflow run per evaluated cell, nested under its training run: one store connection
+    # for the whole workflow instead of one per evaluation job.
+    input:
+        episodes=final_evals(),
+        curves=learner_runs("results/curves/episodes/arch={arch}/n={n}/seed={seed}/scenario=nominal"),
+        summaries=learner_runs(f"{RUN}/train_summary.json"),
+        tracking=rules.mlflow_init.output.tracking,
+    output:
+        runs="results/mlflow/evaluations.json",
+    log:
+        "logs/mlflow_evaluations.log",
+    benchmark:
+        "benchmarks/mlflow_evaluations.tsv"
+    params:
+        uri=TRACKING_URI,
+        runs=lambda wildcards: RUN,
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    conda:
+        "../../envs/report.yaml"
+    shell:
+        "MLFLOW_TRACKING_URI={params.uri:q} softarm lake log-mlflow --lake results/lake --lake results/curves "
+        "--runs {params.runs:q} --out {output.runs} > {log} 2>&1"
