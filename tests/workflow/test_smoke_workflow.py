@@ -7,13 +7,6 @@ import time
 import pytest
 from tests.workflow.workflow_helpers import copy_workflow, job_counts, snakemake
 
-from softarm.cli import build_parser
-
-NEEDED = {"train", "evaluate", "evaluate-curve", "lake", "report", "render"}
-COMMANDS = set(build_parser()._subparsers._group_actions[0].choices)
-pytestmark = pytest.mark.skipif(not NEEDED <= COMMANDS,
-                                reason=f"softarm subcommands missing: {sorted(NEEDED - COMMANDS)}")
-
 # The full smoke grid works too (README); one n keeps the test at about 3 minutes.
 BASE = {"budget": "smoke", "grid": {"archs": ["ppo", "mappo"], "n": [2], "seeds": [0],
                                     "scenarios": ["nominal", "disturbance", "actuator_failure"],
