@@ -7,8 +7,10 @@ import time
 import pytest
 from tests.workflow.workflow_helpers import copy_workflow, job_counts, snakemake
 
-# The full smoke grid works too (README); one n keeps the test at about 3 minutes.
-BASE = {"budget": "smoke", "grid": {"archs": ["ppo", "mappo"], "n": [2], "seeds": [0],
+# The full smoke grid, as `snakemake --cores 2 --config budget=smoke` runs it (under 4 minutes here).
+GRID_N = [2, 3, 4, 6, 8, 12]
+CELLS = 2 * len(GRID_N)  # (arch, n) trainings
+BASE = {"budget": "smoke", "grid": {"archs": ["ppo", "mappo"], "n": GRID_N, "seeds": [0],
                                     "scenarios": ["nominal", "disturbance", "actuator_failure"],
                                     "baselines": ["random", "scripted"]}}
 SETUP = {"mlflow_init", "train_config", "env_config"}
@@ -31,7 +33,7 @@ def smoke(tmp_path_factory):
     result = snakemake(workdir, "--cores", "2", overrides=BASE, timeout=900)
     elapsed = time.monotonic() - start
     assert result.returncode == 0, result.stderr[-5000:]
-    print(f"smoke workflow (n=[2]) wall time: {elapsed:.0f} s")
+    print(f"smoke workflow (full grid) wall time: {elapsed:.0f} s")
     return workdir
 
 
@@ -49,10 +51,11 @@ def test_outputs(smoke):
                  "training_cost", "mappo_vs_ppo"):
         assert (smoke / "results/figures" / f"{name}.png").stat().st_size > 10_000
     for arch in ("ppo", "mappo"):
-        assert (smoke / f"results/figures/episode_{arch}_n2.gif").stat().st_size > 0
+        assert (smoke / f"results/figures/episode_{arch}_n8.gif").stat().st_size > 0
     md = (smoke / "results/tables/scenario1.md").read_text()
     assert "| Success Rate (%) | Distributed |" in md
-    assert "mappo | 2 |" in (smoke / "results/tables/training_cost.md").read_text()
+    cost = (smoke / "results/tables/training_cost.md").read_text()
+    assert all(f"mappo | {n} |" in cost and f"ppo | {n} |" in cost for n in GRID_N)
 
 
 def test_mlflow_has_training_and_nested_evaluation_runs(smoke):
@@ -61,7 +64,7 @@ def test_mlflow_has_training_and_nested_evaluation_runs(smoke):
         runs = db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
         nested = db.execute("SELECT COUNT(*) FROM tags WHERE key = 'mlflow.parentRunId'").fetchone()[0]
     assert ("softarm",) in experiments
-    assert runs >= 2 + 2 * 3 and nested >= 2 * 3
+    assert runs >= CELLS + CELLS * 3 and nested >= CELLS * 3
 
 
 def test_nothing_to_do_after_a_run(smoke):
@@ -76,7 +79,7 @@ def test_deleted_figure_rebuilds_alone(smoke):
 
 
 def test_adding_an_n_runs_only_its_jobs(smoke):
-    counts = dry(smoke, grid={"n": [2, 3]})
+    counts = dry(smoke, grid={"n": [*GRID_N, 5]})
     assert counts["train"] == 2 and counts["evaluate"] == 6 and counts["evaluate_baseline"] == 6
     assert counts["evaluate_curve"] == 2 and counts["ingest_training"] == 2
     assert not SETUP & set(counts)
@@ -84,13 +87,13 @@ def test_adding_an_n_runs_only_its_jobs(smoke):
 
 def test_adding_a_seed_runs_only_its_trainings(smoke):
     counts = dry(smoke, grid={"seeds": [0, 1]})
-    assert counts["train"] == 2 and counts["evaluate"] == 6 and "evaluate_baseline" not in counts
+    assert counts["train"] == CELLS and counts["evaluate"] == 3 * CELLS and "evaluate_baseline" not in counts
     assert "render" not in counts
 
 
 def test_hyperparameter_change_reruns_trainings_not_baselines(smoke):
     counts = dry(smoke, train={"ent_coef": 0.02})
-    assert counts["train_config"] == 1 and counts["train"] == 2 and counts["evaluate"] == 6
+    assert counts["train_config"] == 1 and counts["train"] == CELLS and counts["evaluate"] == 3 * CELLS
     assert "evaluate_baseline" not in counts and "env_config" not in counts and "mlflow_init" not in counts
 
 
@@ -98,7 +101,7 @@ def test_evaluation_budget_change_reruns_evaluations_only(smoke):
     budgets = {"smoke": {"train": {"updates": 3, "rollout_steps": 512, "num_arms": 8, "checkpoint_every": 2},
                          "evaluate": {"episodes": 20, "curve_episodes": 8, "step_episodes": 2}}}
     counts = dry(smoke, budgets={**_budgets(smoke), **budgets})
-    assert "train" not in counts and counts["evaluate"] == 6 and counts["evaluate_baseline"] == 6
+    assert "train" not in counts and counts["evaluate"] == 3 * CELLS and counts["evaluate_baseline"] == 3 * CELLS
     assert "evaluate_curve" not in counts
 
 
