@@ -157,12 +157,9 @@ class BlockArmSimulator:
         self.block = self.collection.block
         self.stepper = PositionVerlet()
         self.time = np.float64(0.0)
-        self._snapshot = self._state_arrays()
-        self._rest = {name: array.copy() for name, array in self._snapshot.items()}
+        self._arrays = state_arrays(self.block)
+        self._rest = {name: array.copy() for name, array in self._arrays.items()}
         self._rod_slices = self._per_rod_slices()
-
-    def _state_arrays(self) -> dict[str, np.ndarray]:
-        return state_arrays(self.block)
 
     def _per_rod_slices(self) -> dict[int, list[slice]]:
         block, n = self.block, self.num_arms
@@ -198,18 +195,18 @@ class BlockArmSimulator:
     def reset_arms(self, arms: np.ndarray) -> None:
         """Write the rest state into the arms whose indices are in ``arms``, in place."""
         for b in np.asarray(arms, dtype=np.intp):
-            for name, array in self._snapshot.items():
+            for name, array in self._arrays.items():
                 sl = self._rod_slices[array.shape[-1]][b]
                 array[..., sl] = self._rest[name][..., sl]
 
     def get_state(self) -> dict[str, np.ndarray]:
         """Copies of every state array (for checkpoints)."""
-        return {name: array.copy() for name, array in self._snapshot.items()} | {
+        return {name: array.copy() for name, array in self._arrays.items()} | {
             "time": np.array(self.time)
         }
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
-        for name, array in self._snapshot.items():
+        for name, array in self._arrays.items():
             array[...] = state[name]
         self.time = np.float64(state["time"])
 
@@ -278,7 +275,6 @@ class NaiveArmSimulator:
 
     def advance(self) -> None:
         dt = np.float64(self.physics.dt)
-        time = self.time
         for collection in self.collections:
             time = self.time
             for _ in range(self.substeps):
