@@ -36,3 +36,10 @@ def test_full_workflow_dag(workdir):
     counts = dry(workdir)
     assert counts["train"] == 12 and counts["evaluate"] == 36 and counts["evaluate_baseline"] == 36
     assert counts["evaluate_curve"] == 12 and counts["render"] == 2
+
+
+def test_three_seed_override_triples_the_learner_jobs_only(workdir):
+    result = snakemake(workdir, "-n", "--configfile", "config.yaml", "workflow/overrides/three_seeds.yaml")
+    assert result.returncode == 0, result.stderr[-3000:]
+    counts = job_counts(result.stdout + result.stderr)
+    assert counts["train"] == 36 and counts["evaluate"] == 108 and counts["evaluate_baseline"] == 36
