@@ -21,7 +21,11 @@ SUMMARY_KEYS = (*CELL_KEYS, "deterministic")
 
 
 def wilson_interval(successes: np.ndarray | int, total: np.ndarray | int, z: float = 1.96) -> tuple[np.ndarray, np.ndarray]:
-    """Wilson score interval (default 95 %) of a binomial proportion; NaN where total is 0."""
+    """Wilson score interval (default 95 %) of a binomial proportion; NaN where total is 0.
+
+    The bounds lie in [0, 1] and around the estimate, low <= k / n <= high: rounding alone would
+    put the upper bound of 10,000 successes in 10,000 at 1 - 1.1e-16, below the rate (exactly 1).
+    """
     k = np.asarray(successes, dtype=np.float64)
     n = np.asarray(total, dtype=np.float64)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -29,7 +33,7 @@ def wilson_interval(successes: np.ndarray | int, total: np.ndarray | int, z: flo
         denom = 1.0 + z * z / n
         centre = (p + z * z / (2 * n)) / denom
         half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+    return np.clip(np.minimum(centre - half, p), 0.0, 1.0), np.clip(np.maximum(centre + half, p), 0.0, 1.0)
 
 
 def table_files(lake: str | Path, table: str) -> list[Path]:

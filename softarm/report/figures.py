@@ -28,6 +28,21 @@ def _save(fig: plt.Figure, out: Path) -> Path:
     return out
 
 
+def error_bars(estimate, low, high) -> np.ndarray:
+    """matplotlib's ``yerr`` (2, N) of intervals [low, high] around ``estimate``, clamped at zero.
+
+    Every interval here contains its estimate, but computed in floats a bound can sit an ulp on the
+    wrong side of it, and matplotlib rejects a negative error bar (NaN, an absent point, passes).
+    """
+    estimate, low, high = (np.asarray(v, dtype=np.float64) for v in (estimate, low, high))
+    with np.errstate(invalid="ignore"):
+        return np.maximum(np.stack([estimate - low, high - estimate]), 0.0)
+
+
+def _row_bars(cell: list[dict]) -> np.ndarray:
+    return error_bars([r["mean"] for r in cell], [r["ci_low"] for r in cell], [r["ci_high"] for r in cell])
+
+
 def _seed_band(frame: pl.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per update: mean over seeds and a 95 % bootstrap band over seeds (the mean itself for one seed)."""
     updates, means, lows, highs = [], [], [], []
@@ -87,9 +102,8 @@ def metric_vs_n(rows: list[dict], out: Path) -> Path:
                     continue
                 x = np.array([r["n"] for r in cell])
                 m = np.array([r["mean"] for r in cell])
-                err = np.array([[r["mean"] - r["ci_low"] for r in cell], [r["ci_high"] - r["mean"] for r in cell]])
-                ax.errorbar(x, m, yerr=err, marker="o", capsize=3, color=COLORS[arch], label=LABELS[arch],
-                            linestyle="-" if arch in LEARNERS else "--")
+                ax.errorbar(x, m, yerr=_row_bars(cell), marker="o", capsize=3, color=COLORS[arch],
+                            label=LABELS[arch], linestyle="-" if arch in LEARNERS else "--")
             ax.set_xticks(sorted({r["n"] for r in rows}))
             if i == 0:
                 ax.set_title(SCENARIO_LABELS[scenario])
@@ -114,8 +128,8 @@ def paper_comparison(rows: list[dict], out: Path) -> Path:
             if ours:
                 x = np.array([r["n"] for r in ours])
                 m = np.array([r["mean"] for r in ours])
-                err = np.array([[r["mean"] - r["ci_low"] for r in ours], [r["ci_high"] - r["mean"] for r in ours]])
-                ax.errorbar(x - 0.12, m, yerr=err, marker="o", capsize=3, color=COLORS[arch], label=f"{LABELS[arch]} (ours)")
+                ax.errorbar(x - 0.12, m, yerr=_row_bars(ours), marker="o", capsize=3, color=COLORS[arch],
+                            label=f"{LABELS[arch]} (ours)")
             published = sorted((r for r in paper if r["metric"] == metric and r["policy"] == policy),
                                key=lambda r: r["n"])
             x = np.array([r["n"] for r in published])
@@ -161,27 +175,27 @@ def settling_time(episodes: pl.DataFrame, control_dt: float, out: Path) -> Path:
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
     for arch in ("ppo", "mappo", "scripted", "random"):
         part = disturbed.filter(pl.col("arch") == arch)
-        xs, ms, errs, shares, share_err = [], [], [], [], []
+        xs, ms, lows, highs, shares, share_lows, share_highs = [], [], [], [], [], [], []
         for (n,), cell in sorted(part.group_by(["n"]), key=lambda kv: kv[0]):
             settled = cell.filter(pl.col("settling_time").is_not_null())
             k, t = settled.height, cell.height
             low, high = (float(v) for v in wilson_interval(k, t))
-            shares.append(100 * k / t), share_err.append((100 * (k / t - low), 100 * (high - k / t)))
+            shares.append(100 * k / t), share_lows.append(100 * low), share_highs.append(100 * high)
             xs.append(n)
             if settled.is_empty():
-                ms.append(np.nan), errs.append((0.0, 0.0))
+                ms.append(np.nan), lows.append(np.nan), highs.append(np.nan)
                 continue
             groups = [g["settling_time"].cast(pl.Float64).to_numpy() * control_dt
                       for _, g in settled.group_by("seed")]
             m, lo, hi = bootstrap_ci(groups, n_boot=500)
-            ms.append(m), errs.append((m - lo, hi - m))
+            ms.append(m), lows.append(lo), highs.append(hi)
         if not xs:
             continue
         style = "-" if arch in LEARNERS else "--"
-        ax.errorbar(xs, ms, yerr=np.array(errs).T, marker="o", capsize=3, color=COLORS[arch], label=LABELS[arch],
-                    linestyle=style)
-        ax2.errorbar(xs, shares, yerr=np.array(share_err).T, marker="o", capsize=3, color=COLORS[arch],
-                     linestyle=style)
+        ax.errorbar(xs, ms, yerr=error_bars(ms, lows, highs), marker="o", capsize=3, color=COLORS[arch],
+                    label=LABELS[arch], linestyle=style)
+        ax2.errorbar(xs, shares, yerr=error_bars(shares, share_lows, share_highs), marker="o", capsize=3,
+                     color=COLORS[arch], linestyle=style)
     ax.set_xlabel("sections n"), ax.set_ylabel("settling time after impulse [s]")
     ax2.set_xlabel("sections n"), ax2.set_ylabel("episodes that settle (%)")
     ax.legend(fontsize=8)
@@ -201,7 +215,7 @@ def mappo_vs_ppo(rows: list[dict], out: Path) -> Path:
                 continue
             x = np.array([r["n"] for r in cell])
             p = np.array([r["p_mappo_better"] for r in cell])
-            err = np.array([p - [r["ci_low"] for r in cell], [r["ci_high"] for r in cell] - p])
+            err = error_bars(p, [r["ci_low"] for r in cell], [r["ci_high"] for r in cell])
             ax.errorbar(x, p, yerr=err, marker="o", capsize=3, label=SCENARIO_LABELS[scenario])
         ax.axhline(0.5, color="k", lw=0.8, ls=":")
         ax.set_ylim(-0.02, 1.02)

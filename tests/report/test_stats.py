@@ -18,6 +18,19 @@ def test_wilson_matches_known_value():
     assert high == pytest.approx(0.3662, abs=1e-4)
 
 
+@pytest.mark.parametrize("total", [1, 7, 1000, 10_000])
+def test_wilson_bounds_are_probabilities_around_the_rate(total):
+    k = np.arange(total + 1)
+    low, high = wilson_interval(k, total)
+    assert (0.0 <= low).all() and (low <= k / total).all() and (k / total <= high).all() and (high <= 1.0).all()
+    # 0 % and 100 % exactly, where the rounded formula would give an upper bound of 1 - 1.1e-16 at 10,000 / 10,000
+    assert low[0] == 0.0 and high[-1] == 1.0
+
+
+def test_wilson_of_no_trials_is_nan():
+    assert np.isnan(wilson_interval(0, 0)).all()
+
+
 def test_bootstrap_ci_contains_the_mean():
     rng = np.random.default_rng(1)
     groups = [rng.normal(loc=s, size=300) for s in (0.0, 0.2, 0.4)]
