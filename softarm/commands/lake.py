@@ -19,7 +19,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     s.add_argument("--format", choices=("table", "csv", "json"), default="table")
     s.set_defaults(func=run_summary)
 
-    q = sub.add_parser("sql", help="run DuckDB SQL over the tables episodes, steps, training")
+    q = sub.add_parser("sql", help="run DuckDB SQL over the tables episodes, steps, training (read only: "
+                       "no other file, database or extension is reachable)")
     q.add_argument("query")
     q.add_argument("--lake", type=Path, default=Path(DEFAULT_LAKE), help=f"lake root (default {DEFAULT_LAKE})")
     q.add_argument("--format", choices=("table", "csv", "json"), default="table")

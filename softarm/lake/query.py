@@ -3,7 +3,8 @@
 - :func:`scan` gives a table as a polars LazyFrame (hive partitions as columns);
 - :func:`summarize` gives the per-cell metric table of episodes rows;
 - :func:`wilson_interval` is the success-rate confidence interval;
-- :func:`sql` runs DuckDB SQL with the tables registered as ``episodes``, ``steps``, ``training``.
+- :func:`sql` runs DuckDB SQL with the tables registered as ``episodes``, ``steps``, ``training``,
+  on a connection that reads those tables and nothing else.
 """
 
 from __future__ import annotations
@@ -13,8 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import polars as pl
+import pyarrow as pa
+import pyarrow.parquet as pq
 
-from softarm.lake.schema import CELL_KEYS, TABLES
+from softarm.lake.schema import CELL_KEYS, PARTITION_TYPES, TABLES, partition_schema, schema_mismatch
 
 SUMMARY_KEYS = (*CELL_KEYS, "deterministic")
 """Default grouping of :func:`summarize`: one evaluated cell, sampled or mean actions apart."""
@@ -37,18 +40,46 @@ def wilson_interval(successes: np.ndarray | int, total: np.ndarray | int, z: flo
 
 
 def table_files(lake: str | Path, table: str) -> list[Path]:
-    """The committed Parquet files of ``table`` (temporaries of running writers excluded)."""
+    """The committed Parquet files of ``table`` (temporaries of running writers excluded).
+
+    Each must sit in a ``key=value`` partition of the table's keys and hold the table's schema
+    (:func:`softarm.lake.schema.schema_mismatch`); ValueError names the first file that does not,
+    so a foreign file in the lake is reported as such instead of failing a reader later.
+    """
     if table not in TABLES:
         raise ValueError(f"unknown lake table {table!r} (tables: {', '.join(TABLES)})")
+    spec = TABLES[table]
     root = Path(lake) / table
-    return sorted(p for p in root.rglob("*.parquet") if not p.name.startswith((".", "_")))
+    files = sorted(p for p in root.rglob("*.parquet") if not p.name.startswith((".", "_")))
+    for path in files:
+        problem = _partition_problem(spec.partition_keys, path.relative_to(root).parts[:-1])
+        if problem is None:
+            try:
+                problem = schema_mismatch(spec, pq.read_schema(path))
+            except (OSError, pa.ArrowException) as err:
+                problem = f"not a readable Parquet file ({str(err).strip().splitlines()[0]})"
+        if problem:
+            raise ValueError(f"lake file {path}: {problem}")
+    return files
+
+
+def _partition_problem(keys: tuple[str, ...], dirs: tuple[str, ...]) -> str | None:
+    expected = "/".join(f"{k}=..." for k in keys)
+    if len(dirs) != len(keys) or any(not d.startswith(f"{k}=") for k, d in zip(keys, dirs)):
+        return f"not in a partition {expected}"
+    for key, directory in zip(keys, dirs):
+        value = directory.split("=", 1)[1]
+        if pa.types.is_integer(PARTITION_TYPES[key]) and not value.isdigit():
+            return f"partition {directory} is not an integer"
+    return None
 
 
 def scan(lake: str | Path, table: str) -> pl.LazyFrame:
     """``table`` of the lake at ``lake`` as a LazyFrame; FileNotFoundError when it has no file."""
     if not table_files(lake, table):
         raise FileNotFoundError(f"lake table {Path(lake) / table} has no Parquet files")
-    return pl.scan_parquet(Path(lake) / table, hive_partitioning=True)
+    hive = pl.from_arrow(partition_schema(TABLES[table]).empty_table()).schema
+    return pl.scan_parquet(Path(lake) / table, hive_partitioning=True, hive_schema=hive)
 
 
 def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY_KEYS) -> pl.DataFrame:
@@ -100,32 +131,73 @@ def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY
 
 
 def lake_summary(lake: str | Path, where: str | None = None, by: Sequence[str] = SUMMARY_KEYS) -> pl.DataFrame:
-    """:func:`summarize` of the lake's episodes, filtered first by the SQL expression ``where``."""
+    """:func:`summarize` of the lake's episodes, filtered first by the SQL expression ``where``.
+
+    ``by`` and ``where`` are checked against the table's columns first (``where`` on an empty
+    frame of them): a ValueError names an unknown column, a type mismatch or a subquery.
+    """
     frame = scan(lake, "episodes")
+    schema = frame.collect_schema()
+    unknown = [k for k in by if k not in schema]
+    if unknown:
+        raise ValueError(f"--by: unknown column {unknown[0]!r} (columns: {', '.join(schema.names())})")
     if where:
         try:
-            frame = frame.filter(pl.sql_expr(where))
+            expr = pl.sql_expr(where)
+            pl.DataFrame(schema=schema).lazy().filter(expr).collect()
         except Exception as err:  # polars raises several error types for a bad expression
-            raise ValueError(f"bad --where expression {where!r}: {str(err).splitlines()[0]}") from None
+            raise ValueError(f"bad --where expression {where!r}: {_where_problem(err, schema.names())}") from None
+        frame = frame.filter(expr)
     return summarize(frame, by)
 
 
-def sql(lake: str | Path, query: str) -> pl.DataFrame:
-    """Run DuckDB SQL over the lake; each table with files is a view of that name."""
-    import duckdb
+def _where_problem(err: Exception, columns: list[str]) -> str:
+    reason = (str(err).strip().splitlines() or [type(err).__name__])[0]
+    if "_POLARS_TMP_SQL" in reason:  # how polars fails on a subquery it cannot resolve
+        return "subqueries are not supported"
+    if isinstance(err, pl.exceptions.ColumnNotFoundError):
+        return f"{reason.split(';')[0]} (columns: {', '.join(columns)})"
+    return reason
 
+
+SQL_LOCKDOWN = (
+    "SET enable_external_access = false",  # no file, URL, database or extension: refused by DuckDB itself
+    "SET python_enable_replacements = false",  # no Python object of the process as a table either
+    "SET lock_configuration = true",  # and no SET or RESET undoes the two
+)
+
+
+def sql(lake: str | Path, query: str) -> pl.DataFrame:
+    """Run DuckDB SQL over the lake: the tables ``episodes``, ``steps``, ``training``, and nothing else.
+
+    The tables are pyarrow datasets of the checked files (:func:`table_files`), so pyarrow, not
+    DuckDB, reads them; the connection (in memory) then has every external access switched off
+    and its configuration locked. ``read_csv``, ``COPY ... TO``, ``ATTACH``, ``INSTALL`` and the
+    like raise a one-line ValueError and touch nothing. A table without files is empty.
+    """
+    import duckdb
+    import pyarrow.dataset as ds
+
+    root = Path(lake)
+    if not root.is_dir():
+        raise FileNotFoundError(f"lake {root} does not exist")
+    datasets = {}
+    for name, spec in TABLES.items():
+        keys = partition_schema(spec)
+        datasets[name] = ds.dataset(
+            [str(p) for p in table_files(root, name)], schema=pa.schema([*spec.schema, *keys]), format="parquet",
+            partitioning=ds.partitioning(keys, flavor="hive"), partition_base_dir=str(root / name),
+        )
     con = duckdb.connect()
-    for name in TABLES:
-        if table_files(lake, name):
-            pattern = str(Path(lake).resolve() / name / "**" / "*.parquet").replace("'", "''")
-            con.execute(
-                f"CREATE VIEW {name} AS SELECT * FROM read_parquet('{pattern}', hive_partitioning=1, union_by_name=1)"
-            )
     try:
+        for name, dataset in datasets.items():
+            con.register(name, dataset)
+        for statement in SQL_LOCKDOWN:
+            con.execute(statement)
         relation = con.sql(query)
         return pl.DataFrame() if relation is None else pl.from_arrow(relation.to_arrow_table())
     except duckdb.Error as err:
-        raise ValueError(f"SQL error: {str(err).splitlines()[0]}") from None
+        raise ValueError(f"SQL error: {str(err).strip().splitlines()[0]}") from None
     finally:
         con.close()
 

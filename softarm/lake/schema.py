@@ -111,21 +111,38 @@ TRAINING = TableSpec(
 
 TABLES = {spec.name: spec for spec in (EPISODES, STEPS, TRAINING)}
 
+PARTITION_TYPES = {"arch": pa.string(), "n": pa.int64(), "seed": pa.int64(), "scenario": pa.string(), "update": pa.int64()}
+"""Type of each partition key as a column (readers are told, so a lake of one arch reads like any other)."""
+
+
+def partition_schema(spec: TableSpec) -> pa.Schema:
+    return pa.schema([pa.field(key, PARTITION_TYPES[key]) for key in spec.partition_keys])
+
+
+def schema_mismatch(spec: TableSpec, schema: pa.Schema) -> str | None:
+    """Why a file's ``schema`` is not ``spec``'s (names and types; order aside), or None."""
+    names = schema.names
+    missing = [f.name for f in spec.schema if f.name not in names]
+    extra = [c for c in names if c not in spec.schema.names]
+    if missing or extra:
+        return f"{spec.name} table: missing columns {missing}, unexpected columns {extra}"
+    for field in spec.schema:
+        got = schema.field(field.name).type
+        if got != field.type:
+            return f"{spec.name}.{field.name} must be {field.type}, got {got}"
+    return None
+
 
 def check_table(spec: TableSpec, table: pa.Table) -> pa.Table:
     """``table`` with its columns in ``spec`` order; ValueError naming the first mismatch.
 
     Types must match exactly (no silent casts), and non-nullable columns must hold no nulls.
     """
-    names = table.column_names
-    missing = [f.name for f in spec.schema if f.name not in names]
-    extra = [c for c in names if c not in spec.schema.names]
-    if missing or extra:
-        raise ValueError(f"{spec.name} table: missing columns {missing}, unexpected columns {extra}")
+    problem = schema_mismatch(spec, table.schema)
+    if problem:
+        raise ValueError(problem)
     for field in spec.schema:
         column = table.column(field.name)
-        if column.type != field.type:
-            raise ValueError(f"{spec.name}.{field.name} must be {field.type}, got {column.type}")
         if not field.nullable and column.null_count:
             raise ValueError(f"{spec.name}.{field.name} must not hold nulls ({column.null_count} found)")
     return table.select(spec.schema.names).cast(spec.schema)

@@ -1,0 +1,167 @@
+"""Queries over the lake: `lake sql` reads the lake and nothing else; user errors are one line."""
+
+import hashlib
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from softarm import cli
+from softarm.lake.io import write_table
+from softarm.lake.query import lake_summary, sql
+from softarm.lake.schema import EPISODES, STEPS, TRAINING
+
+CELL = {"arch": "ppo", "n": 4, "seed": 0, "scenario": "nominal", "update": 200}
+
+
+def table_of(spec, count: int) -> pa.Table:
+    """``count`` rows of ``spec``'s schema: 0..count-1 in the integer columns, 0.5 in the float ones."""
+    columns = {}
+    for field in spec.schema:
+        if pa.types.is_boolean(field.type):
+            columns[field.name] = pa.array([i % 2 == 0 for i in range(count)])
+        elif pa.types.is_integer(field.type):
+            columns[field.name] = pa.array(range(count), field.type)
+        elif pa.types.is_list(field.type):
+            columns[field.name] = pa.array([[0.5, 1.5]] * count, field.type)
+        else:
+            columns[field.name] = pa.array([0.5] * count, field.type)
+    return pa.table(columns)
+
+
+@pytest.fixture
+def lake(tmp_path):
+    root = tmp_path / "lake"
+    write_table(root, EPISODES, CELL, "part-0.parquet", table_of(EPISODES, 5))
+    write_table(root, EPISODES, {**CELL, "arch": "mappo", "n": 8}, "part-0.parquet", table_of(EPISODES, 3))
+    write_table(root, STEPS, CELL, "part-0.parquet", table_of(STEPS, 4))
+    write_table(root, TRAINING, {"arch": "ppo", "n": 4, "seed": 0}, "part-0.parquet", table_of(TRAINING, 6))
+    return root
+
+
+def softarm(capsys, *argv: str) -> tuple[int, str, str]:
+    code = cli.main(list(argv))
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def snapshot(root) -> dict[str, str]:
+    """Every file under ``root`` (hidden ones included) -> the hash of its bytes."""
+    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def test_sql_reads_the_three_tables_with_typed_partition_keys(lake):
+    rows = sql(lake, "SELECT arch, n, update, count(*) AS c FROM episodes GROUP BY ALL ORDER BY ALL").rows()
+    assert rows == [("mappo", 8, 200, 3), ("ppo", 4, 200, 5)]
+    assert sql(lake, "SELECT count(*) AS c, sum(len(nodes)) AS k FROM steps WHERE n = 4").row(0) == (4, 8)
+    assert sql(lake, "SELECT max(update) AS u, min(seed) AS s FROM training").row(0) == (5, 0)
+    types = dict(sql(lake, "DESCRIBE episodes").select("column_name", "column_type").rows())
+    assert (types["arch"], types["n"], types["update"]) == ("VARCHAR", "BIGINT", "BIGINT")
+
+
+def test_sql_table_without_files_is_empty(tmp_path):
+    root = tmp_path / "lake"
+    write_table(root, EPISODES, CELL, "part-0.parquet", table_of(EPISODES, 2))
+    assert sql(root, "SELECT count(*) AS c FROM training").item() == 0
+
+
+ATTACKS = [
+    "SELECT * FROM read_csv('/etc/passwd', header=false)",
+    "SELECT * FROM read_text('/etc/hostname')",
+    "SELECT * FROM glob('/etc/*')",
+    "SELECT * FROM read_parquet('{outside}')",
+    "SELECT * FROM '{outside}'",
+    "SELECT * FROM read_parquet('{part}')",
+    "COPY (SELECT 1 AS a) TO '{tmp}/written.csv'",
+    "COPY (SELECT * FROM episodes LIMIT 1) TO '{part}' (FORMAT parquet)",
+    "COPY episodes TO '{tmp}/dump' (FORMAT parquet, PARTITION_BY (arch))",
+    "EXPORT DATABASE '{tmp}/export'",
+    "ATTACH '{tmp}/new.duckdb' AS other",
+    "INSTALL httpfs",
+    "LOAD httpfs",
+    "SET enable_external_access = true",
+    "RESET enable_external_access",
+    "SET lock_configuration = false",
+    "SET python_enable_replacements = true",
+    "SET enable_external_access = true; SELECT * FROM read_csv('/etc/passwd')",
+]
+
+
+@pytest.mark.parametrize("attack", ATTACKS)
+def test_sql_refuses_every_access_outside_the_lake(lake, tmp_path, capsys, attack):
+    outside = tmp_path / "outside.parquet"
+    pq.write_table(pa.table({"secret": [42]}), outside)
+    part = lake / "episodes/arch=ppo/n=4/seed=0/scenario=nominal/update=200/part-0.parquet"
+    before = snapshot(tmp_path)
+    query = attack.format(outside=outside, part=part, tmp=tmp_path)
+    code, out, err = softarm(capsys, "lake", "sql", query, "--lake", str(lake))
+    assert code == 2 and out == ""
+    assert len(err.splitlines()) == 1 and err.startswith("softarm lake: error: SQL error:")
+    assert snapshot(tmp_path) == before  # nothing written, replaced or created (the lake's temporaries included)
+    assert "42" not in err
+    # The lake still reads as before.
+    assert sql(lake, "SELECT count(*) AS c FROM episodes").item() == 8
+
+
+def test_sql_on_a_missing_lake_names_it(tmp_path, capsys):
+    code, out, err = softarm(capsys, "lake", "sql", "SELECT 1", "--lake", str(tmp_path / "nolake"))
+    assert code == 2 and out == ""
+    assert err.strip() == f"softarm lake: error: lake {tmp_path / 'nolake'} does not exist"
+
+
+@pytest.mark.parametrize(
+    ("where", "message"),
+    [
+        ("nosuchcol > 1", 'unable to find column "nosuchcol" (columns: episode,'),
+        ("n = 'abc'", "cannot compare string with numeric type"),
+        ("n IN (SELECT 1)", "subqueries are not supported"),
+        ("n IN (SELECT * FROM read_csv('/etc/passwd'))", "subqueries are not supported"),
+        ("arch = 'ppo'; DROP TABLE episodes", "invalid expression"),
+        ("1 = 1) OR (1 = 1", "invalid expression"),
+        ("episode_length + 1", "predicate must be of type `Boolean`"),
+    ],
+)
+def test_summary_bad_where_is_one_line(lake, capsys, where, message):
+    code, out, err = softarm(capsys, "lake", "summary", "--lake", str(lake), "--where", where)
+    assert code == 2 and out == ""
+    assert len(err.splitlines()) == 1 and err.startswith("softarm lake: error: bad --where expression")
+    assert message in err
+
+
+def test_summary_where_and_by_filter_and_group(lake):
+    summary = lake_summary(lake, "arch = 'ppo' AND n >= 4", by=("arch", "n"))
+    assert summary.select("arch", "n", "episodes").rows() == [("ppo", 4, 5)]
+
+
+def test_summary_rejects_an_unknown_by_key(lake, capsys):
+    code, out, err = softarm(capsys, "lake", "summary", "--lake", str(lake), "--by", "arch,nn")
+    assert code == 2 and out == ""
+    assert len(err.splitlines()) == 1 and "--by: unknown column 'nn'" in err
+
+
+FOREIGN = [
+    ("episodes/arch=ppo/n=4/seed=0/scenario=nominal/update=200/part-9.parquet", "schema",
+     "missing columns ['episode',"),
+    ("episodes/arch=ppo/n=4/seed=0/scenario=nominal/update=200/part-9.parquet", "garbage",
+     "not a readable Parquet file"),
+    ("episodes/arch=ppo/n=4/part-9.parquet", "valid", "not in a partition arch=.../n=.../seed=.../scenario=.../update=..."),
+    ("episodes/arch=ppo/n=four/seed=0/scenario=nominal/update=200/part-9.parquet", "valid",
+     "partition n=four is not an integer"),
+]
+
+
+@pytest.mark.parametrize(("relative", "content", "message"), FOREIGN)
+def test_a_foreign_file_in_the_lake_is_named(lake, capsys, relative, content, message):
+    path = lake / relative
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if content == "schema":
+        pq.write_table(pa.table({"x": [1]}), path)
+    elif content == "garbage":
+        path.write_bytes(b"not parquet at all")
+    else:
+        pq.write_table(table_of(EPISODES, 1), path)
+    for argv in (["summary"], ["sql", "SELECT count(*) FROM episodes"]):
+        code, out, err = softarm(capsys, "lake", *argv, "--lake", str(lake))
+        assert code == 2 and out == ""
+        assert len(err.splitlines()) == 1 and f"lake file {path}: " in err and message in err
