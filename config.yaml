@@ -33,10 +33,10 @@ report: {n_boot: 1000, render_n: 8}
 budgets:
   smoke:
     train: {updates: 3, rollout_steps: 512, num_arms: 8, checkpoint_every: 2}
-    evaluate: {episodes: 16, curve_episodes: 8, step_episodes: 2}
+    evaluate: {episodes: 16, baseline_episodes: 16, curve_episodes: 8, step_episodes: 2}
   default:
     train: {updates: 300, rollout_steps: 2000, num_arms: 32, checkpoint_every: 100}
-    evaluate: {episodes: 1000, curve_episodes: 100, step_episodes: 20}
+    evaluate: {episodes: 1000, baseline_episodes: 1000, curve_episodes: 100, step_episodes: 20}
   paper:
     train: {updates: 10000, rollout_steps: 2000, num_arms: 32, checkpoint_every: 200}
-    evaluate: {episodes: 10000, curve_episodes: 100, step_episodes: 20}
+    evaluate: {episodes: 10000, baseline_episodes: 1000, curve_episodes: 100, step_episodes: 20}

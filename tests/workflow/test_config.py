@@ -13,6 +13,8 @@ from tests.workflow.workflow_helpers import snakemake
         ({"grid": {"n": [2, 13]}}, ["13 is greater than the maximum of 12", "['grid']['n']"]),
         ({"budgets": {"smoke": {"train": {"updates": -5}}}}, ["['budgets']['smoke']['train']['updates']"]),
         ({"budgets": {"default": {"evaluate": {"episodes": 0}}}}, ["['budgets']['default']['evaluate']['episodes']"]),
+        ({"budgets": {"paper": {"evaluate": {"baseline_episodes": 0}}}},
+         ["['budgets']['paper']['evaluate']['baseline_episodes']"]),
         ({"gird": {"n": [2]}}, ["'gird' was unexpected"]),
         ({"grid": {"scenarios": ["nominal", "wind"]}}, ["'wind' is not one of", "['grid']['scenarios']"]),
         ({"grid": {"seeds": "zero"}}, ["'zero' is not of type 'array'", "['grid']['seeds']"]),

@@ -43,3 +43,14 @@ def test_three_seed_override_triples_the_learner_jobs_only(workdir):
     assert result.returncode == 0, result.stderr[-3000:]
     counts = job_counts(result.stdout + result.stderr)
     assert counts["train"] == 36 and counts["evaluate"] == 108 and counts["evaluate_baseline"] == 36
+
+
+def test_paper_budget_evaluates_baselines_with_their_own_episode_count(workdir):
+    cells = [f"results/lake/episodes/arch={arch}/n=2/seed=0/scenario=nominal" for arch in ("ppo", "random")]
+    result = snakemake(workdir, "-n", "-p", *cells, "--config", "budget=paper")
+    assert result.returncode == 0, result.stderr[-3000:]
+    commands = [line for line in (result.stdout + result.stderr).splitlines() if "softarm evaluate " in line]
+    learned = [c for c in commands if "--checkpoint" in c]
+    baseline = [c for c in commands if "--policy random" in c]
+    assert len(learned) == 1 and " --episodes 10000 " in learned[0]
+    assert len(baseline) == 1 and " --episodes 1000 " in baseline[0]

@@ -97,12 +97,22 @@ def test_hyperparameter_change_reruns_trainings_not_baselines(smoke):
     assert "evaluate_baseline" not in counts and "env_config" not in counts and "mlflow_init" not in counts
 
 
-def test_evaluation_budget_change_reruns_evaluations_only(smoke):
-    budgets = {"smoke": {"train": {"updates": 3, "rollout_steps": 512, "num_arms": 8, "checkpoint_every": 2},
-                         "evaluate": {"episodes": 20, "curve_episodes": 8, "step_episodes": 2}}}
-    counts = dry(smoke, budgets={**_budgets(smoke), **budgets})
-    assert "train" not in counts and counts["evaluate"] == 3 * CELLS and counts["evaluate_baseline"] == 3 * CELLS
+def _evaluate_budget(smoke, **changes):
+    budgets = _budgets(smoke)
+    budgets["smoke"]["evaluate"].update(changes)
+    return dry(smoke, budgets=budgets)
+
+
+def test_evaluation_budget_change_reruns_learned_evaluations_only(smoke):
+    counts = _evaluate_budget(smoke, episodes=20)
+    assert "train" not in counts and counts["evaluate"] == 3 * CELLS and "evaluate_baseline" not in counts
     assert "evaluate_curve" not in counts
+
+
+def test_baseline_budget_change_reruns_baselines_only(smoke):
+    counts = _evaluate_budget(smoke, baseline_episodes=20)
+    assert counts["evaluate_baseline"] == 3 * CELLS
+    assert not {"train", "evaluate", "evaluate_curve"} & set(counts)
 
 
 def _budgets(workdir):

@@ -99,7 +99,7 @@ rule evaluate_baseline:
     benchmark:
         "benchmarks/evaluate_baseline/{policy}_n{n}_{scenario}.tsv"
     params:
-        episodes=EVAL_BUDGET["episodes"],
+        episodes=EVAL_BUDGET["baseline_episodes"],
         step_episodes=EVAL_BUDGET["step_episodes"],
         eval_seed=EVAL_SEED,
         uri=TRACKING_URI,

@@ -25,10 +25,11 @@ definitions:
     description: Evaluation budget.
     additionalProperties: false
     properties:
-      episodes: {$ref: "#/definitions/count", description: "Episodes of the final checkpoint per scenario (paper: 10000).", default: 1000}
+      episodes: {$ref: "#/definitions/count", description: "Episodes of each learned cell's final checkpoint per scenario (paper: 10000).", default: 1000}
+      baseline_episodes: {$ref: "#/definitions/count", description: "Episodes of each baseline cell (random, scripted) per scenario (paper: 1000; docs/interpretation.md gives the success CI this buys).", default: 1000}
       curve_episodes: {$ref: "#/definitions/count", description: "Episodes per checkpoint for the learning curves.", default: 100}
       step_episodes: {$ref: "#/definitions/count", description: "Episodes per final evaluation whose steps are recorded (snapshots).", default: 20}
-    required: [episodes, curve_episodes, step_episodes]
+    required: [episodes, baseline_episodes, curve_episodes, step_episodes]
   preset:
     type: object
     description: One budget preset.
