@@ -2,12 +2,16 @@
 # snakemake --cores 2 reproduces everything; snakemake --config budget=smoke is the quick check.
 from snakemake.utils import min_version, validate
 
+from softarm.configfile import resolve_scalars
+
 min_version("9.0")
 
 
 configfile: "config.yaml"
 
 
+# YAML 1.1 reads 2.0e6 as a string, --config 'env={...}' every nested value: numbers first.
+config.update(resolve_scalars(config))
 validate(config, schema="workflow/schemas/config.schema.yaml")
 
 

@@ -146,6 +146,9 @@ class EnvConfig:
     disturbance: DisturbanceParams = field(default_factory=DisturbanceParams)
     failure: FailureParams = field(default_factory=FailureParams)
 
+    def __post_init__(self) -> None:
+        self.substeps  # noqa: B018 - a dt that does not divide control_dt is refused here, not in the first job
+
     @property
     def substeps(self) -> int:
         """Integration steps per control step (control_dt / dt, which must divide exactly)."""

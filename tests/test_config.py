@@ -1,9 +1,12 @@
 """Frozen config dataclasses and their YAML overrides."""
 
+import math
+
 import pytest
+import yaml
 
 from softarm.config import EnvConfig, PhysicsParams, from_mapping, to_dict
-from softarm.configfile import env_config, load_config
+from softarm.configfile import env_config, load_config, resolve_scalar, resolve_scalars, validate_workflow_config
 
 
 def test_defaults_are_the_paper_task():
@@ -51,3 +54,64 @@ def test_load_config_errors_name_the_file(tmp_path):
     bad.write_text("env: [unclosed\n")
     with pytest.raises(ValueError, match="bad.yaml"):
         load_config(bad)
+
+
+@pytest.mark.parametrize(
+    "text, value",
+    [
+        ("2.0e6", 2.0e6), ("1e-3", 1e-3), ("-4.5E+2", -450.0), (".5", 0.5), ("1e3", 1000), ("10", 10),
+        ("1_000", 1000), ("true", True), ("False", False), ("null", None), ("~", None), (".inf", math.inf),
+        ("ppo", "ppo"), ("1__0", "1__0"), ("2e", "2e"), ("sqlite:///mlflow.db", "sqlite:///mlflow.db"),
+    ],
+)
+def test_resolve_scalar_reads_numbers_as_written(text, value):
+    got = resolve_scalar(text)
+    assert got == value and type(got) is type(value)
+
+
+def test_scientific_notation_in_a_config_file(tmp_path):
+    from softarm.rl.hparams import resolve_budget, resolve_hparams
+
+    path = tmp_path / "config.yaml"
+    path.write_text("env: {physics: {youngs_modulus: 2.0e6, dt: 2.5e-4}, task: {horizon: 1e3}}\n"
+                    "train: {actor_lr: 3e-4, minibatch_size: 4e3}\n"
+                    "budgets: {smoke: {train: {updates: 1e1}}}\n")
+    assert yaml.safe_load(path.read_text())["env"]["physics"]["youngs_modulus"] == "2.0e6"  # what PyYAML does
+    config = load_config(path)
+    env = env_config(config)
+    assert (env.physics.youngs_modulus, env.physics.dt, env.task.horizon, env.substeps) == (2.0e6, 2.5e-4, 1000, 8)
+    hparams = resolve_hparams(config)
+    assert (hparams.actor_lr, hparams.minibatch_size) == (3e-4, 4000)
+    assert resolve_budget(config, "smoke").updates == 10
+
+
+def test_a_fraction_is_not_an_integer():
+    with pytest.raises(ValueError, match=r"env\.task\.horizon must be an integer, got 2500\.0"):
+        env_config(resolve_scalars({"env": {"task": {"horizon": "2.5e3"}}}))
+
+
+def test_dt_must_divide_control_dt_when_the_config_is_built():
+    with pytest.raises(ValueError, match=r"physics\.dt=0\.0003 must divide task\.control_dt=0\.002"):
+        env_config({"env": {"physics": {"dt": 3.0e-4}}})
+
+
+WORKFLOW = {"budget": "smoke", "grid": {"n": [8, 2]}}
+
+
+def test_workflow_config_checks_the_actuator_for_every_n():
+    validate_workflow_config({**WORKFLOW, "env": {"failure": {"actuator": 1}}})
+    with pytest.raises(ValueError, match=r"^env\.failure\.actuator must be in 0\.\.1 .* got 5 \(n = 2 is in grid\.n\)$"):
+        validate_workflow_config({**WORKFLOW, "env": {"failure": {"actuator": 5}}})
+
+
+@pytest.mark.parametrize(
+    "config, key",
+    [
+        ({"env": {"physics": {"dt": 3.0e-4}}}, "physics.dt"),
+        ({"train": {"gamma": 1.5}}, "train.gamma"),
+        ({"budgets": {"smoke": {"train": {"updates": 0}}}}, "budget.updates"),
+    ],
+)
+def test_workflow_config_checks_env_train_and_budget(config, key):
+    with pytest.raises(ValueError, match=key.replace(".", r"\.")):
+        validate_workflow_config({**WORKFLOW, **config})

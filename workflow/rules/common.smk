@@ -3,14 +3,11 @@ import json
 import os
 from itertools import product
 
-from softarm.configfile import env_config
-from softarm.rl.hparams import resolve_budget, resolve_hparams
+from softarm.configfile import validate_workflow_config
 
-# The schema checks the structure; softarm's typed parameter sets check the env and train
-# values by name, so a bad hyperparameter also stops the run before any job.
-env_config(config)
-resolve_hparams(config)
-resolve_budget(config, config["budget"])
+# The schema checks the structure; softarm checks the env, train and budget values and their
+# cross-field rules for every n of the grid, so a bad value stops the run before any job.
+validate_workflow_config(config)
 
 BUDGET = config["budget"]
 TRAIN_BUDGET = config["budgets"][BUDGET]["train"]
