@@ -3,9 +3,12 @@
 One MLflow run per training (experiment ``softarm``), and one per evaluation nested under its
 training run (:func:`log_evaluation`). The store defaults to
 ``sqlite:///<cwd>/mlflow.db`` (so ``mlflow ui`` in the workflow root shows the runs);
-``MLFLOW_TRACKING_URI`` overrides it. Every store call is retried with backoff (two jobs on
-one SQLite file lock each other briefly); if the store stays unreachable, :class:`Tracker`
-prints one warning and turns itself off; the caller's Parquet files keep the metrics.
+``MLFLOW_TRACKING_URI`` overrides it; on a cluster, ``http://HOST:PORT`` of an ``mlflow server``.
+Every store call runs in a helper thread and is retried with backoff for at most ``timeout_s``
+(two jobs on one SQLite file lock each other briefly, but MLflow waits 20 s per statement on a
+held lock and an HTTP store may not answer at all); if the store stays unusable,
+:class:`Tracker` prints one warning and turns itself off; the caller's Parquet files keep the
+metrics, and ``softarm lake log-mlflow`` logs them later (:func:`ensure_training_run`).
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 EXPERIMENT = "softarm"
+# Without a kind, `mlflow ui` (3.x) opens the experiment on its GenAI overview instead of the runs.
+EXPERIMENT_TAGS = {"mlflow.experimentKind": "custom_model_development"}
 T = TypeVar("T")
 
 
@@ -57,17 +62,87 @@ def _signals_deferred() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
+def ensure_experiment(client) -> str:
+    """The id of the experiment ``softarm``, created (or given its tags) on first use."""
+    experiment = client.get_experiment_by_name(EXPERIMENT)
+    if experiment is None:
+        try:
+            return client.create_experiment(EXPERIMENT, tags=EXPERIMENT_TAGS)
+        except Exception:  # another job created it first
+            experiment = client.get_experiment_by_name(EXPERIMENT)
+            if experiment is None:
+                raise
+    for key, value in EXPERIMENT_TAGS.items():
+        if experiment.tags.get(key) != value:
+            client.set_experiment_tag(experiment.experiment_id, key, value)
+    return experiment.experiment_id
+
+
+class _NoAnswer(Exception):
+    pass
+
+
+def _bounded(fn: Callable[[], T], seconds: float) -> T:
+    """``fn()`` in a daemon thread, waited for at most ``seconds`` (then :class:`_NoAnswer`).
+
+    SIGTERM/SIGINT are held meanwhile, and the thread inherits that mask, so a kill never cuts a
+    store transaction short; a thread left behind by a timeout ends with the process.
+    """
+    outcome: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            outcome["value"] = fn()
+        except BaseException as err:  # noqa: BLE001 - re-raised in the caller's thread
+            outcome["error"] = err
+
+    with _signals_deferred():
+        worker = threading.Thread(target=target, name="softarm-mlflow", daemon=True)
+        worker.start()
+        worker.join(max(seconds, 0.0))
+    if worker.is_alive():
+        raise _NoAnswer(f"no answer within {seconds:.0f} s")
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome["value"]
+
+
+def _reason(err: Exception) -> str:
+    """One short line for the warning: the error's first sentence, or what a network error means."""
+    text = " ".join(str(err).split())
+    for marker, meaning in (("Connection refused", "connection refused"), ("timed out", "no answer in time"),
+                            ("Name or service not known", "unknown host")):
+        if marker in text:
+            return f"{meaning}: {text[:120]}..."
+    first = text.split(". ", 1)[0] or type(err).__name__
+    return first if len(first) <= 240 else first[:240].rsplit(" ", 1)[0] + " ..."
+
+
+def _may_create_schema(uri: str) -> bool:
+    """Whether opening ``uri`` may first build MLflow's tables (12 s for a new SQLite file here)."""
+    scheme = uri.split(":", 1)[0].split("+", 1)[0].lower()
+    if scheme == "sqlite":
+        path = uri.removeprefix("sqlite:///")
+        return not path or path == ":memory:" or not Path(path).exists()
+    return scheme in ("postgresql", "mysql", "mssql")
+
+
 class Tracker:
     """A best-effort MLflow run: :meth:`start`, :meth:`log_metrics` (buffered), :meth:`flush`, :meth:`finish`."""
 
     def __init__(self, uri: str | None = None, attempts: int = 6, backoff_s: float = 0.25,
-                 flush_every_s: float = 30.0, fallback: str = "training goes on, metrics are in metrics.parquet") -> None:
-        # An HTTP store that does not answer must not stall training for minutes of retries.
-        os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "1")
-        os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
+                 flush_every_s: float = 30.0, fallback: str = "training goes on, metrics are in metrics.parquet",
+                 timeout_s: float = 10.0, open_timeout_s: float = 120.0) -> None:
+        # MLflow's own HTTP retries take minutes; this class retries within its time bound instead.
+        os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
+        os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", str(max(1, math.ceil(timeout_s))))
         self.uri = uri or default_tracking_uri()
         self.attempts = attempts
         self.backoff_s = backoff_s
+        self.timeout_s = timeout_s
+        """Most seconds one store call (its retries included) may take."""
+        self.open_timeout_s = open_timeout_s
+        """Most seconds opening a store that may first create its tables may take."""
         self.run_id: str | None = None
         self.enabled = True
         self._client = None
@@ -81,28 +156,41 @@ class Tracker:
     def _call(self, what: str, fn: Callable[[], T]) -> T | None:
         if not self.enabled:
             return None
+        from mlflow.exceptions import MlflowException  # imported outside the time bound
+        from mlflow.tracking import MlflowClient
+
+        opening = self._client is None
+        bound = self.open_timeout_s if opening and _may_create_schema(self.uri) else self.timeout_s
+        deadline = time.monotonic() + bound
         for attempt in range(self.attempts):
             try:
-                with _signals_deferred():
-                    return fn()
+                if self._client is None:
+                    self._client = _bounded(lambda: MlflowClient(tracking_uri=self.uri), deadline - time.monotonic())
+                return _bounded(fn, deadline - time.monotonic())
             except Exception as err:  # noqa: BLE001 - any store failure is retried, then tolerated
-                if attempt == self.attempts - 1:
-                    reason = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
+                # An unknown URI scheme never gets better; nothing else is worth retrying past the bound.
+                permanent = self._client is None and isinstance(err, MlflowException) \
+                    and err.error_code == "INVALID_PARAMETER_VALUE"
+                pause = self.backoff_s * 2**attempt * (1 + self._jitter.random())
+                if permanent or isinstance(err, _NoAnswer) or attempt == self.attempts - 1 \
+                        or time.monotonic() + pause >= deadline:
+                    reason = _reason(err)
                     print(
                         f"softarm: warning: MLflow store {self.uri} unusable ({what}: {reason}); {self.fallback}",
                         file=sys.stderr,
                     )
                     self.enabled = False
                     return None
-                time.sleep(self.backoff_s * 2**attempt * (1 + self._jitter.random()))
+                time.sleep(pause)
         return None
 
     def _get_client(self):
-        if self._client is None:
-            from mlflow.tracking import MlflowClient
-
-            self._client = MlflowClient(tracking_uri=self.uri)
+        """The store's client; only inside a function given to :meth:`_call`, which opens it."""
         return self._client
+
+    def open_experiment(self) -> str | None:
+        """Create the experiment (or give an existing one its tags); its id, or None when tracking is off."""
+        return self._call("open experiment", lambda: ensure_experiment(self._get_client()))
 
     def start(self, run_name: str, params: Mapping[str, Any], tags: Mapping[str, str], run_id: str | None = None) -> str | None:
         """Open a new run (or reopen ``run_id`` on resume); returns its id, or None when tracking is off."""
@@ -112,15 +200,7 @@ class Tracker:
             if run_id is not None:
                 client.update_run(run_id, status="RUNNING")
                 return run_id
-            experiment = client.get_experiment_by_name(EXPERIMENT)
-            if experiment is None:
-                try:
-                    experiment_id = client.create_experiment(EXPERIMENT)
-                except Exception:  # another job created it first
-                    experiment_id = client.get_experiment_by_name(EXPERIMENT).experiment_id
-            else:
-                experiment_id = experiment.experiment_id
-            run = client.create_run(experiment_id, run_name=run_name, tags=dict(tags))
+            run = client.create_run(ensure_experiment(client), run_name=run_name, tags=dict(tags))
             return run.info.run_id
 
         self.run_id = self._call("start run", open_run)

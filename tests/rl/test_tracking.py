@@ -1,11 +1,17 @@
 import json
 import os
+import socket
+import sqlite3
 import subprocess
+import sys
+import time
+from pathlib import Path
 
 import polars as pl
+import pytest
 
 from softarm.rl.train import METRIC_COLUMNS, resolve_spec, train
-from softarm.tracking import Tracker
+from softarm.tracking import EXPERIMENT, Tracker
 
 from tests.rl.rl_helpers import ROOT, train_command, write_config
 
@@ -17,7 +23,7 @@ def test_unreachable_store_does_not_stop_training(tmp_path, monkeypatch, capsys)
     monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'a_file' / 'mlflow.db'}")
     config = write_config(tmp_path / "c.yaml", budget=TINY)
     spec = resolve_spec("ppo", 2, 0, "smoke", config)
-    summary = train(spec, tmp_path / "run", progress=False, tracker=Tracker(attempts=2, backoff_s=0.01))
+    summary = train(spec, tmp_path / "run", progress=False, tracker=Tracker(attempts=2, backoff_s=0.01, timeout_s=5))
     err = capsys.readouterr().err
     assert err.count("MLflow store") == 1 and "metrics.parquet" in err
     assert summary["mlflow_run_id"] is None and summary["updates"] == 3
@@ -84,3 +90,68 @@ def test_sigterm_marks_the_mlflow_run_killed(tmp_path):
     assert proc.wait(timeout=60) == 128 + signal.SIGTERM
     run_id = json.loads((out / "tracking.json").read_text())["run_id"]
     assert mlflow.tracking.MlflowClient(uri).get_run(run_id).info.status == "KILLED"
+
+
+def _init_tracking(tmp_path, uri):
+    out = tmp_path / "experiment.json"
+    start = time.monotonic()
+    proc = subprocess.run([str(Path(sys.executable).parent / "softarm"), "report", "init-tracking", "--uri", uri, "--out", str(out)], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+    return proc, time.monotonic() - start, out
+
+
+@pytest.mark.parametrize("uri", ["garbage://::nowhere", "http://127.0.0.1:9"])
+def test_init_tracking_on_a_bad_store_warns_once_and_goes_on(tmp_path, uri):
+    proc, elapsed, out = _init_tracking(tmp_path, uri)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"softarm: warning: MLflow store {uri} unusable"), proc.stderr
+    assert json.loads(out.read_text()) == {"tracking_uri": uri, "experiment": "softarm", "experiment_id": None}
+    assert elapsed < 60  # mlflow's import included; before the time bound this one hung for minutes
+
+
+def test_init_tracking_tags_the_experiment_so_the_ui_shows_runs(tmp_path):
+    import mlflow
+
+    uri = f"sqlite:///{tmp_path / 'old.db'}"
+    client = mlflow.tracking.MlflowClient(uri)
+    old_id = client.create_experiment(EXPERIMENT)  # a store made before the tag existed
+    proc, _, out = _init_tracking(tmp_path, uri)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert json.loads(out.read_text())["experiment_id"] == old_id
+    assert client.get_experiment(old_id).tags["mlflow.experimentKind"] == "custom_model_development"
+    fresh = f"sqlite:///{tmp_path / 'new.db'}"
+    experiment_id = Tracker(fresh).open_experiment()
+    tags = mlflow.tracking.MlflowClient(fresh).get_experiment(experiment_id).tags
+    assert tags["mlflow.experimentKind"] == "custom_model_development"
+
+
+def test_held_sqlite_lock_costs_a_training_seconds_not_minutes(tmp_path, capsys):
+    uri = f"sqlite:///{tmp_path / 'm.db'}"
+    assert Tracker(uri).open_experiment() is not None
+    config = write_config(tmp_path / "c.yaml", budget=TINY)
+    spec = resolve_spec("ppo", 2, 0, "smoke", config)
+    capsys.readouterr()
+    with sqlite3.connect(tmp_path / "m.db", isolation_level=None) as lock:
+        lock.execute("BEGIN EXCLUSIVE")  # another process holding the store (MLflow waits 20 s per statement)
+        start = time.monotonic()
+        summary = train(spec, tmp_path / "run", progress=False, tracker=Tracker(uri, timeout_s=3))
+        elapsed = time.monotonic() - start
+        lock.execute("ROLLBACK")
+    err = capsys.readouterr().err
+    assert err.count("warning: MLflow store") == 1 and ("database is locked" in err or "no answer" in err), err
+    assert summary["mlflow_run_id"] is None and summary["updates"] == 3
+    assert elapsed < 60, elapsed  # before the bound: 132 s of retries here
+
+
+def test_a_store_that_never_answers_is_given_up_in_bounded_time(capsys):
+    with socket.socket() as server:  # accepts connections, never replies
+        server.bind(("127.0.0.1", 0))
+        server.listen(8)
+        uri = f"http://127.0.0.1:{server.getsockname()[1]}"
+        start = time.monotonic()
+        assert Tracker(uri, timeout_s=3).start("t", params={}, tags={}) is None
+        elapsed = time.monotonic() - start
+    err = capsys.readouterr().err
+    assert err.count("warning: MLflow store") == 1 and uri in err
+    assert elapsed < 30, elapsed
