@@ -14,6 +14,7 @@ from typing import Any
 from softarm.config import from_mapping
 
 ARCHS = ("ppo", "mappo")
+PRECISIONS = ("fp32", "bf16")
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,9 @@ class Hyperparams:
     """Running mean/variance normalisation of the state (not given by the paper)."""
     norm_adv: bool = True
     """Normalise advantages per minibatch (standard PPO practice)."""
+    precision: str = "fp32"
+    """Networks' forward passes in the rollout and the update: fp32, or bf16 autocast (fp32 master
+    weights, optimiser, log-probabilities, losses and GAE; docs/interpretation.md)."""
 
     def __post_init__(self) -> None:
         for name in ("gamma", "gae_lambda"):
@@ -75,6 +79,8 @@ class Hyperparams:
                      "aggregator_hidden"):
             if getattr(self, name) < 1:
                 raise ValueError(f"train.{name} must be an integer >= 1, got {getattr(self, name)!r}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"train.precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
         if not math.isfinite(self.init_log_std):
             raise ValueError(f"train.init_log_std must be finite, got {self.init_log_std!r}")
 

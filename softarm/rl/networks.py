@@ -13,6 +13,7 @@ env's layout), and the force is ``f_max * tanh(u)``.
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
@@ -24,9 +25,11 @@ from softarm.rl.hparams import Hyperparams
 
 
 class StackedLinear(nn.Module):
-    """``stack`` independent linear layers applied as one batched op: x [*, S, in] -> [*, S, out].
+    """``stack`` independent linear layers applied as one fused op: x [S, N, in] -> [S, N, out].
 
-    ``stack == 1`` shares one layer across the S inputs (broadcast).
+    ``stack == 1`` is one layer on x [*, in] (shared across any leading dims). The layout is
+    agent-major so the op is a single ``baddbmm``/``addmm`` (bias fused, contiguous output),
+    which keeps the Tanh that follows on the fast contiguous path.
     """
 
     def __init__(self, stack: int, in_dim: int, out_dim: int, gain: float) -> None:
@@ -38,8 +41,9 @@ class StackedLinear(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if self.weight.shape[0] == 1:
-            return x @ self.weight[0] + self.bias[0]
-        return torch.einsum("...si,sio->...so", x, self.weight) + self.bias
+            flat = torch.addmm(self.bias[0], x.reshape(-1, x.shape[-1]), self.weight[0])
+            return flat.reshape(*x.shape[:-1], flat.shape[-1])
+        return torch.baddbmm(self.bias.unsqueeze(1), x, self.weight)
 
 
 def mlp(in_dim: int, hidden: int, out_dim: int, out_gain: float, stack: int = 1, layers: int = 2) -> nn.Sequential:
@@ -119,9 +123,9 @@ class DistributedMAPPO(nn.Module):
         gathered = s[..., self.obs_index]
         return torch.cat([self.ids.expand(*gathered.shape[:-1], 1), gathered], dim=-1)
 
-    def messages(self, o: torch.Tensor) -> torch.Tensor:
-        """o [*, n, 6n+4] -> c [*, n, msg_dim], from the mean of the other agents' encodings."""
-        m = self.encoder(o[..., 1:10])
+    def messages(self, s: torch.Tensor) -> torch.Tensor:
+        """s [N, 6n+3] -> c [N, n, msg_dim], from the mean of the other agents' encodings of x_j."""
+        m = self.encoder(s[:, self.obs_index[:, :9]])
         if self.n == 1:
             pooled = torch.zeros_like(m)
         else:
@@ -130,8 +134,12 @@ class DistributedMAPPO(nn.Module):
 
     def mean(self, s: torch.Tensor) -> torch.Tensor:
         """s [*, 6n+3] -> mean of u [*, n, 3]; actor i sees only o_i and c_i."""
-        o = self.observations(s)
-        return self.actor(torch.cat([o, self.messages(o)], dim=-1))
+        flat = s.reshape(-1, s.shape[-1])
+        batch = flat.shape[0]
+        # Agent-major [n, N, 6n+4+msg_dim]: each actor's input is one contiguous slab.
+        x = torch.cat([self.ids.unsqueeze(1).expand(self.n, batch, 1), flat[:, self.obs_index].transpose(0, 1),
+                       self.messages(flat).transpose(0, 1)], dim=-1)
+        return self.actor(x).transpose(0, 1).reshape(*s.shape[:-1], self.n, 3)
 
     def value(self, s: torch.Tensor) -> torch.Tensor:
         """s [*, 6n+3] -> one value per agent [*, n]."""
@@ -139,6 +147,12 @@ class DistributedMAPPO(nn.Module):
 
     def actor_parameters(self) -> list[nn.Parameter]:
         return [*self.encoder.parameters(), *self.aggregator.parameters(), *self.actor.parameters(), self.log_std]
+
+
+def forward_precision(precision: str) -> contextlib.AbstractContextManager:
+    """Context of the networks' forward passes: ``bf16`` autocasts matmuls (and the Tanh on their
+    bf16 outputs) to bfloat16 on the CPU's AMX/AVX-512 units; parameters stay fp32."""
+    return torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16")
 
 
 ARCH_MODULES = {"ppo": CentralisedPPO, "mappo": DistributedMAPPO}

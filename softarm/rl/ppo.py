@@ -9,6 +9,7 @@ import torch
 from torch import nn
 
 from softarm.rl.hparams import Hyperparams
+from softarm.rl.networks import forward_precision
 from softarm.rl.rollout import Rollout, gae, gaussian_log_prob
 
 
@@ -41,11 +42,17 @@ class UpdateStats(NamedTuple):
 
 
 def make_batch(agent: nn.Module, rollout: Rollout, hp: Hyperparams) -> Batch:
-    """Values, log-probabilities and GAE for a rollout, flattened over (T, B)."""
-    with torch.no_grad():
-        value = agent.value(rollout.obs)
-        next_value = agent.value(rollout.final_obs)
-        log_prob = gaussian_log_prob(rollout.u, rollout.mean, agent.log_std)
+    """Values, log-probabilities and GAE for a rollout, flattened over (T, B).
+
+    The log-probabilities of the actions taken are recomputed here, on the whole rollout at the
+    update's precision, so the first epoch's ratio is 1 up to row-order effects: with
+    ``precision=bf16`` the rollout's fp32 means differ from the update's bf16 ones by rounding.
+    """
+    with torch.no_grad(), forward_precision(hp.precision):
+        value = agent.value(rollout.obs).float()
+        next_value = agent.value(rollout.final_obs).float()
+        mean = agent.mean(rollout.obs).float()
+    log_prob = gaussian_log_prob(rollout.u, mean, agent.log_std.detach())
     adv, returns = gae(rollout.reward, value, next_value, rollout.terminated, rollout.done, hp.gamma, hp.gae_lambda)
     flat = lambda x: x.reshape(-1, *x.shape[2:])  # noqa: E731
     return Batch(flat(rollout.obs), flat(rollout.u), flat(log_prob), flat(adv), flat(returns), flat(value))
@@ -77,14 +84,17 @@ def ppo_update(
         chunks = 0
         for start in range(0, size, minibatch):
             idx = order[start : start + minibatch]
-            log_prob = gaussian_log_prob(batch.u[idx], agent.mean(batch.obs[idx]), agent.log_std)
+            obs = batch.obs[idx]
+            with forward_precision(hp.precision):
+                mean, value = agent.mean(obs).float(), agent.value(obs).float()
+            log_prob = gaussian_log_prob(batch.u[idx], mean, agent.log_std)
             log_ratio = log_prob - batch.log_prob[idx]
             ratio = torch.exp(log_ratio)
             adv = batch.advantage[idx]
             if hp.norm_adv:
                 adv = (adv - adv.mean()) / (adv.std() + 1e-8)
             policy_loss = -torch.min(ratio * adv, torch.clamp(ratio, 1 - hp.clip, 1 + hp.clip) * adv).mean()
-            value_loss = (agent.value(batch.obs[idx]) - batch.returns[idx]).pow(2).mean()
+            value_loss = (value - batch.returns[idx]).pow(2).mean()
             # Entropy of the diagonal Gaussian per head, averaged over heads.
             entropy = (agent.log_std + 0.5 * (1.0 + math.log(2 * math.pi))).sum(dim=-1).mean()
             loss = policy_loss - hp.ent_coef * entropy + hp.vf_coef * value_loss

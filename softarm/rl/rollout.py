@@ -57,8 +57,6 @@ class Rollout(NamedTuple):
     """[T, B, 6n+3] normalised state acted on."""
     final_obs: torch.Tensor
     """[T, B, 6n+3] normalised state each step reached (before autoreset), for bootstrapping."""
-    mean: torch.Tensor
-    """[T, B, H, A] Gaussian mean the actions were drawn from."""
     u: torch.Tensor
     """[T, B, H, A] pre-tanh actions; the env received f_max * tanh(u)."""
     reward: torch.Tensor
@@ -100,6 +98,8 @@ def collect_rollout(
 ) -> tuple[Rollout, np.ndarray, EpisodeStats]:
     """Run ``steps`` control steps of every arm from ``state`` [B, 6n+3] (raw), sampling actions.
 
+    The actor runs in fp32 whatever ``train.precision``: at 32 rows bf16 autocast is slower
+    (casts outweigh the matmuls), and the behaviour policy is then exactly the evaluated one.
     ``episode`` holds the running per-arm team return ("return") and is updated in place.
     Returns the rollout, the raw state to continue from, and the episodes that ended.
     """
@@ -109,8 +109,7 @@ def collect_rollout(
     dim = state.shape[1]
     obs = torch.empty(steps, batch, dim)
     final_obs = torch.empty(steps, batch, dim)
-    means = torch.empty(steps, batch, heads, 3 * env.n // heads)
-    us = torch.empty_like(means)
+    us = torch.empty(steps, batch, heads, 3 * env.n // heads)
     rewards = torch.empty(steps, batch, heads)
     terminated = np.empty((steps, batch), dtype=np.float32)
     done = np.empty((steps, batch), dtype=np.float32)
@@ -122,7 +121,7 @@ def collect_rollout(
             obs[t] = x
             mean = agent.mean(x)
             u = mean + std * torch.randn(mean.shape, generator=generator)
-            means[t], us[t] = mean, u
+            us[t] = u
             result = env.step((f_max * torch.tanh(u)).reshape(batch, -1).double().numpy())
             if norm.enabled:
                 norm.update(result.final_state)
@@ -138,7 +137,7 @@ def collect_rollout(
                 lengths.extend(result.episode_step[ended])
                 successes.extend(result.success[ended])
                 episode["return"][ended] = 0.0
-    rollout = Rollout(obs, final_obs, means, us, rewards, torch.from_numpy(terminated), torch.from_numpy(done))
+    rollout = Rollout(obs, final_obs, us, rewards, torch.from_numpy(terminated), torch.from_numpy(done))
     stats = EpisodeStats(
         mean_return=float(np.mean(returns)) if returns else math.nan,
         success_rate=float(np.mean(successes)) if successes else math.nan,
