@@ -3,17 +3,47 @@
 :func:`atomic_write` writes through a temporary file, fsyncs it, and ``os.replace``s it onto
 the final name (atomic within one file system), then fsyncs the directory. A process killed
 at any moment leaves the old file or the new one, never a part; at worst a temporary remains,
-named so that no reader takes it (``.<name>.*.tmp`` beside the file, or any name in
-``temp_dir`` when a reader would trip over extra files in the directory).
+named so that no reader takes it (``.<name>.<host>-<pid>.*.tmp`` beside the file, or in
+``temp_dir`` when a reader would trip over extra files in the directory). The host and pid
+in the name tell whether its writer still runs (:func:`temporary_is_stale`).
+
+The file gets the mode a plain ``open()`` would give it, ``0o666`` less the umask (a
+temporary file is created 0600), so a group-shared results folder stays readable.
 """
 
 from __future__ import annotations
 
 import os
+import re
+import socket
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
+
+HOST = re.sub(r"[^A-Za-z0-9-]", "-", socket.gethostname()) or "host"
+"""This machine's name as it appears in temporary names."""
+
+_WRITER = re.compile(r"\..+\.(?P<host>[A-Za-z0-9-]+)-(?P<pid>[0-9]+)\.[^.]+\.tmp")
+
+STALE_AGE_S = 24 * 3600.0
+"""A temporary untouched this long is stale whoever wrote it: a writer fills its temporary in
+one go and renames it at once, in seconds to minutes; one on another host cannot be asked."""
+
+
+def umask() -> int:
+    """The process's umask, read without changing it where Linux tells it."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o077)  # for that instant stricter, never looser, for other threads
+    os.umask(mask)
+    return mask
 
 
 def atomic_write(path: str | Path, write: Callable[[BinaryIO], object], temp_dir: str | Path | None = None) -> Path:
@@ -22,9 +52,10 @@ def atomic_write(path: str | Path, write: Callable[[BinaryIO], object], temp_dir
     path.parent.mkdir(parents=True, exist_ok=True)
     where = Path(temp_dir) if temp_dir is not None else path.parent
     where.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=where, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=where, prefix=f".{path.name}.{HOST}-{os.getpid()}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as handle:
+            os.fchmod(handle.fileno(), 0o666 & ~umask())
             write(handle)
             handle.flush()
             os.fsync(handle.fileno())
@@ -43,3 +74,27 @@ def atomic_write(path: str | Path, write: Callable[[BinaryIO], object], temp_dir
 def write_text(path: str | Path, text: str) -> Path:
     """Atomically write ``text`` (UTF-8) to ``path``."""
     return atomic_write(path, lambda handle: handle.write(text.encode()))
+
+
+def temporary_is_stale(path: Path, now: float | None = None, max_age_s: float = STALE_AGE_S) -> bool:
+    """Whether no writer can still be filling the temporary ``path`` of :func:`atomic_write`.
+
+    Stale: written on this host by a process that no longer exists, or (any name, any host)
+    not modified for ``max_age_s``. A live pid keeps the file, even when the pid was reused.
+    """
+    try:
+        age = (time.time() if now is None else now) - path.stat().st_mtime
+    except FileNotFoundError:
+        return False  # already renamed or removed
+    if age > max_age_s:
+        return True
+    match = _WRITER.fullmatch(path.name)
+    if match is None or match["host"] != HOST:
+        return False
+    try:
+        os.kill(int(match["pid"]), 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # a process of another user has that pid
+        pass
+    return False

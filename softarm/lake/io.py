@@ -5,8 +5,8 @@ and not ending in ".parquet", so no reader of a table or of ``<root>/**/*.parque
 polars refuses a table directory holding files of another extension, so the temporary
 cannot sit beside the final file), flushed to disk, then moved into place with
 ``os.replace`` (atomic within one file system). A process killed at any point leaves either
-no file or the whole file, plus at worst a temporary that :func:`remove_stale_temporaries`
-clears.
+no file or the whole file, plus at worst a temporary; every write first clears the stale
+ones (:func:`remove_stale_temporaries`), so they do not pile up while parallel jobs write.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from softarm.atomic import atomic_write
+from softarm.atomic import atomic_write, temporary_is_stale
 from softarm.lake.schema import TableSpec, check_table
 
 TEMP_DIR = ".tmp"
@@ -36,6 +36,7 @@ def write_table(root: str | Path, spec: TableSpec, partition: dict[str, object],
         raise ValueError(f"lake file name must be a plain name ending in .parquet, got {filename!r}")
     table = check_table(spec, table)
     directory = partition_path(root, spec, **partition)
+    remove_stale_temporaries(root)
     return atomic_write(
         directory / filename,
         lambda handle: pq.write_table(table, handle, compression="zstd"),
@@ -44,11 +45,12 @@ def write_table(root: str | Path, spec: TableSpec, partition: dict[str, object],
 
 
 def remove_stale_temporaries(root: str | Path) -> list[Path]:
-    """Delete temporaries left by killed writers in the lake at ``root``; returns what was removed.
+    """Delete the temporaries killed writers left in the lake at ``root``; returns what was removed.
 
-    Only safe while no writer is running on that lake.
+    Safe while other jobs write: only temporaries whose writer is gone are removed
+    (:func:`softarm.atomic.temporary_is_stale`: a dead pid on this host, or a day untouched).
     """
-    stale = sorted(p for p in (Path(root) / TEMP_DIR).glob(f"*{TEMP_SUFFIX}") if p.is_file())
+    stale = sorted(p for p in (Path(root) / TEMP_DIR).glob(f"*{TEMP_SUFFIX}") if p.is_file() and temporary_is_stale(p))
     for path in stale:
         path.unlink(missing_ok=True)
     return stale

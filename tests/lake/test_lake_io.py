@@ -134,3 +134,20 @@ def test_polars_and_duckdb_read_hive_partitions(tmp_path):
         "GROUP BY ALL ORDER BY ALL"
     ).fetchall()
     assert rows == [("mappo", 8, 200, 3), ("ppo", 4, 200, 5), ("ppo", 4, 400, 5)]
+
+
+def test_a_write_clears_stale_temporaries_and_keeps_those_of_running_writers(tmp_path):
+    from softarm.atomic import HOST, umask
+
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    temp = tmp_path / ".tmp"
+    temp.mkdir()
+    dead = temp / f".part-0.parquet.{HOST}-{proc.pid}.k1llxd.tmp"
+    running = temp / f".part-1.parquet.{HOST}-{os.getpid()}.wr1tes.tmp"
+    elsewhere = temp / ".part-2.parquet.node17-4242.wr1tes.tmp"
+    for path in (dead, running, elsewhere):
+        path.write_bytes(b"partial")
+    path = write_table(tmp_path, EPISODES, CELL, "part-3.parquet", episodes_table(2))
+    assert sorted(temp.iterdir()) == sorted([running, elsewhere])
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask()
