@@ -18,7 +18,8 @@ if ! pg_lsclusters -h | awk '{print $1, $2}' | grep -qx "$VERSION softarm"; then
     pg_createcluster -p "$PORT" "$VERSION" softarm -- --auth-local=peer --auth-host=scram-sha-256 >/dev/null
 fi
 pg_lsclusters -h | awk -v v="$VERSION" '$1 == v && $2 == "softarm" {print $4}' | grep -qx online \
-    || pg_ctlcluster "$VERSION" softarm start
+    || pg_ctlcluster "$VERSION" softarm start </dev/null >/dev/null 2>&1 \
+    || { echo "postgres-up.sh: PostgreSQL did not start; see /var/log/postgresql/" >&2; exit 1; }
 psql_() { su postgres -c "psql -p $PORT -v ON_ERROR_STOP=1 -qtAc \"$1\""; }
 for _ in $(seq 60); do psql_ "SELECT 1" >/dev/null 2>&1 && break; sleep 0.5; done
 [[ $(psql_ "SELECT 1 FROM pg_roles WHERE rolname = 'softarm'") == 1 ]] \

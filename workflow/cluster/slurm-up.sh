@@ -28,7 +28,8 @@ chmod 0400 /etc/munge/munge.key
 
 if ! munge -n </dev/null >/dev/null 2>&1; then
     # --force: runs as root, where Debian's service would run it as the munge user.
-    munged --force --pid-file "$STATE/munged.pid" --log-file "$STATE/log/munged.log" --seed-file "$STATE/munged.seed"
+    munged --force --pid-file "$STATE/munged.pid" --log-file "$STATE/log/munged.log" --seed-file "$STATE/munged.seed" \
+        </dev/null >/dev/null 2>&1
     for _ in $(seq 50); do munge -n </dev/null >/dev/null 2>&1 && break; sleep 0.2; done
 fi
 
@@ -77,8 +78,9 @@ if [[ ! -f $CONF ]] || [[ $(cat "$CONF") != "$NEW" ]]; then
 fi
 
 running() { [[ -f $1 ]] && kill -0 "$(cat "$1")" 2>/dev/null; }
-running "$STATE/slurmctld.pid" || slurmctld
-running "$STATE/slurmd.pid" || slurmd
+# Daemons get no terminal or pipe of ours (a caller reading our output would wait for them); they log to $STATE/log.
+running "$STATE/slurmctld.pid" || slurmctld </dev/null >/dev/null 2>&1
+running "$STATE/slurmd.pid" || slurmd </dev/null >/dev/null 2>&1
 
 for _ in $(seq 120); do
     state=$(sinfo -h -N -n "$HOST" -o %T 2>/dev/null || true)
