@@ -27,6 +27,9 @@ evaluation: {seed: 1000, deterministic: false}
 # MLflow store; sqlite:///mlflow.db is mlflow.db in the workflow root (`mlflow ui` finds it).
 tracking: {uri: "sqlite:///mlflow.db"}
 
+# Minutes of wall time between a training's extra resume checkpoints (0 = none); changes rerun nothing.
+checkpoint_minutes: 10
+
 # Bootstrap draws per CI; n of the GIFs and snapshots (the largest grid n if not in the grid).
 report: {n_boot: 1000, render_n: 8}
 

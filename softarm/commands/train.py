@@ -19,23 +19,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--budget", default="default", help="smoke, default or paper (default: default)")
     parser.add_argument("--out", required=True, help="run folder: checkpoints/, metrics.parquet, train_summary.json")
     parser.add_argument("--config", default=None, help="config.yaml with env, train and budgets sections")
+    parser.add_argument("--checkpoint-minutes", type=float, default=10.0,
+                        help="also checkpoint (into DIR/resume) every M minutes of wall time, 0 = never "
+                             "(default 10); SIGTERM/SIGINT always checkpoint, then exit 143/130")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)
 
 
-def _exit_on_sigterm(signum, frame) -> None:
-    raise SystemExit(128 + signum)
-
-
 def run(args: argparse.Namespace) -> int:
-    import signal
+    import math
+    import sys
 
-    from softarm.rl.train import resolve_spec, train
+    from softarm.rl.train import TrainingInterrupted, resolve_spec, train
 
-    # SIGTERM (a cancelled workflow job) unwinds like Ctrl-C, so the MLflow run is marked KILLED.
-    signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    if not (math.isfinite(args.checkpoint_minutes) and args.checkpoint_minutes >= 0):
+        raise ValueError(f"--checkpoint-minutes must be a number >= 0, got {args.checkpoint_minutes}")
     spec = resolve_spec(args.arch, args.n, args.seed, args.budget, args.config)
-    summary = train(spec, args.out, progress=not args.no_progress)
+    try:
+        summary = train(spec, args.out, progress=not args.no_progress, checkpoint_minutes=args.checkpoint_minutes)
+    except TrainingInterrupted as stopped:
+        print(f"softarm train: {stopped}", file=sys.stderr)
+        return 128 + stopped.signum
     print(f"trained {summary['arch']} n={summary['n']} seed={summary['seed']}: {summary['updates']} updates, "
           f"{summary['env_steps']} env steps in {summary['wall_time_s']:.1f} s -> {args.out}")
     return 0

@@ -2,10 +2,17 @@
 
 A checkpoint is a dict of tensors and primitive containers only (see
 :meth:`softarm.rl.train.Learner.payload`), so loading one never runs code.
+
+A run folder holds the scheduled checkpoints in ``checkpoints/`` (what the evaluators read, the
+same files however often the run was interrupted) and the newest state in ``resume/`` (a hard
+link to the newest scheduled checkpoint, or a wall-time / SIGTERM checkpoint in between). The
+workflow declares only the final checkpoint as an output, so Snakemake never deletes
+``resume/`` and a rerun continues from it.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import sys
 from pathlib import Path
@@ -32,13 +39,31 @@ def checkpoint_path(out: Path, update: int) -> Path:
     return Path(out) / "checkpoints" / f"update_{update:05d}.pt"
 
 
-def list_checkpoints(out: Path) -> list[tuple[int, Path]]:
-    """(update, path) of every checkpoint file in ``out/checkpoints``, oldest first."""
-    folder = Path(out) / "checkpoints"
-    if not folder.is_dir():
+def resume_path(out: Path, update: int) -> Path:
+    return Path(out) / "resume" / f"update_{update:05d}.pt"
+
+
+def list_checkpoints(out: Path, folder: str = "checkpoints") -> list[tuple[int, Path]]:
+    """(update, path) of every checkpoint file in ``out/<folder>``, oldest first."""
+    where = Path(out) / folder
+    if not where.is_dir():
         return []
-    found = [(int(m.group(1)), p) for p in folder.iterdir() if (m := NAME.fullmatch(p.name))]
+    found = [(int(m.group(1)), p) for p in where.iterdir() if (m := NAME.fullmatch(p.name))]
     return sorted(found)
+
+
+def link_checkpoint(src: Path, dst: Path) -> None:
+    """Give ``src`` the second name ``dst`` atomically: a hard link (no second copy), else a copy."""
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dst.parent / f".{dst.name}.link.tmp"
+    tmp.unlink(missing_ok=True)
+    try:
+        os.link(src, tmp)
+    except OSError:  # a file system without hard links
+        data = Path(src).read_bytes()
+        atomic_write(dst, lambda f: f.write(data))
+        return
+    os.replace(tmp, dst)
 
 
 def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
@@ -71,24 +96,37 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # noqa: BLE001 - any unpickling failure means a damaged file
-        reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        raise CheckpointError(f"checkpoint {path} is corrupted or truncated ({reason[:200]})") from None
+        raise CheckpointError(f"checkpoint {path} is corrupted or truncated ({load_failure(err)})") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {path} is not a softarm checkpoint ({FORMAT})")
     return payload
 
 
+def load_failure(err: Exception) -> str:
+    """PyTorch's reason for refusing a file, without its advice to retry with ``weights_only=False``
+    (which would run the code a malicious file carries) or to allow-list globals."""
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    reasons = [line for line in lines if "weights_only" not in line
+               and not line.startswith(("Please", "Check the documentation", "Weights only load failed"))]
+    if not reasons:
+        return type(err).__name__
+    first = reasons[0].split(". ")[0].rstrip(".")
+    return first if len(first) <= 240 else first[:240] + "..."
+
+
 def remove_stale_temp_files(out: Path) -> None:
-    """Delete temp files a killed :func:`atomic_write` left in ``out/checkpoints``."""
-    folder = Path(out) / "checkpoints"
-    if folder.is_dir():
-        for tmp in folder.glob(".update_*.tmp"):
-            tmp.unlink(missing_ok=True)
+    """Delete temp files a killed :func:`atomic_write` or :func:`link_checkpoint` left in ``out``."""
+    for folder in (Path(out) / "checkpoints", Path(out) / "resume"):
+        if folder.is_dir():
+            for tmp in [*folder.glob(".update_*.tmp"), *folder.glob(".metrics.parquet.*.tmp")]:
+                tmp.unlink(missing_ok=True)
 
 
 def newest_valid_checkpoint(out: Path) -> dict[str, Any] | None:
-    """The payload of the newest readable checkpoint in ``out`` (damaged newer ones are reported and skipped)."""
-    for _, path in reversed(list_checkpoints(out)):
+    """The payload of the newest readable checkpoint in ``out/checkpoints`` or ``out/resume``
+    (damaged newer ones are reported and skipped)."""
+    found = sorted([*list_checkpoints(out), *list_checkpoints(out, "resume")], key=lambda item: item[0])
+    for _, path in reversed(found):
         try:
             return load_checkpoint(path)
         except CheckpointError as err:

@@ -10,7 +10,12 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
+import shutil
+import signal
 import subprocess
+import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,15 +30,18 @@ from softarm.envs.core import ArmBatch, check_n_sections, state_dim
 from softarm.atomic import atomic_write
 from softarm.rl.checkpoint import (
     checkpoint_path,
+    link_checkpoint,
+    list_checkpoints,
     newest_valid_checkpoint,
     remove_stale_temp_files,
+    resume_path,
     save_checkpoint,
 )
 from softarm.rl.hparams import ARCHS, BUDGETS, Budget, Hyperparams, resolve_budget, resolve_hparams
 from softarm.rl.networks import build_agent
 from softarm.rl.ppo import make_batch, make_optimizer, ppo_update
 from softarm.rl.rollout import RunningNorm, collect_rollout
-from softarm.tracking import Tracker
+from softarm.tracking import Tracker, flatten
 
 DETERMINISTIC_COLUMNS = (
     "mean_return", "success_rate", "episode_length", "entropy", "policy_loss", "value_loss",
@@ -171,7 +179,7 @@ def write_metrics(path: Path, rows: list[dict[str, float]]) -> None:
 
 
 def read_timings(path: Path) -> dict[int, dict[str, float]]:
-    """Timing columns of an earlier attempt's ``metrics.parquet``, by update (empty if absent)."""
+    """Timing columns of an earlier attempt's metrics (``resume/metrics.parquet``), by update (empty if absent)."""
     if not path.is_file():
         return {}
     import polars as pl
@@ -187,73 +195,160 @@ def json_write(path: Path, data: dict[str, Any]) -> None:
     atomic_write(path, lambda f: f.write((json.dumps(data, indent=2, allow_nan=True) + "\n").encode()))
 
 
-def train(spec: RunSpec, out: str | Path, progress: bool = True, tracker: Tracker | None = None) -> dict[str, Any]:
+class TrainingInterrupted(Exception):
+    """SIGTERM or SIGINT stopped the run after ``update`` updates, all of them checkpointed."""
+
+    def __init__(self, signum: int, update: int, checkpoint: Path | None) -> None:
+        self.signum, self.update, self.checkpoint = signum, update, checkpoint
+        where = f"checkpoint {checkpoint}" if checkpoint else "nothing to checkpoint"
+        super().__init__(f"stopped by {signal.Signals(signum).name} after update {update} ({where}); "
+                         "the same command resumes it")
+
+
+class StopSignals:
+    """SIGTERM/SIGINT only set :attr:`signum`, so the update in progress finishes and its state is
+    checkpointed (Slurm sends SIGTERM to every process of a job, SIGKILL KillWait seconds later).
+    A second signal stops at once, without a checkpoint."""
+
+    SIGNALS = (signal.SIGTERM, signal.SIGINT)
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.signum is not None:
+            raise SystemExit(128 + signum)
+        self.signum = signum
+
+    def __enter__(self) -> StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+
+
+def set_aside_stale_run(out: Path, found: dict[str, Any], wanted: dict[str, Any]) -> None:
+    """Move the files of a run with another configuration to ``out/stale`` (replacing an older
+    set aside there), so the new configuration starts fresh and nothing is silently mixed."""
+    old, new = flatten(found), flatten(wanted)
+    changed = sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
+    stale = out / "stale"
+    shutil.rmtree(stale, ignore_errors=True)
+    stale.mkdir()
+    for name in ("checkpoints", "resume", "metrics.parquet", "train_summary.json", "tracking.json"):
+        if (out / name).exists():
+            os.replace(out / name, stale / name)
+    shown = ", ".join(changed[:5]) + (f" and {len(changed) - 5} more" if len(changed) > 5 else "")
+    print(f"softarm train: {out} held checkpoints of another configuration (differs in {shown}); "
+          f"moved them to {stale}, starting from update 0", file=sys.stderr)
+
+
+def train(spec: RunSpec, out: str | Path, progress: bool = True, tracker: Tracker | None = None,
+          checkpoint_minutes: float = 0.0) -> dict[str, Any]:
     """Train (or resume) the run ``spec`` into ``out``; returns the summary written to train_summary.json.
 
+    Checkpoints every ``budget.checkpoint_every`` updates and the last into ``out/checkpoints``;
+    besides, every ``checkpoint_minutes`` of wall time (0: never) and on SIGTERM/SIGINT into
+    ``out/resume`` only, so the scheduled files are the same however the run was interrupted.
+    SIGTERM/SIGINT raise :class:`TrainingInterrupted` once the state is saved.
     ``tracker`` defaults to a :class:`softarm.tracking.Tracker` on the default store.
     """
     from tqdm import tqdm
 
     out = Path(out)
-    learner = Learner(spec)
-    payload = newest_valid_checkpoint(out)
-    if payload is not None:
-        if payload["config"] != spec.resolved():
-            raise ValueError(f"{out} holds checkpoints of a different run configuration; use another --out")
-        learner.load(payload)
-    (out / "checkpoints").mkdir(parents=True, exist_ok=True)
-    remove_stale_temp_files(out)
-    metrics_path = out / "metrics.parquet"
-    timings = read_timings(metrics_path)
-    rows = []
-    for i in range(learner.update):
-        timing = timings.get(i + 1, {})
-        rows.append({"update": i + 1, "env_steps": (i + 1) * spec.budget.steps_per_arm * spec.budget.num_arms}
-                    | {k: learner.history[k][i] for k in DETERMINISTIC_COLUMNS}
-                    | {k: timing.get(k, math.nan) for k in TIMING_COLUMNS})
-    wall_base = rows[-1]["wall_time_s"] if rows and not math.isnan(rows[-1]["wall_time_s"]) else 0.0
+    with StopSignals() as stop:
+        learner = Learner(spec)
+        payload = newest_valid_checkpoint(out)
+        if payload is not None and payload["config"] != spec.resolved():
+            set_aside_stale_run(out, payload["config"], spec.resolved())
+            payload = None
+        if payload is not None:
+            learner.load(payload)
+            print(f"softarm train: resuming {out} from update {learner.update}", file=sys.stderr)
+        (out / "checkpoints").mkdir(parents=True, exist_ok=True)
+        remove_stale_temp_files(out)
+        progress_path = out / "resume" / "metrics.parquet"
+        timings = read_timings(progress_path)
+        rows = []
+        for i in range(learner.update):
+            timing = timings.get(i + 1, {})
+            rows.append({"update": i + 1, "env_steps": (i + 1) * spec.budget.steps_per_arm * spec.budget.num_arms}
+                        | {k: learner.history[k][i] for k in DETERMINISTIC_COLUMNS}
+                        | {k: timing.get(k, math.nan) for k in TIMING_COLUMNS})
+        wall_base = rows[-1]["wall_time_s"] if rows and not math.isnan(rows[-1]["wall_time_s"]) else 0.0
 
-    commit = git_commit()
-    tracking_path = out / "tracking.json"
-    tracker = tracker or Tracker()
-    previous = json.loads(tracking_path.read_text()) if tracking_path.is_file() else {}
-    # Resume the same MLflow run only in the same store.
-    previous_run = previous.get("run_id") if previous.get("tracking_uri") == tracker.uri else None
-    run_id = tracker.start(
-        run_name=f"{spec.arch}-n{spec.n}-s{spec.seed}",
-        params=spec.resolved(),
-        tags={"git_commit": commit or "unknown", "config_hash": spec.config_hash(), "arch": spec.arch,
-              "n": str(spec.n), "seed": str(spec.seed), "budget": spec.budget_name},
-        run_id=previous_run,
-    )
-    json_write(tracking_path, {"run_id": run_id, "tracking_uri": tracker.uri})
+        commit = git_commit()
+        tracking_path = out / "tracking.json"
+        tracker = tracker or Tracker()
+        previous = json.loads(tracking_path.read_text()) if tracking_path.is_file() else {}
+        # Resume the same MLflow run only in the same store.
+        previous_run = previous.get("run_id") if previous.get("tracking_uri") == tracker.uri else None
+        run_id = tracker.start(
+            run_name=f"{spec.arch}-n{spec.n}-s{spec.seed}",
+            params=spec.resolved(),
+            tags={"git_commit": commit or "unknown", "config_hash": spec.config_hash(), "arch": spec.arch,
+                  "n": str(spec.n), "seed": str(spec.seed), "budget": spec.budget_name},
+            run_id=previous_run,
+        )
+        json_write(tracking_path, {"run_id": run_id, "tracking_uri": tracker.uri})
 
-    budget = spec.budget
-    start = time.perf_counter()
-    bar = tqdm(total=budget.updates, initial=learner.update, unit="upd", disable=not progress, dynamic_ncols=True)
-    try:
-        while learner.update < budget.updates:
-            metrics = learner.step()
-            row = {"update": learner.update, "env_steps": learner.env_steps,
-                   "wall_time_s": wall_base + time.perf_counter() - start} | metrics
-            rows.append(row)
-            tracker.log_metrics({k: row[k] for k in METRIC_COLUMNS if k != "update"}, step=learner.update)
-            bar.update(1)
-            bar.set_postfix(steps_s=f"{metrics['env_steps_per_s']:.0f}", ret=f"{metrics['mean_return']:.2f}",
-                            succ=f"{metrics['success_rate']:.2f}", refresh=False)
-            if learner.update % budget.checkpoint_every == 0 or learner.update == budget.updates:
-                # Metrics first: a kill between the two leaves Parquet rows past the checkpoint, never fewer.
-                write_metrics(metrics_path, rows)
+        budget = spec.budget
+        saved = learner.update  # the newest update on disk
+        last_save = time.monotonic()
+
+        def save(scheduled: bool) -> Path:
+            nonlocal saved, last_save
+            # Progress metrics first: a kill between the two leaves rows past the checkpoint, never fewer.
+            write_metrics(progress_path, rows)
+            newest = resume_path(out, learner.update)
+            if scheduled:
                 save_checkpoint(checkpoint_path(out, learner.update), learner.payload())
-                tracker.flush()
-    except BaseException:
-        tracker.finish(status="KILLED")
-        raise
-    finally:
-        bar.close()
-    if not metrics_path.is_file():  # a finished run whose Parquet file was removed
-        write_metrics(metrics_path, rows)
-    tracker.finish()
+                link_checkpoint(checkpoint_path(out, learner.update), newest)
+            else:
+                save_checkpoint(newest, learner.payload())
+            for update, older in list_checkpoints(out, "resume"):
+                if update < learner.update:
+                    older.unlink(missing_ok=True)
+            saved, last_save = learner.update, time.monotonic()
+            tracker.flush()
+            return newest
+
+        start = time.perf_counter()
+        bar = tqdm(total=budget.updates, initial=learner.update, unit="upd", disable=not progress, dynamic_ncols=True)
+        try:
+            while learner.update < budget.updates and stop.signum is None:
+                metrics = learner.step()
+                row = {"update": learner.update, "env_steps": learner.env_steps,
+                       "wall_time_s": wall_base + time.perf_counter() - start} | metrics
+                rows.append(row)
+                tracker.log_metrics({k: row[k] for k in METRIC_COLUMNS if k != "update"}, step=learner.update)
+                bar.update(1)
+                bar.set_postfix(steps_s=f"{metrics['env_steps_per_s']:.0f}", ret=f"{metrics['mean_return']:.2f}",
+                                succ=f"{metrics['success_rate']:.2f}", refresh=False)
+                scheduled = learner.update % budget.checkpoint_every == 0 or learner.update == budget.updates
+                due = checkpoint_minutes > 0 and time.monotonic() - last_save >= 60 * checkpoint_minutes
+                if scheduled or due:
+                    save(scheduled)
+            if learner.update < budget.updates:  # stopped by a signal
+                newest = save(scheduled=False) if learner.update > saved else None
+                raise TrainingInterrupted(stop.signum, learner.update, newest)
+            # A rerun of a finished run whose outputs Snakemake removed: give the final state its names back.
+            final, newest = checkpoint_path(out, budget.updates), resume_path(out, budget.updates)
+            if not final.is_file():
+                link_checkpoint(newest, final)
+            elif not newest.is_file():
+                link_checkpoint(final, newest)
+            write_metrics(out / "metrics.parquet", rows)
+        except BaseException:
+            tracker.finish(status="KILLED")
+            raise
+        finally:
+            bar.close()
+        tracker.finish()
 
     wall = rows[-1]["wall_time_s"] if rows else 0.0
     summary = {

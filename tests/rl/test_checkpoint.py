@@ -1,3 +1,6 @@
+import os
+import pickle
+
 import numpy as np
 import pytest
 import torch
@@ -71,8 +74,37 @@ def test_policy_rejects_wrong_state_width(trained):
         load_policy(trained["mappo"]).act(np.zeros((2, 15)))
 
 
-def test_resume_refuses_a_different_run(trained, tmp_path):
-    out = trained["ppo"].parents[1]
-    spec = resolve_spec("ppo", 3, 1, "smoke", None)
-    with pytest.raises(ValueError, match="different run"):
-        train(spec, out, progress=False)
+class Payload:
+    """Unpickling this runs ``touch MARKER``: what a malicious checkpoint does to an unsafe loader."""
+
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.system, (f"touch {self.marker}",))
+
+
+@pytest.mark.parametrize("how", ["torch.save", "pickle protocol 2", "pickle protocol 4"])
+def test_malicious_checkpoint_is_refused_without_running_it_or_advising_the_unsafe_load(tmp_path, how):
+    marker, path = tmp_path / "pwned", tmp_path / "update_00002.pt"
+    if how == "torch.save":
+        torch.save({"format": "softarm-rl-checkpoint/1", "model": Payload(marker)}, path)
+    else:
+        path.write_bytes(pickle.dumps(Payload(marker), protocol=int(how[-1])))
+    with pytest.raises(CheckpointError) as err:
+        load_checkpoint(path)
+    message = str(err.value)
+    assert not marker.exists()
+    assert str(path) in message and "\n" not in message and "weights_only" not in message
+    assert "posix.system" in message or "Unsupported operand" in message  # PyTorch's reason is kept
+    with pytest.raises(CheckpointError, match="posix.system|Unsupported operand"):
+        load_policy(path)
+
+
+def test_truncated_checkpoint_names_the_damage(trained, tmp_path):
+    bad = tmp_path / "update_00002.pt"
+    bad.write_bytes(trained["ppo"].read_bytes()[:1000])
+    with pytest.raises(CheckpointError) as err:
+        load_checkpoint(bad)
+    message = str(err.value)
+    assert "failed reading zip archive" in message and "\n" not in message and len(message) < 400

@@ -1,56 +1,187 @@
+"""Resume: after SIGKILL, SIGTERM, a finished run's outputs removed, or a changed configuration."""
+
+import os
+import random
 import signal
 import subprocess
 import time
 
 import polars as pl
+import pytest
+import torch
 
-from softarm.rl.train import resolve_spec, train
+from softarm.rl.checkpoint import load_checkpoint
+from softarm.rl.train import DETERMINISTIC_COLUMNS, TrainingInterrupted, resolve_spec, train
+from softarm.tracking import Tracker
 
 from tests.rl.rl_helpers import ROOT, run_train, train_command, write_config
 
-BUDGET = {"updates": 12, "rollout_steps": 512, "num_arms": 8, "checkpoint_every": 3}
-DETERMINISTIC = ["update", "env_steps", "mean_return", "success_rate", "episode_length", "entropy", "policy_loss",
-                 "value_loss", "approx_kl", "clip_fraction", "explained_variance"]
+TINY = {"updates": 5, "rollout_steps": 64, "num_arms": 4, "checkpoint_every": 2}
+DETERMINISTIC = ["update", "env_steps", *DETERMINISTIC_COLUMNS]
 
 
-def test_sigkill_then_resume_is_bit_identical(tmp_path):
-    config = write_config(tmp_path / "c.yaml", budget=BUDGET)
-    straight, killed = tmp_path / "straight", tmp_path / "killed"
-    victim = subprocess.Popen(train_command(killed, config, arch="mappo", n=3), cwd=ROOT,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    # Kill mid-run: just after the first checkpoint, well before the end.
-    deadline = time.monotonic() + 120
-    while not (killed / "checkpoints" / "update_00003.pt").exists():
-        assert victim.poll() is None and time.monotonic() < deadline, "victim ended before it could be killed"
-        time.sleep(0.005)
-    victim.send_signal(signal.SIGKILL)
-    victim.wait()
-    assert not (killed / "checkpoints" / "update_00012.pt").exists()
-    reference = run_train(straight, config, arch="mappo", n=3)
-    assert reference.returncode == 0, reference.stderr
-    resumed = run_train(killed, config, arch="mappo", n=3)
-    assert resumed.returncode == 0, resumed.stderr
+class Offline(Tracker):
+    """No store (the tests here are about files); ``hook(step)`` runs where metrics are logged."""
 
-    final = "checkpoints/update_00012.pt"
-    assert (straight / final).read_bytes() == (killed / final).read_bytes()
-    a = pl.read_parquet(straight / "metrics.parquet")
-    b = pl.read_parquet(killed / "metrics.parquet")
-    assert a.height == b.height == 12
-    assert a.select(DETERMINISTIC).equals(b.select(DETERMINISTIC))
-    assert sorted(p.name for p in (killed / "checkpoints").iterdir()) == [
-        "update_00003.pt", "update_00006.pt", "update_00009.pt", "update_00012.pt"]
+    def __init__(self, hook=None) -> None:
+        super().__init__()
+        self.enabled = False
+        self.hook = hook
+
+    def log_metrics(self, metrics, step) -> None:
+        if self.hook is not None:
+            self.hook(step)
 
 
-def test_resume_skips_a_damaged_newest_checkpoint(tmp_path, capsys):
-    config = write_config(tmp_path / "c.yaml", budget={**BUDGET, "updates": 4, "checkpoint_every": 2})
+def listing(out):
+    return {folder: sorted(p.name for p in (out / folder).iterdir()) for folder in ("checkpoints", "resume")}
+
+
+def assert_same_state(a, b, where="payload"):
+    """Tensor for tensor (dtype, shape and bytes, so NaN equals NaN), everything else by equality."""
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for key in a:
+            assert_same_state(a[key], b[key], f"{where}[{key!r}]")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            assert_same_state(x, y, f"{where}[{i}]")
+    elif isinstance(a, torch.Tensor):
+        assert a.dtype == b.dtype and a.shape == b.shape, where
+        assert a.contiguous().numpy().tobytes() == b.contiguous().numpy().tobytes(), where
+    else:
+        assert a == b, where
+
+
+@pytest.fixture
+def tiny(tmp_path):
+    config = write_config(tmp_path / "c.yaml", budget=TINY)
     spec = resolve_spec("ppo", 2, 0, "smoke", config)
-    reference, out = tmp_path / "reference", tmp_path / "run"
-    train(spec, reference, progress=False)
-    train(spec, out, progress=False)
-    (out / "checkpoints" / "update_00004.pt").write_bytes(b"broken")
-    summary = train(spec, out, progress=False)
+    reference = tmp_path / "reference"
+    train(spec, reference, progress=False, tracker=Offline())
+    return spec, reference
+
+
+def test_sigterm_checkpoints_the_last_completed_update(tiny, tmp_path):
+    spec, reference = tiny
+    out = tmp_path / "run"
+
+    def terminate(step):  # the signal lands while update 3's metrics are logged, between two checkpoints
+        if step == 3:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    with pytest.raises(TrainingInterrupted) as stopped:
+        train(spec, out, progress=False, tracker=Offline(terminate))
+    assert stopped.value.update == 3 and stopped.value.signum == signal.SIGTERM
+    assert listing(out) == {"checkpoints": ["update_00002.pt"], "resume": ["metrics.parquet", "update_00003.pt"]}
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # train() puts the handlers back
+
+    # The state after update 3 of an uninterrupted run (checkpoint_every does not change training).
+    every = write_config(tmp_path / "every.yaml", budget={**TINY, "checkpoint_every": 1})
+    train(resolve_spec("ppo", 2, 0, "smoke", every), tmp_path / "every", progress=False, tracker=Offline())
+    expected = load_checkpoint(tmp_path / "every" / "checkpoints" / "update_00003.pt")
+    got = load_checkpoint(out / "resume" / "update_00003.pt")
+    assert got.pop("config") != expected.pop("config")
+    assert_same_state(got, expected)
+
+    train(spec, out, progress=False, tracker=Offline())
+    final = "checkpoints/update_00005.pt"
+    assert (out / final).read_bytes() == (reference / final).read_bytes()
+    assert listing(out) == listing(reference)
+    a, b = pl.read_parquet(out / "metrics.parquet"), pl.read_parquet(reference / "metrics.parquet")
+    assert a.select(DETERMINISTIC).equals(b.select(DETERMINISTIC)) and a.height == 5
+
+
+def test_wall_time_checkpoints_are_superseded_by_the_scheduled_ones(tiny, tmp_path):
+    spec, reference = tiny
+    out = tmp_path / "run"
+    seen = {}
+    train(spec, out, progress=False, checkpoint_minutes=1e-9,  # due after every update
+          tracker=Offline(lambda step: seen.setdefault(step, sorted(p.name for p in (out / "resume").glob("*.pt")))))
+    assert seen[4] == ["update_00003.pt"]  # an extra checkpoint between the scheduled 2 and 4
+    assert listing(out) == listing(reference) == {
+        "checkpoints": ["update_00002.pt", "update_00004.pt", "update_00005.pt"],
+        "resume": ["metrics.parquet", "update_00005.pt"]}
+    final = "checkpoints/update_00005.pt"
+    assert (out / final).read_bytes() == (reference / final).read_bytes()
+    assert (out / final).stat().st_ino == (out / "resume" / "update_00005.pt").stat().st_ino  # a link, no copy
+
+
+def test_rerun_of_a_finished_run_whose_outputs_were_removed_redoes_no_update(tiny, monkeypatch, capsys):
+    spec, out = tiny
+    before = {name: (out / name).read_bytes()
+              for name in ("checkpoints/update_00005.pt", "metrics.parquet", "train_summary.json")}
+    for name in before:  # what Snakemake does before it reruns a job
+        (out / name).unlink()
+
+    def no_update(self):
+        raise AssertionError("a finished run was trained again")
+
+    monkeypatch.setattr("softarm.rl.train.Learner.step", no_update)
+    train(spec, out, progress=False, tracker=Offline())
+    assert "resuming" in capsys.readouterr().err
+    assert {name: (out / name).read_bytes() for name in before} == before  # timings too: kept in resume/
+
+
+def test_changed_configuration_starts_fresh_and_says_so(tiny, tmp_path, capsys):
+    _, old_run = tiny
+    changed = write_config(tmp_path / "changed.yaml", budget=TINY, train={"ent_coef": 0.02})
+    spec = resolve_spec("ppo", 2, 0, "smoke", changed)
+    fresh = tmp_path / "fresh"
+    train(spec, fresh, progress=False, tracker=Offline())
+    old_final = (old_run / "checkpoints" / "update_00005.pt").read_bytes()
+    capsys.readouterr()
+
+    train(spec, old_run, progress=False, tracker=Offline())
+    err = [line for line in capsys.readouterr().err.splitlines() if "another configuration" in line]
+    assert len(err) == 1 and "train.ent_coef" in err[0] and "starting from update 0" in err[0]
+    assert (old_run / "stale" / "checkpoints" / "update_00005.pt").read_bytes() == old_final  # moved, not lost
+    final = "checkpoints/update_00005.pt"
+    assert (old_run / final).read_bytes() == (fresh / final).read_bytes() != old_final
+    assert listing(old_run) == listing(fresh)
+
+
+def test_resume_skips_a_damaged_newest_checkpoint(tiny, tmp_path, capsys):
+    spec, reference = tiny
+    out = tmp_path / "run"
+    train(spec, out, progress=False, tracker=Offline())
+    (out / "checkpoints" / "update_00005.pt").write_bytes(b"broken")  # its resume/ link is the same file
+    summary = train(spec, out, progress=False, tracker=Offline())
     err = capsys.readouterr().err
-    assert "skipping checkpoint" in err and "update_00004.pt" in err
-    assert summary["updates"] == 4
-    final = "checkpoints/update_00004.pt"
+    assert "skipping checkpoint" in err and "update_00005.pt" in err and "resuming" in err
+    assert summary["updates"] == 5
+    final = "checkpoints/update_00005.pt"
     assert (reference / final).read_bytes() == (out / final).read_bytes()
+
+
+@pytest.mark.slow
+def test_sigkill_at_random_moments_then_resume_is_bit_identical(tmp_path):
+    """``softarm train`` killed (SIGKILL) twice at moments drawn by the test, with wall-time
+    checkpoints on, then run to the end: the same files as an uninterrupted run."""
+    budget = {**TINY, "updates": 12, "checkpoint_every": 5}
+    config = write_config(tmp_path / "c.yaml", budget=budget)
+    reference = tmp_path / "reference"
+    train(resolve_spec("ppo", 2, 0, "smoke", config), reference, progress=False, tracker=Offline())
+    out = tmp_path / "killed"
+    command = [*train_command(out, config), "--checkpoint-minutes", "0.0001"]
+    rng = random.Random(20261214)
+    for _ in range(2):
+        done = max((int(p.stem[7:]) for p in (out / "resume").glob("update_*.pt")), default=0)
+        victim = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 240
+        while max((int(p.stem[7:]) for p in (out / "resume").glob("update_*.pt")), default=0) <= done:
+            assert victim.poll() is None and time.monotonic() < deadline, "victim ended before it could be killed"
+            time.sleep(0.01)
+        time.sleep(rng.uniform(0.0, 0.5))
+        victim.send_signal(signal.SIGKILL)
+        victim.wait()
+    assert not (out / "checkpoints" / "update_00012.pt").exists(), "the kills came too late to test anything"
+    resumed = run_train(out, config, arch="ppo", n=2)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "resuming" in resumed.stderr
+    final = "checkpoints/update_00012.pt"
+    assert (reference / final).read_bytes() == (out / final).read_bytes()
+    assert listing(out) == listing(reference)
+    a, b = pl.read_parquet(reference / "metrics.parquet"), pl.read_parquet(out / "metrics.parquet")
+    assert a.height == b.height == 12 and a.select(DETERMINISTIC).equals(b.select(DETERMINISTIC))

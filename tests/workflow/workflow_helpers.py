@@ -13,7 +13,7 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
-WORKFLOW_FILES = ("Snakefile", "config.yaml", "workflow", "envs")
+WORKFLOW_FILES = ("Snakefile", "config.yaml", "workflow", "envs", "profiles")
 
 
 def copy_workflow(dest: Path) -> Path:

@@ -24,7 +24,8 @@ rule env_config:
 
 rule evaluate_curve:
     input:
-        checkpoints=rules.train.output.checkpoints,
+        # The final checkpoint is written last, so every earlier one exists too.
+        final=rules.train.output.final,
         config=rules.env_config.output.config,
         tracking=rules.mlflow_init.output.tracking,
     output:
@@ -36,7 +37,7 @@ rule evaluate_curve:
     benchmark:
         "benchmarks/evaluate_curve/{arch}_n{n}_seed{seed}.tsv"
     params:
-        run=lambda w, input: os.path.dirname(input.checkpoints),
+        run=lambda w, input: os.path.dirname(os.path.dirname(input.final)),
         episodes=EVAL_BUDGET["curve_episodes"],
         eval_seed=EVAL_SEED,
         deterministic=DETERMINISTIC,
@@ -56,7 +57,7 @@ rule evaluate_curve:
 
 rule evaluate:
     input:
-        checkpoints=rules.train.output.checkpoints,
+        checkpoint=rules.train.output.final,
         config=rules.env_config.output.config,
         tracking=rules.mlflow_init.output.tracking,
     output:
@@ -67,7 +68,6 @@ rule evaluate:
     benchmark:
         "benchmarks/evaluate/{arch}_n{n}_seed{seed}_{scenario}.tsv"
     params:
-        checkpoint=lambda w, input: f"{input.checkpoints}/update_{FINAL_UPDATE:05d}.pt",
         episodes=EVAL_BUDGET["episodes"],
         step_episodes=EVAL_BUDGET["step_episodes"],
         eval_seed=EVAL_SEED,
@@ -81,7 +81,7 @@ rule evaluate:
         "../../envs/learn.yaml"
     shell:
         "OMP_NUM_THREADS={threads} MLFLOW_TRACKING_URI={params.uri:q} "
-        "softarm evaluate --checkpoint {params.checkpoint} --arch-label {wildcards.arch} --n {wildcards.n} "
+        "softarm evaluate --checkpoint {input.checkpoint} --arch-label {wildcards.arch} --n {wildcards.n} "
         "--scenario {wildcards.scenario} --episodes {params.episodes} --step-episodes {params.step_episodes} "
         "--seed {params.eval_seed} --seed-label {wildcards.seed} {params.deterministic} "
         "--config {input.config} --out results/lake --quiet --no-mlflow > {log} 2>&1"

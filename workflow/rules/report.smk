@@ -121,7 +121,7 @@ rule figure_snapshots:
 
 rule render:
     input:
-        checkpoints=f"results/runs/{{arch}}/n{{n}}/seed{SEEDS[0]}/checkpoints",
+        checkpoint=f"results/runs/{{arch}}/n{{n}}/seed{SEEDS[0]}/checkpoints/update_{FINAL_UPDATE:05d}.pt",
         config=rules.env_config.output.config,
     output:
         gif=report("results/figures/episode_{arch}_n{n}.gif", caption="../report/episode.rst", category="Animations"),
@@ -130,7 +130,6 @@ rule render:
     benchmark:
         "benchmarks/render/{arch}_n{n}.tsv"
     params:
-        checkpoint=lambda w, input: f"{input.checkpoints}/update_{FINAL_UPDATE:05d}.pt",
         eval_seed=EVAL_SEED,
         deterministic=DETERMINISTIC,
     threads: 1
@@ -140,5 +139,5 @@ rule render:
     conda:
         "../../envs/learn.yaml"
     shell:
-        "OMP_NUM_THREADS={threads} softarm render --checkpoint {params.checkpoint} --scenario nominal "
+        "OMP_NUM_THREADS={threads} softarm render --checkpoint {input.checkpoint} --scenario nominal "
         "--seed {params.eval_seed} {params.deterministic} --config {input.config} --out {output.gif} > {log} 2>&1"

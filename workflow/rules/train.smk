@@ -48,9 +48,10 @@ rule train:
         config=rules.train_config.output.config,
         tracking=rules.mlflow_init.output.tracking,
     output:
-        # A directory output is cleared before the job, so a rerun never resumes from
-        # checkpoints of other hyperparameters.
-        checkpoints=directory(f"{RUN}/checkpoints"),
+        # Only the final checkpoint: Snakemake deletes a job's outputs before it runs it again,
+        # and the earlier checkpoints and resume/ must survive a kill so that the rerun goes on
+        # from them (softarm train sets them aside itself when they are of other settings).
+        final=f"{RUN}/checkpoints/update_{FINAL_UPDATE:05d}.pt",
         metrics=f"{RUN}/metrics.parquet",
         summary=f"{RUN}/train_summary.json",
     log:
@@ -65,12 +66,17 @@ rule train:
     resources:
         mem_mb=4000,
         runtime=TRAIN_RUNTIME,
+        # A resource, not a param: changing it must not rerun finished trainings.
+        checkpoint_minutes=config["checkpoint_minutes"],
     conda:
         "../../envs/learn.yaml"
     shell:
+        # exec: the trainer itself gets a SIGTERM (Slurm time limit, preemption), with no shell
+        # in between that would exit first and have the job step killed before the checkpoint.
         "OMP_NUM_THREADS={threads} MKL_NUM_THREADS={threads} MLFLOW_TRACKING_URI={params.uri:q} "
-        "softarm train --arch {wildcards.arch} --n {wildcards.n} --seed {wildcards.seed} "
-        "--budget {params.budget} --config {input.config} --out {params.run} --no-progress > {log} 2>&1"
+        "exec softarm train --arch {wildcards.arch} --n {wildcards.n} --seed {wildcards.seed} "
+        "--budget {params.budget} --config {input.config} --out {params.run} "
+        "--checkpoint-minutes {resources.checkpoint_minutes} --no-progress > {log} 2>&1"
 
 
 rule ingest_training:

@@ -122,6 +122,14 @@ properties:
     default: {}
     properties:
       uri: {type: string, default: "sqlite:///mlflow.db", description: "Tracking URI; the default is mlflow.db in the workflow root (mlflow ui finds it)."}
+  checkpoint_minutes:
+    type: integer
+    minimum: 0
+    default: 10
+    description: >-
+      A training also saves its state (into its run folder's resume/) every this many minutes of
+      wall time, so a SIGKILL or power loss costs at most that much; 0 = only the budget's
+      checkpoint_every. A job resource, not a parameter: changing it reruns nothing.
   report:
     type: object
     description: Aggregation settings.
