@@ -253,11 +253,21 @@ def test_cli_smoke_lake_summary_and_sql(tmp_path, trained_run, capsys):
 
 BAD = [
     (["--policy", "random", "--n", "2", "--scenario", "nominal", "--episodes", "0"], "--episodes must be >= 1"),
-    (["--policy", "random", "--n", "2", "--scenario", "windy", "--episodes", "3"], "scenario must be one of"),
+    (["--policy", "random", "--n", "2", "--scenario", "windy", "--episodes", "3"], "--scenario must be one of"),
     (["--policy", "random", "--scenario", "nominal", "--episodes", "3"], "--policy needs --n"),
     (["--checkpoint", "nope.pt", "--scenario", "nominal", "--episodes", "3"], "checkpoint nope.pt does not exist"),
     (["CKPT", "--scenario", "nominal", "--episodes", "3", "--expect-arch", "ppo"], "is arch 'mappo', expected 'ppo'"),
     (["CKPT", "--scenario", "nominal", "--episodes", "3", "--n", "4"], "has n=3, expected n=4"),
+    (["CKPT", "--scenario", "nominal", "--episodes", "3", "--expect-n", "0"], "--expect-n must be in 1..12, got 0"),
+    (["CKPT", "--scenario", "nominal", "--episodes", "3", "--update", "2"], "--update labels baselines only"),
+    (["--policy", "random", "--n", "2", "--scenario", "nominal", "--seed", "-3"], "--seed must be >= 0, got -3"),
+    (["--policy", "random", "--n", "13", "--scenario", "nominal"], "--n must be in 1..12, got 13"),
+    (["--policy", "random", "--n", "2", "--scenario", "nominal", "--seed-label", "-1"], "--seed-label must be >= 0"),
+    (["--policy", "random", "--n", "2", "--scenario", "nominal", "--update", "-5"], "--update must be >= 0, got -5"),
+    (["--policy", "random", "--n", "2", "--scenario", "nominal", "--episode-start", "-1"], "--episode-start must be >= 0"),
+    (["--policy", "random", "--n", "2", "--scenario", "nominal", "--batch-size", "0"], "--batch-size must be >= 1"),
+    (["--policy", "random", "--n", "2", "--scenario", "nominal", "--step-episodes", "-1"], "--step-episodes must be >= 0"),
+    (["--policy", "random", "--n", "2", "--scenario", "nominal", "--budget", "huge"], "--budget 'huge' is not in"),
 ]
 
 
@@ -266,9 +276,29 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, trained_run, capsys,
     if argv[0] == "CKPT":
         argv = ["--checkpoint", str(trained_run / "checkpoints" / "update_00003.pt"), *argv[1:]]
     lake = tmp_path / "lake"
-    assert softarm("evaluate", *argv, "--seed", "0", "--out", str(lake), "--quiet") == 2
+    assert softarm("evaluate", "--seed", "0", "--episodes", "1", *argv, "--out", str(lake), "--quiet") == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and err[0].startswith("softarm evaluate: error:")
+    assert not lake.exists()
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--run", "RUN", "--seed", "-1"], "--seed must be >= 0, got -1"),
+        (["--run", "RUN", "--seed", "0", "--seed-label", "-2"], "--seed-label must be >= 0, got -2"),
+        (["--run", "RUN", "--seed", "0", "--n", "0"], "--n must be in 1..12, got 0"),
+        (["--run", "RUN", "--seed", "0", "--n", "4"], "has n=3, expected n=4"),
+        (["--run", "nope", "--seed", "0"], "run directory nope does not exist"),
+    ],
+)
+def test_bad_curve_arguments_are_one_line_naming_the_flag(tmp_path, trained_run, capsys, argv, message):
+    argv = [str(trained_run) if a == "RUN" else a for a in argv]
+    lake = tmp_path / "lake"
+    assert softarm("evaluate-curve", *argv, "--scenario", "nominal", "--episodes", "2", "--out", str(lake),
+                   "--quiet") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and err[0].startswith("softarm evaluate-curve: error:")
     assert not lake.exists()
 
 

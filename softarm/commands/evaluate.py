@@ -65,7 +65,7 @@ def _budget_default(args: argparse.Namespace, cfg: dict, key: str, fallback: int
     """``budgets.<budget>.evaluate.<key>`` of the config (budget: --budget, else the config's), else ``fallback``."""
     budgets = cfg.get("budgets") or {}
     if args.budget and args.budget not in budgets:
-        raise ValueError(f"budget {args.budget!r} is not in the config's budgets")
+        raise ValueError(f"--budget {args.budget!r} is not in the config's budgets")
     budget = args.budget or cfg.get("budget")
     evaluate = (budgets.get(budget) or {}).get("evaluate") or {}
     return int(evaluate.get(key, fallback))
@@ -76,11 +76,28 @@ def _positive(name: str, value: int, low: int) -> None:
         raise ValueError(f"{name} must be >= {low}, got {value}")
 
 
+def _check_arguments(args: argparse.Namespace, curve: bool) -> None:
+    """The plain checks of the arguments, each error naming its flag, before anything is read."""
+    from softarm.config import MAX_SECTIONS, SCENARIOS
+
+    if args.scenario not in SCENARIOS:
+        raise ValueError(f"--scenario must be one of {', '.join(SCENARIOS)}; got {args.scenario!r}")
+    _positive("--seed", args.seed, 0)
+    for flag, value in (("--n", args.n), ("--expect-n", args.expect_n)):
+        if value is not None and not 1 <= value <= MAX_SECTIONS:
+            raise ValueError(f"{flag} must be in 1..{MAX_SECTIONS}, got {value}")
+    flags = [("--seed-label", args.seed_label)]
+    if not curve:
+        flags += [("--episode-start", args.episode_start), ("--update", args.update)]
+    for flag, value in flags:
+        if value is not None:
+            _positive(flag, value, 0)
+
+
 def _settings(args: argparse.Namespace, curve: bool) -> tuple[dict, int, int]:
     from softarm.configfile import load_config
-    from softarm.envs.core import check_scenario
 
-    check_scenario(args.scenario)
+    _check_arguments(args, curve)
     cfg = load_config(args.config)
     episodes = args.episodes if args.episodes is not None else _budget_default(
         args, cfg, "curve_episodes" if curve else "episodes", 100 if curve else 1000)
@@ -145,10 +162,8 @@ def _evaluate_one(args, policy, cell: dict, env_cfg, episodes: int, episode_star
 def run_evaluate(args: argparse.Namespace) -> int:
     from softarm import evaluate as ev
     from softarm.configfile import env_config
-    from softarm.envs.core import check_n_sections
 
     cfg, episodes, step_episodes = _settings(args, curve=False)
-    _positive("--episode-start", args.episode_start, 0)
     if args.checkpoint is not None:
         if args.update is not None:
             raise ValueError("--update labels baselines only; a checkpoint has its own update")
@@ -162,7 +177,6 @@ def run_evaluate(args: argparse.Namespace) -> int:
         n = _expected_n(args)
         if n is None:
             raise ValueError("--policy needs --n")
-        check_n_sections(n)
         if args.arch_label is not None and args.arch_label != args.policy:
             raise ValueError(f"--arch-label {args.arch_label!r} does not match --policy {args.policy!r}")
         env_cfg = env_config(cfg)
