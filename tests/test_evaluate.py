@@ -367,3 +367,54 @@ def test_unreachable_mlflow_store_only_warns(tmp_path, monkeypatch, capsys):
     warnings = [line for line in capsys.readouterr().err.splitlines() if "MLflow store" in line]
     assert len(warnings) == 1 and "the evaluation goes on" in warnings[0]
     assert len(list((lake / "episodes").rglob("*.parquet"))) == 1
+
+
+STALLED_EVALUATION = """
+import os, sys, time
+from softarm import cli
+real_replace, count = os.replace, [0]
+def stalled_replace(src, dst):
+    count[0] += 1
+    if count[0] == int(sys.argv[1]):  # this lake file is whole in its temporary: hold until killed
+        print("writing", flush=True)
+        time.sleep(120)
+    real_replace(src, dst)
+os.replace = stalled_replace
+sys.exit(cli.main(sys.argv[2:]))
+"""
+
+
+@pytest.mark.parametrize("stall", [1, 2], ids=["steps-file", "episodes-file"])
+def test_sigkill_during_an_evaluation_leaves_no_partial_file_and_a_rerun_completes(tmp_path, stall):
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    import pyarrow.parquet as pq
+
+    from softarm.lake.query import table_files
+
+    argv = ["evaluate", "--policy", "random", "--n", "2", "--scenario", "nominal", "--seed", "3", "--episodes", "4",
+            "--step-episodes", "2", "--config", str(_config(tmp_path)), "--quiet", "--no-mlflow"]
+    lake = tmp_path / "lake"
+    script = tmp_path / "stalled.py"
+    script.write_text(STALLED_EVALUATION)
+    proc = subprocess.Popen([sys.executable, str(script), str(stall), *argv, "--out", str(lake)],
+                            stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "writing"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    visible = {t: table_files(lake, t) for t in ("steps", "episodes")}  # each checked: the table's schema, readable
+    assert [len(visible["steps"]), len(visible["episodes"])] == [stall - 1, 0]  # steps first, episodes never alone
+    for path in visible["steps"]:
+        assert pq.read_table(path).num_rows == 2 * 151
+    assert len(list((lake / ".tmp").iterdir())) == 1  # the killed writer's temporary, hidden from every reader
+
+    assert softarm(*argv, "--out", str(lake)) == 0
+    assert softarm(*argv, "--out", str(tmp_path / "reference")) == 0
+    assert list((lake / ".tmp").iterdir()) == []  # the rerun cleared the dead writer's temporary
+    for table in ("steps", "episodes"):
+        (got,), (want,) = table_files(lake, table), table_files(tmp_path / "reference", table)
+        assert got.relative_to(lake) == want.relative_to(tmp_path / "reference")
+        assert pq.read_table(got).equals(pq.read_table(want))
