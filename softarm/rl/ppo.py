@@ -48,9 +48,14 @@ def make_batch(agent: nn.Module, rollout: Rollout, hp: Hyperparams) -> Batch:
     update's precision, so the first epoch's ratio is 1 up to row-order effects: with
     ``precision=bf16`` the rollout's fp32 means differ from the update's bf16 ones by rounding.
     """
+    # Where an episode goes on, the state step t reached is the one step t+1 acts on
+    # (final_obs[t] == obs[t+1]), so only episode ends and the last step need their own V.
+    ends = rollout.done.bool()
+    ends[-1] = True
     with torch.no_grad(), forward_precision(hp.precision):
         value = agent.value(rollout.obs).float()
-        next_value = agent.value(rollout.final_obs).float()
+        next_value = torch.cat([value[1:], value[-1:]])
+        next_value[ends] = agent.value(rollout.final_obs[ends]).float()
         mean = agent.mean(rollout.obs).float()
     log_prob = gaussian_log_prob(rollout.u, mean, agent.log_std.detach())
     adv, returns = gae(rollout.reward, value, next_value, rollout.terminated, rollout.done, hp.gamma, hp.gae_lambda)

@@ -1,0 +1,77 @@
+"""train.precision: validated, bf16 only inside the update's forward passes, and resumable bit for bit."""
+
+import numpy as np
+import pytest
+import torch
+
+from softarm.config import EnvConfig, TaskParams
+from softarm.rl.hparams import Hyperparams
+from softarm.rl.networks import build_agent, forward_precision
+from softarm.rl.checkpoint import checkpoint_path, save_checkpoint
+from softarm.rl.ppo import make_batch
+from softarm.rl.rollout import RunningNorm, collect_rollout, gae
+from softarm.rl.train import Learner, resolve_spec, train
+from softarm.envs.core import ArmBatch, state_dim
+
+from tests.rl.rl_helpers import write_config
+
+
+@pytest.mark.parametrize("bad", ["fp16", "BF16", "", 16])
+def test_precision_is_validated_by_name(bad):
+    with pytest.raises(ValueError, match="train.precision must be one of fp32, bf16"):
+        Hyperparams(precision=bad)
+
+
+def test_bad_precision_in_config_is_rejected_before_training(tmp_path):
+    config = write_config(tmp_path / "c.yaml", train={"precision": "half"})
+    with pytest.raises(ValueError, match="train.precision"):
+        resolve_spec("ppo", 2, 0, "smoke", config)
+
+
+@pytest.mark.parametrize("arch", ["ppo", "mappo"])
+def test_bf16_forward_is_close_to_fp32_and_keeps_fp32_parameters(arch):
+    torch.manual_seed(0)
+    agent = build_agent(arch, 4, Hyperparams())
+    s = torch.randn(64, state_dim(4))
+    with torch.no_grad():
+        exact = agent.mean(s), agent.value(s)
+        with forward_precision("bf16"):
+            low = agent.mean(s), agent.value(s)
+    assert low[0].dtype == torch.bfloat16  # the autocast really ran the matmuls in bf16
+    for a, b in zip(exact, low):
+        assert not torch.equal(a, b.float())
+        torch.testing.assert_close(b.float(), a, atol=0.05 * a.abs().max().item() + 1e-3, rtol=0.05)
+    assert all(p.dtype == torch.float32 for p in agent.parameters())
+
+
+def test_next_values_reused_from_the_following_step_equal_a_direct_evaluation():
+    env = EnvConfig(task=TaskParams(horizon=7))  # several episode ends inside one rollout
+    arms = ArmBatch(2, 4, "nominal", env)
+    hp = Hyperparams()
+    torch.manual_seed(0)
+    agent = build_agent("ppo", 2, hp)
+    rollout, _, stats = collect_rollout(arms, agent, RunningNorm(state_dim(2)), torch.Generator().manual_seed(0),
+                                        arms.reset(), {"return": np.zeros(4)}, 20, team_reward=True)
+    assert stats.episodes >= 8
+    with torch.no_grad():
+        value, next_value = agent.value(rollout.obs), agent.value(rollout.final_obs)
+    adv, _ = gae(rollout.reward, value, next_value, rollout.terminated, rollout.done, hp.gamma, hp.gae_lambda)
+    torch.testing.assert_close(make_batch(agent, rollout, hp).advantage, adv.reshape(-1, 1), rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("arch", ["ppo", "mappo"])
+def test_bf16_resume_is_bit_identical(tmp_path, arch):
+    budget = {"updates": 4, "rollout_steps": 256, "num_arms": 8, "checkpoint_every": 4}
+    config = write_config(tmp_path / "c.yaml", budget=budget, train={"precision": "bf16"})
+    spec = resolve_spec(arch, 3, 0, "smoke", config)
+    assert spec.hparams.precision == "bf16"
+    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
+    train(spec, straight, progress=False)
+    # A run stopped after update 2 (its checkpoint written by hand), then resumed by train().
+    learner = Learner(spec)
+    for _ in range(2):
+        learner.step()
+    save_checkpoint(checkpoint_path(resumed, 2), learner.payload())
+    train(spec, resumed, progress=False)
+    final = "checkpoints/update_00004.pt"
+    assert (straight / final).read_bytes() == (resumed / final).read_bytes()

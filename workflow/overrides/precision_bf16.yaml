@@ -1,0 +1,10 @@
+# Precision study (docs/results/precision.md), bf16 arm: run in its own directory, e.g.
+#   snakemake --cores 2 --snakefile $PWD/Snakefile --directory study/bf16 \
+#     --configfile config.yaml workflow/overrides/precision_bf16.yaml -- <nominal episode partitions>
+grid:
+  archs: [ppo, mappo]
+  n: [2, 8, 12]
+  seeds: [0, 1, 2]
+  scenarios: [nominal]
+  baselines: []
+train: {precision: bf16}
