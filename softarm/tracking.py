@@ -290,3 +290,63 @@ def training_run_id(run_dir: str | Path) -> str | None:
         return json.loads(summary.read_text()).get("mlflow_run_id")
     except (OSError, ValueError):
         return None
+
+
+TRAINING_KEY_TAG = "softarm.training_key"
+
+
+def ensure_training_run(run_dir: str | Path, tracker: Tracker | None = None) -> str | None:
+    """The MLflow run of the training in ``run_dir`` in ``tracker``'s store, completed from its files if needed.
+
+    A training logs itself while it runs; if the store was down (or another one), the run is
+    created here from ``train_summary.json`` and ``metrics.parquet``, once (found again by its
+    key tag); a run the training left unfinished gets the metrics it missed. None when the
+    training has no summary or the store is unusable.
+    """
+    import json
+
+    import polars as pl
+
+    run_dir = Path(run_dir).resolve()
+    try:
+        summary = json.loads((run_dir / "train_summary.json").read_text())
+        tracking = json.loads((run_dir / "tracking.json").read_text()) if (run_dir / "tracking.json").is_file() else {}
+        metrics = pl.read_parquet(run_dir / "metrics.parquet")
+    except (OSError, ValueError):
+        return None
+    tracker = tracker or Tracker(fallback="its metrics stay in metrics.parquet and the lake")
+    key = f"{run_dir}|{summary.get('config_hash')}"
+
+    def find() -> tuple[str | None, str | None, int]:
+        """(run id, status, last logged update) of the training's run in this store."""
+        client = tracker._get_client()
+        run = None
+        known = summary.get("mlflow_run_id") or tracking.get("run_id")
+        if known:  # run ids are unique across stores: found here, it is this training's run
+            with contextlib.suppress(Exception):  # not in this store, or deleted
+                run = client.get_run(known)
+        if run is None:
+            experiment_id = ensure_experiment(client)
+            found = client.search_runs([experiment_id], f"tags.`{TRAINING_KEY_TAG}` = '{key.replace(chr(39), '')}'")
+            run = found[0] if found else None
+        if run is None:
+            return None, None, 0
+        logged = client.get_metric_history(run.info.run_id, "entropy")
+        return run.info.run_id, run.info.status, max((m.step for m in logged), default=0)
+
+    found = tracker._call("find training run", find)
+    if found is None:
+        return None
+    run_id, status, last = found
+    if status == "FINISHED":
+        return run_id
+    tags = {"git_commit": str(summary.get("git_commit") or "unknown"), "config_hash": str(summary.get("config_hash")),
+            "arch": str(summary["arch"]), "n": str(summary["n"]), "seed": str(summary["seed"]),
+            "budget": str(summary.get("budget")), TRAINING_KEY_TAG: key.replace("'", ""),
+            "softarm.logged_from": "metrics.parquet"}
+    params = {k: summary.get(k) for k in ("arch", "n", "seed", "budget", "updates", "env_steps")}
+    run_id = tracker.start(f"{summary['arch']}-n{summary['n']}-s{summary['seed']}", params, tags, run_id=run_id)
+    for row in metrics.filter(pl.col("update") > last).iter_rows(named=True):
+        tracker.log_metrics({k: v for k, v in row.items() if k != "update" and v is not None}, step=row["update"])
+    tracker.finish()
+    return run_id if tracker.enabled else None

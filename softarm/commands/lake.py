@@ -94,16 +94,20 @@ def run_log_mlflow(args: argparse.Namespace) -> int:
     from softarm.evaluate import log_cell_summary
     from softarm.lake.query import SUMMARY_KEYS, scan, summarize
     from softarm.lake.schema import CELL_KEYS
-    from softarm.tracking import training_run_id
+    from softarm.tracking import ensure_training_run
 
-    logged = []
+    logged, parents = [], {}
     for lake in args.lake:
         keys = (*SUMMARY_KEYS, "eval_seed")
         for row in summarize(scan(lake, "episodes"), by=keys).iter_rows(named=True):
             cell = {k: row[k] for k in CELL_KEYS}
             partition = Path(lake, "episodes", *(f"{k}={cell[k]}" for k in CELL_KEYS))
             baseline = cell["arch"] in ("random", "scripted")
-            parent = None if baseline else training_run_id(args.runs.format(**cell))
+            # A training the store missed (down, or another store) is logged first from its files.
+            run_dir = args.runs.format(**cell)
+            if not baseline and run_dir not in parents:
+                parents[run_dir] = ensure_training_run(run_dir)
+            parent = None if baseline else parents[run_dir]
             run_id = log_cell_summary(row, cell, partition, parent,
                                       params={"episodes": row["episodes"], "eval_seed": row["eval_seed"]})
             logged.append({"partition": str(partition), "eval_seed": row["eval_seed"], "run_id": run_id,

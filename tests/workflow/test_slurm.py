@@ -1,0 +1,210 @@
+"""The smoke workflow on a real one-node Slurm (workflow/cluster/slurm-up.sh) through
+workflow/profiles/slurm, logging to an MLflow server on PostgreSQL (mlflow-server-up.sh),
+compared with the same grid run locally; and an MLflow server that is down during a training.
+
+Needs root and Debian's apt (the scripts install slurm-wlm, munge and postgresql when missing).
+"""
+
+import json
+import os
+import re
+import shutil
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import polars as pl
+import pytest
+from tests.workflow.workflow_helpers import BIN, REPO, copy_workflow, snakemake
+
+pytestmark = pytest.mark.slow
+
+CLUSTER = REPO / "workflow" / "cluster"
+# Both archs and every scenario, one n: the whole DAG in a third of the full smoke grid's jobs.
+GRID = {"budget": "smoke", "grid": {"archs": ["ppo", "mappo"], "n": [2], "seeds": [0],
+                                    "scenarios": ["nominal", "disturbance", "actuator_failure"],
+                                    "baselines": ["random", "scripted"]}}
+# Without an accounting daemon (slurmdbd) sacct knows no jobs: job state comes from squeue.
+NO_ACCOUNTING = ("--slurm-no-account", "--slurm-status-command", "squeue",
+                 "--slurm-init-seconds-before-status-checks", "5")
+SLURM = ("--workflow-profile", "workflow/profiles/slurm", *NO_ACCOUNTING, "--slurm-keep-successful-logs")
+DB = "softarm_test"
+TABLES = [f"{stem}.{ext}" for stem in ("scenario1", "scenario2_3") for ext in ("md", "tex", "csv")] + [
+    "mappo_vs_ppo.md", "mappo_vs_ppo.csv", "mappo_vs_ppo.json"]
+
+
+def _script(name, *args, timeout=900):
+    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
+    proc = subprocess.run(["bash", str(CLUSTER / name), *map(str, args)], env=env, capture_output=True, text=True,
+                          timeout=timeout)
+    assert proc.returncode == 0, f"{name}: {proc.stderr[-3000:]}"
+    return proc.stdout.strip()
+
+
+def _require_root_and_apt():
+    if os.geteuid() != 0:
+        pytest.skip("needs root: workflow/cluster/*.sh install Debian packages and start Slurm and PostgreSQL")
+    if shutil.which("apt-get") is None and shutil.which("slurmctld") is None:
+        pytest.skip("needs Debian's apt-get to install slurm-wlm, munge and postgresql")
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _pg_online():
+    proc = subprocess.run(["pg_lsclusters", "-h"], capture_output=True, text=True) if shutil.which("pg_lsclusters") \
+        else None
+    return proc is not None and any(line.split()[1:2] == ["softarm"] and "online" in line
+                                    for line in proc.stdout.splitlines())
+
+
+@pytest.fixture(scope="module")
+def slurm():
+    _require_root_and_apt()
+    was_up = shutil.which("sinfo") is not None and subprocess.run(["sinfo", "-h"], capture_output=True).returncode == 0
+    _script("slurm-up.sh")
+    yield
+    if not was_up:
+        _script("slurm-down.sh")
+
+
+@pytest.fixture(scope="module")
+def mlflow_server():
+    _require_root_and_apt()
+    pg_was_up = _pg_online()
+    port = _free_port()
+    url = _script("mlflow-server-up.sh", port, DB)
+    yield url, port
+    _script("mlflow-server-down.sh", port)
+    _script("postgres-down.sh", *(["--drop", DB] if not pg_was_up else []))
+    if pg_was_up:
+        subprocess.run(["su", "postgres", "-c", f"psql -p {os.environ.get('SOFTARM_PG_PORT', '5433')} "
+                        f"-qc 'DROP DATABASE IF EXISTS {DB} WITH (FORCE)'"], capture_output=True)
+
+
+def _run(workdir, *args, config):
+    start = time.monotonic()
+    result = snakemake(workdir, *args, overrides=config, timeout=1800)
+    elapsed = time.monotonic() - start
+    assert result.returncode == 0, result.stderr[-5000:]
+    return elapsed
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory, slurm, mlflow_server):
+    url, _ = mlflow_server
+    local = copy_workflow(tmp_path_factory.mktemp("local"))
+    on_slurm = copy_workflow(tmp_path_factory.mktemp("slurm"))
+    local_s = _run(local, "--cores", "2", config=GRID)
+    slurm_s = _run(on_slurm, *SLURM, config={**GRID, "tracking": {"uri": url}})
+    print(f"reduced smoke grid: local {local_s:.0f} s, on Slurm {slurm_s:.0f} s")
+    return local, on_slurm, url
+
+
+def _slurm_job_ids(workdir):
+    """rule -> the Slurm job ids of its jobs, from the plugin's per-job logs (kept on success)."""
+    ids = {}
+    for log in (workdir / ".snakemake" / "slurm_logs").rglob("*.log"):
+        rule = log.relative_to(workdir / ".snakemake" / "slurm_logs").parts[0].removeprefix("rule_")
+        ids.setdefault(rule, set()).add(int(log.stem))
+    return ids
+
+
+def _completed_in_slurmctld():
+    config = subprocess.run(["scontrol", "show", "config"], capture_output=True, text=True, check=True).stdout
+    logfile = re.search(r"^SlurmctldLogFile\s*=\s*(\S+)", config, re.M).group(1)
+    return {int(m) for m in re.findall(r"_job_complete: JobId=(\d+) WEXITSTATUS 0", Path(logfile).read_text())}
+
+
+def test_every_training_and_evaluation_job_ran_through_sbatch(runs):
+    _, on_slurm, _ = runs
+    ids = _slurm_job_ids(on_slurm)
+    expected = {"train": 2, "evaluate": 6, "evaluate_curve": 2, "evaluate_baseline": 6, "mlflow_init": 1}
+    for rule, count in expected.items():
+        assert len(ids.get(rule, ())) == count, (rule, ids.get(rule))
+    every = [i for group in ids.values() for i in group]
+    assert len(every) == len(set(every))  # one Slurm job per Snakemake job
+    assert set(every) <= _completed_in_slurmctld()  # slurmctld ran each of them to exit status 0
+
+
+def _frames(root, table):
+    files = sorted(p.relative_to(root) for p in (root / table).rglob("*.parquet"))
+    return files, [pl.read_parquet(root / table / f.relative_to(table)) for f in files]
+
+
+def test_outputs_equal_the_local_run(runs):
+    local, on_slurm, _ = runs
+    for lake, table in (("results/lake", "episodes"), ("results/lake", "steps"), ("results/curves", "episodes")):
+        names_a, frames_a = _frames(local / lake, table)
+        names_b, frames_b = _frames(on_slurm / lake, table)
+        assert names_a == names_b and names_a
+        for name, a, b in zip(names_a, frames_a, frames_b):
+            assert a.equals(b), f"{lake}/{name} differs"
+    for name in TABLES:
+        assert (local / "results/tables" / name).read_bytes() == (on_slurm / "results/tables" / name).read_bytes(), name
+
+
+def test_trainings_and_nested_evaluations_are_in_the_postgresql_store(runs):
+    from mlflow.tracking import MlflowClient
+
+    _, on_slurm, url = runs
+    client = MlflowClient(url)
+    experiment = client.get_experiment_by_name("softarm")
+    assert experiment.tags["mlflow.experimentKind"] == "custom_model_development"
+    for arch in ("ppo", "mappo"):
+        summary = json.loads((on_slurm / f"results/runs/{arch}/n2/seed0/train_summary.json").read_text())
+        run = client.get_run(summary["mlflow_run_id"])
+        assert run.info.status == "FINISHED" and run.data.tags["arch"] == arch and run.data.tags["n"] == "2"
+        assert len(client.get_metric_history(run.info.run_id, "entropy")) == summary["updates"]
+        nested = client.search_runs([experiment.experiment_id], f"tags.`mlflow.parentRunId` = '{run.info.run_id}'")
+        partitions = {r.data.tags["softarm.lake_partition"] for r in nested}
+        for scenario in GRID["grid"]["scenarios"]:
+            assert any(str(on_slurm / "results/lake/episodes") in p and f"scenario={scenario}" in p
+                       for p in partitions), (arch, scenario, partitions)
+        assert any(str(on_slurm / "results/curves") in p for p in partitions)
+
+
+def test_a_store_down_during_the_run_is_filled_by_log_mlflow(tmp_path, mlflow_server):
+    from mlflow.tracking import MlflowClient
+
+    from tests.rl.rl_helpers import run_train, write_config
+
+    url, port = mlflow_server
+    _script("mlflow-server-down.sh", port)
+    run = tmp_path / "runs" / "ppo" / "n2" / "seed0"
+    config = write_config(tmp_path / "c.yaml", budget={"updates": 3, "rollout_steps": 64, "num_arms": 4,
+                                                       "checkpoint_every": 2})
+    try:
+        trained = run_train(run, config, env={"MLFLOW_TRACKING_URI": url})
+        assert trained.returncode == 0, trained.stderr
+        assert trained.stderr.count("warning: MLflow store") == 1
+        softarm = str(BIN / "softarm")
+        evaluated = subprocess.run([softarm, "evaluate", "--checkpoint", str(run / "checkpoints/update_00003.pt"),
+                                    "--scenario", "nominal", "--episodes", "4", "--seed", "0", "--no-mlflow",
+                                    "--config", str(config), "--budget", "smoke", "--out", str(tmp_path / "lake")],
+                                   capture_output=True, text=True, timeout=300)
+        assert evaluated.returncode == 0, evaluated.stderr
+    finally:
+        _script("mlflow-server-up.sh", port, DB)  # the store is back
+    assert json.loads((run / "train_summary.json").read_text())["mlflow_run_id"] is None
+    logged = subprocess.run([softarm, "lake", "log-mlflow", "--lake", str(tmp_path / "lake"),
+                             "--runs", str(tmp_path / "runs/{arch}/n{n}/seed{seed}"), "--out", str(tmp_path / "x.json")],
+                            env={**os.environ, "MLFLOW_TRACKING_URI": url}, capture_output=True, text=True, timeout=300)
+    assert logged.returncode == 0 and "warning" not in logged.stderr, logged.stderr
+    [evaluation] = json.loads((tmp_path / "x.json").read_text())
+    client = MlflowClient(url)
+    training = client.get_run(evaluation["parent_run_id"])
+    assert training.info.status == "FINISHED" and training.data.tags["arch"] == "ppo"
+    assert client.get_run(evaluation["run_id"]).data.tags["mlflow.parentRunId"] == training.info.run_id
+    metrics = pl.read_parquet(run / "metrics.parquet")
+    history = sorted((m.step, m.value) for m in client.get_metric_history(training.info.run_id, "entropy"))
+    assert history == list(zip(metrics["update"].to_list(), metrics["entropy"].to_list()))
+    again = subprocess.run([softarm, "lake", "log-mlflow", "--lake", str(tmp_path / "lake"),
+                            "--runs", str(tmp_path / "runs/{arch}/n{n}/seed{seed}"), "--out", str(tmp_path / "y.json")],
+                           env={**os.environ, "MLFLOW_TRACKING_URI": url}, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0
+    assert json.loads((tmp_path / "y.json").read_text())[0]["parent_run_id"] == training.info.run_id  # found, not doubled
