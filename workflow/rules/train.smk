@@ -2,8 +2,9 @@
 
 
 rule mlflow_init:
-    # Creates the tracking database and experiment once, so the parallel trainings never
-    # race to create the SQLite schema.
+    # Creates the tracking database and experiment (tagged so `mlflow ui` shows the runs) once,
+    # so the parallel trainings never race to create the SQLite schema. A bad or unreachable
+    # store costs one warning in the log, never a failed job.
     output:
         tracking="results/mlflow/experiment.json",
     log:
