@@ -1,10 +1,14 @@
-"""``softarm bench train``: env steps/s and learner samples/s of PPO and MAPPO, and the paper-budget projection.
+"""``softarm bench train``: the learner's old path (fp32) against the new one, and the paper-budget projection.
 
 Each (arch, n) runs real updates of :class:`softarm.rl.train.Learner` (rollout of the budget's
-arms, GAE, 5 epochs of the clipped update) on one core with torch threads = 1. The seconds per
-update, interpolated linearly in n over the grid, times the paper budget's updates, summed
-over all (arch, n) trainings and divided by the cores (one training per core), give
-``projected_paper_hours``.
+arms, GAE, 5 epochs of the clipped update) on one core with torch threads = 1, once with
+``precision=fp32`` (the old path) and once with the new path's precision (``--precision``,
+default bf16), their updates interleaved so a load change on a shared machine hits both
+alike. ``speedup`` is the ratio of learner samples/s (the update, not the rollout, which runs
+in fp32 in both). The new path's seconds per update, interpolated linearly in n over the
+grid, times the paper budget's updates, summed over all (arch, n) trainings and divided by
+the cores, give ``projected_paper_hours`` (training only; ``softarm bench workflow`` adds the
+evaluations and schedules the jobs).
 """
 
 from __future__ import annotations
@@ -18,38 +22,64 @@ import numpy as np
 
 from softarm.bench import pinned_core
 from softarm.configfile import load_config
-from softarm.rl.hparams import ARCHS, resolve_budget
+from softarm.rl.hparams import ARCHS, PRECISIONS, resolve_budget
 
 GRID_N = (2, 3, 4, 6, 8, 12)
+OLD_PATH = "fp32"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--n", type=int, nargs="+", default=[2, 8, 12], help="sections to measure")
-    parser.add_argument("--updates", type=int, default=4, help="timed updates per (arch, n), after one warm-up")
+    parser.add_argument("--updates", type=int, default=4, help="timed updates per (arch, n, path), after one warm-up")
+    parser.add_argument("--precision", default="bf16", choices=PRECISIONS, help="the new path's train.precision")
     parser.add_argument("--config", default=None, help="config.yaml (budgets.paper.train, train)")
     parser.add_argument("--cores", type=int, default=os.cpu_count() or 1, help="cores for the projection")
 
 
-def measure(arch: str, n: int, updates: int, config: dict) -> dict:
-    """Rates of ``updates`` paper-budget updates of (arch, n) after one warm-up update."""
+def measure(arch: str, n: int, updates: int, config: dict, precision: str) -> dict:
+    """Median rates of ``updates`` paper-budget updates of (arch, n) on each path, after one warm-up each."""
     from softarm.rl.train import Learner, resolve_spec
 
+    if updates < 1:
+        raise ValueError(f"--updates must be >= 1, got {updates}")
     spec = resolve_spec(arch, n, 0, "paper")
     spec = dataclasses.replace(spec, budget=resolve_budget(config, "paper"))
-    learner = Learner(spec)
-    learner.step()
-    start = time.perf_counter()
-    metrics = [learner.step() for _ in range(updates)]
-    seconds = (time.perf_counter() - start) / updates
+    learners = {p: Learner(dataclasses.replace(spec, hparams=dataclasses.replace(spec.hparams, precision=p)))
+                for p in dict.fromkeys((OLD_PATH, precision))}
+    for learner in learners.values():
+        learner.step()
+    metrics: dict[str, list[dict]] = {p: [] for p in learners}
+    seconds: dict[str, list[float]] = {p: [] for p in learners}
+    for _ in range(updates):
+        for p, learner in learners.items():
+            start = time.perf_counter()
+            metrics[p].append(learner.step())
+            seconds[p].append(time.perf_counter() - start)
+    median = {p: {k: float(np.median([m[k] for m in ms])) for k in ("env_steps_per_s", "samples_per_s")}
+              for p, ms in metrics.items()}
+    new = median[precision]
+    s_new = float(np.median(seconds[precision]))
     return {
         "arch": arch,
         "n": n,
-        "num_arms": spec.budget.num_arms,
-        "env_steps_per_s": round(float(np.median([m["env_steps_per_s"] for m in metrics]))),
-        "samples_per_s": round(float(np.median([m["samples_per_s"] for m in metrics]))),
-        "s_per_update": round(seconds, 4),
-        "paper_hours_one_core": round(seconds * spec.budget.updates / 3600, 2),
+        "env_steps_per_s": round(new["env_steps_per_s"]),
+        "samples_per_s_fp32": round(median[OLD_PATH]["samples_per_s"]),
+        f"samples_per_s_{precision}": round(new["samples_per_s"]),
+        "speedup": round(new["samples_per_s"] / median[OLD_PATH]["samples_per_s"], 2),
+        "s_per_update_fp32": round(float(np.median(seconds[OLD_PATH])), 4),
+        f"s_per_update_{precision}": round(s_new, 4),
+        "paper_hours_one_core": round(s_new * spec.budget.updates / 3600, 2),
     }
+
+
+def per_update_seconds(table: list[dict], key: str) -> dict[tuple[str, int], float]:
+    """Seconds per update of every (arch, n) of the grid, interpolated linearly in n (flat beyond the ends)."""
+    out = {}
+    for arch in ARCHS:
+        rows = sorted((r for r in table if r["arch"] == arch), key=lambda r: r["n"])
+        for n in GRID_N:
+            out[arch, n] = float(np.interp(n, [r["n"] for r in rows], [r[key] for r in rows]))
+    return out
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -58,17 +88,17 @@ def run(args: argparse.Namespace) -> dict:
     torch.set_num_threads(1)
     config = load_config(args.config)
     paper = resolve_budget(config, "paper")
-    table = [measure(arch, n, args.updates, config) for arch in ARCHS for n in sorted(args.n)]
-    projection = {}
-    for arch in ARCHS:
-        rows = [r for r in table if r["arch"] == arch]
-        measured_n = [r["n"] for r in rows]
-        seconds = [r["s_per_update"] for r in rows]
-        for n in GRID_N:
-            projection[f"{arch}-n{n}"] = float(np.interp(n, measured_n, seconds)) * paper.updates / 3600
+    table = [measure(arch, n, args.updates, config, args.precision) for arch in ARCHS for n in sorted(args.n)]
+    hours = {path: {f"{a}-n{n}": s * paper.updates / 3600 for (a, n), s in
+                    per_update_seconds(table, f"s_per_update_{path}").items()}
+             for path in dict.fromkeys((OLD_PATH, args.precision))}
+    projection = hours[args.precision]
     return {
         "table": table,
+        "precision": args.precision,
         "projected_paper_hours": round(sum(projection.values()) / args.cores, 2),
+        "projected_paper_hours_fp32": round(sum(hours[OLD_PATH].values()) / args.cores, 2),
+        "speedup_vs_fp32": round(sum(hours[OLD_PATH].values()) / sum(projection.values()), 2),
         "projected_hours_per_training": {k: round(v, 2) for k, v in projection.items()},
         "cores": args.cores,
         "core": pinned_core(),

@@ -3,16 +3,21 @@ import argparse
 import softarm.bench.train as bench
 
 
-def test_bench_train_reports_rates_and_projection():
+def test_bench_train_compares_the_fp32_path_with_bf16_and_projects():
     parser = argparse.ArgumentParser()
     bench.add_arguments(parser)
     result = bench.run(parser.parse_args(["--n", "2", "3", "--updates", "1", "--cores", "2"]))
     rows = result["table"]
     assert [(r["arch"], r["n"]) for r in rows] == [("ppo", 2), ("ppo", 3), ("mappo", 2), ("mappo", 3)]
-    assert all(r["env_steps_per_s"] > 0 and r["samples_per_s"] > 0 and r["s_per_update"] > 0 for r in rows)
+    for r in rows:
+        assert r["env_steps_per_s"] > 0 and r["samples_per_s_fp32"] > 0 and r["samples_per_s_bf16"] > 0
+        assert abs(r["speedup"] - r["samples_per_s_bf16"] / r["samples_per_s_fp32"]) < 0.01
+    assert result["precision"] == "bf16"
     per_training = result["projected_hours_per_training"]
     assert len(per_training) == 12
     # n beyond the measured range is extrapolated flat (np.interp), so n=12 equals the n=3 measurement.
     assert per_training["mappo-n12"] == per_training["mappo-n3"]
     total = sum(per_training.values()) / 2  # of values rounded to 0.01 h each
     assert abs(result["projected_paper_hours"] - total) <= 12 * 0.005 / 2 + 1e-9
+    ratio = result["projected_paper_hours_fp32"] / result["projected_paper_hours"]
+    assert abs(result["speedup_vs_fp32"] - ratio) < 0.05 + 0.01 * ratio
