@@ -10,11 +10,12 @@ TARGETS = {
     "env": "softarm.bench.env",
     "train": "softarm.bench.train",
     "evaluate": "softarm.bench.evaluate",
+    "workflow": "softarm.bench.workflow",
 }
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("bench", help="speed benchmarks (env, train, evaluate)")
+    parser = subparsers.add_parser("bench", help="speed benchmarks (env, train, evaluate, workflow)")
     targets = parser.add_subparsers(dest="target", required=True, metavar="TARGET")
     for target, module_name in TARGETS.items():
         sub = targets.add_parser(target, help=f"benchmark {target}")
