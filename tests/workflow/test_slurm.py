@@ -18,7 +18,8 @@ import polars as pl
 import pytest
 from tests.workflow.workflow_helpers import BIN, REPO, copy_workflow, snakemake
 
-pytestmark = pytest.mark.slow
+# Two workflow runs in one fixture: past the suite's 900 s per-test limit on a busy machine.
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(3000)]
 
 CLUSTER = REPO / "workflow" / "cluster"
 # Both archs and every scenario, one n: the whole DAG in a third of the full smoke grid's jobs.
