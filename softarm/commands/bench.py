@@ -11,11 +11,12 @@ TARGETS = {
     "train": "softarm.bench.train",
     "evaluate": "softarm.bench.evaluate",
     "workflow": "softarm.bench.workflow",
+    "profile": "softarm.bench.profile",
 }
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("bench", help="speed benchmarks (env, train, evaluate, workflow)")
+    parser = subparsers.add_parser("bench", help="speed benchmarks (env, train, evaluate, workflow) and the learner profile")
     targets = parser.add_subparsers(dest="target", required=True, metavar="TARGET")
     for target, module_name in TARGETS.items():
         sub = targets.add_parser(target, help=f"benchmark {target}")

@@ -21,3 +21,15 @@ def test_bench_train_compares_the_fp32_path_with_bf16_and_projects():
     assert abs(result["projected_paper_hours"] - total) <= 12 * 0.005 / 2 + 1e-9
     ratio = result["projected_paper_hours_fp32"] / result["projected_paper_hours"]
     assert abs(result["speedup_vs_fp32"] - ratio) < 0.05 + 0.01 * ratio
+
+
+def test_bench_profile_lists_the_update_operators_by_cost():
+    import softarm.bench.profile as profile
+
+    parser = argparse.ArgumentParser()
+    profile.add_arguments(parser)
+    result = profile.run(parser.parse_args(["--arch", "mappo", "--n", "2", "--top", "5"]))
+    rows = result["table"]
+    assert len(rows) == 5 and result["samples"] == 2016
+    assert [r["self_ms"] for r in rows] == sorted((r["self_ms"] for r in rows), reverse=True)
+    assert any("mm" in r["op"] for r in rows)  # the matmuls are among the top costs

@@ -1,0 +1,52 @@
+"""``softarm bench profile``: where one learner update spends its time (torch.profiler, one core).
+
+Runs a paper-budget rollout of (arch, n), then profiles ``make_batch`` + ``ppo_update`` on it
+(after one unprofiled warm-up update) and lists the operators by self CPU time. The table in
+docs/performance.md comes from this command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+from softarm.rl.hparams import ARCHS, PRECISIONS
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--arch", default="mappo", choices=ARCHS)
+    parser.add_argument("--n", type=int, default=12, help="sections (default 12)")
+    parser.add_argument("--precision", default="bf16", choices=PRECISIONS)
+    parser.add_argument("--top", type=int, default=12, help="operators listed (default 12)")
+
+
+def run(args: argparse.Namespace) -> dict:
+    import torch
+    from torch.profiler import ProfilerActivity, profile
+
+    from softarm.rl.ppo import make_batch, ppo_update
+    from softarm.rl.rollout import collect_rollout
+    from softarm.rl.train import Learner, resolve_spec
+
+    if args.top < 1:
+        raise ValueError(f"--top must be >= 1, got {args.top}")
+    torch.set_num_threads(1)
+    spec = resolve_spec(args.arch, args.n, 0, "paper")
+    spec = dataclasses.replace(spec, hparams=dataclasses.replace(spec.hparams, precision=args.precision))
+    learner = Learner(spec)
+    rollout, _, _ = collect_rollout(learner.env, learner.agent, learner.norm, learner.generator, learner.state,
+                                    learner.episode, spec.budget.steps_per_arm, team_reward=args.arch == "ppo")
+
+    def update() -> None:
+        ppo_update(learner.agent, learner.optimizer, make_batch(learner.agent, rollout, spec.hparams),
+                   spec.hparams, learner.generator)
+
+    update()
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        update()
+    events = sorted(prof.key_averages(), key=lambda e: e.self_cpu_time_total, reverse=True)
+    total = sum(e.self_cpu_time_total for e in events)
+    rows = [{"op": e.key, "calls": e.count, "self_ms": round(e.self_cpu_time_total / 1e3, 1),
+             "share_%": round(100 * e.self_cpu_time_total / total, 1)} for e in events[: args.top]]
+    return {"table": rows, "arch": args.arch, "n": args.n, "precision": args.precision,
+            "update_self_ms": round(total / 1e3, 1), "samples": rollout.obs.shape[0] * rollout.obs.shape[1]}
