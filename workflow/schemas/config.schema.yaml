@@ -104,7 +104,7 @@ properties:
     additionalProperties: false
     properties:
       smoke: {$ref: "#/definitions/preset", description: "Minutes, for the tests."}
-      default: {$ref: "#/definitions/preset", description: "One 2-core machine, under an hour."}
+      default: {$ref: "#/definitions/preset", description: "One 2-core machine, under 30 min (docs/workflow.md, Measured)."}
       paper: {$ref: "#/definitions/preset", description: "The paper's scale (10,000 updates, 10,000 episodes)."}
     required: [smoke, default, paper]
   evaluation:
