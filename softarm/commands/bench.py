@@ -12,11 +12,12 @@ TARGETS = {
     "evaluate": "softarm.bench.evaluate",
     "workflow": "softarm.bench.workflow",
     "profile": "softarm.bench.profile",
+    "precision": "softarm.bench.precision",
 }
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("bench", help="speed benchmarks (env, train, evaluate, workflow) and the learner profile")
+    parser = subparsers.add_parser("bench", help="speed benchmarks (env, train, evaluate, workflow), the learner profile, bf16 vs fp32 per tensor")
     targets = parser.add_subparsers(dest="target", required=True, metavar="TARGET")
     for target, module_name in TARGETS.items():
         sub = targets.add_parser(target, help=f"benchmark {target}")

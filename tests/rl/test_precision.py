@@ -75,3 +75,20 @@ def test_bf16_resume_is_bit_identical(tmp_path, arch):
     train(spec, resumed, progress=False)
     final = "checkpoints/update_00004.pt"
     assert (straight / final).read_bytes() == (resumed / final).read_bytes()
+
+
+def test_bench_precision_compares_every_update_tensor(tmp_path):
+    import argparse
+
+    import softarm.bench.precision as bench
+
+    budget = {"updates": 2, "rollout_steps": 256, "num_arms": 8, "checkpoint_every": 2}
+    spec = resolve_spec("mappo", 2, 0, "smoke", write_config(tmp_path / "c.yaml", budget=budget))
+    train(spec, tmp_path / "run", progress=False)
+    parser = argparse.ArgumentParser()
+    bench.add_arguments(parser)
+    result = bench.run(parser.parse_args(["--checkpoint", str(tmp_path / "run/checkpoints/update_00002.pt")]))
+    rows = {r["tensor"]: r for r in result["table"]}
+    assert set(rows) == {"value", "advantage", "mean", "log_prob"}
+    assert all(0 < float(r["mean_abs_diff"]) <= float(r["max_abs_diff"]) for r in rows.values())
+    assert 0.5 < result["advantage_correlation"] <= 1.0
