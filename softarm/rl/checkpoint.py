@@ -95,8 +95,9 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
         raise FileNotFoundError(f"checkpoint {path} does not exist")
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # noqa: BLE001 - any unpickling failure means a damaged file
-        raise CheckpointError(f"checkpoint {path} is corrupted or truncated ({load_failure(err)})") from None
+    except Exception as err:  # noqa: BLE001 - any unpickling failure: a damaged or unsafe file
+        raise CheckpointError(f"checkpoint {path} is corrupted, truncated or holds more than tensors "
+                              f"({load_failure(err)})") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {path} is not a softarm checkpoint ({FORMAT})")
     return payload

@@ -41,7 +41,7 @@ def test_damaged_checkpoint_gives_one_line_error(trained, tmp_path, damage):
     with pytest.raises(CheckpointError) as err:
         load_checkpoint(bad)
     message = str(err.value)
-    assert str(bad) in message and "\n" not in message and "corrupted or truncated" in message
+    assert str(bad) in message and "\n" not in message and "corrupted, truncated" in message
 
 
 def test_policy_loader_uses_actor_only(trained):
