@@ -49,6 +49,16 @@ def register(subparsers) -> None:
     _filters(figure)
     figure.set_defaults(func=_figure)
 
+    precision = sub.add_parser("precision", help="fp32 vs bf16 training: two lakes of one grid compared per (arch, n)")
+    precision.add_argument("--fp32", required=True, help="lake of the fp32-trained grid")
+    precision.add_argument("--bf16", required=True, help="lake of the bf16-trained grid")
+    precision.add_argument("--scenario", default="nominal", help="scenario compared (default: %(default)s)")
+    precision.add_argument("--out", required=True, help="output stem: STEM.md, STEM.csv")
+    precision.add_argument("--figure", required=True, help="PNG path")
+    precision.add_argument("--note", default="", help="a line appended to the Markdown table (how it was run)")
+    precision.add_argument("--n-boot", type=int, default=1000, help="bootstrap draws (default: %(default)s)")
+    precision.set_defaults(func=_precision)
+
     cost = sub.add_parser("training-cost", help="wall time, env steps/s, samples/s per (arch, n)")
     cost.add_argument("--summaries", nargs="+", required=True, help="train_summary.json files")
     cost.add_argument("--benchmarks", nargs="+", required=True, help="Snakemake benchmark TSVs, same order")
@@ -149,6 +159,29 @@ def _figure(args) -> int:
         last = last.filter(pl.col("update") == last["update"].max())
         path = figures.snapshots(last, env.task.target, out)
     print(path)
+    return 0
+
+
+def _precision(args) -> int:
+    import polars as pl
+
+    from softarm.report.data import final_episodes, read_table
+    from softarm.report.precision import compare, write_precision
+
+    episodes, training = {}, {}
+    for name in ("fp32", "bf16"):
+        lake = Path(getattr(args, name))
+        if not lake.is_dir():
+            raise FileNotFoundError(f"--{name} lake {lake} does not exist")
+        frame = final_episodes(lake)
+        episodes[name] = frame.filter(pl.col("scenario") == args.scenario)
+        training[name] = read_table(lake, "training") if (lake / "training").is_dir() else pl.DataFrame(
+            schema={"arch": pl.Utf8, "n": pl.Int64, "seed": pl.Int64, "wall_time_s": pl.Float64})
+    rows = compare(episodes, training, n_boot=args.n_boot)
+    if not rows:
+        raise ValueError(f"the two lakes share no learned (arch, n) cell in scenario {args.scenario!r}")
+    for path in write_precision(rows, Path(args.out), Path(args.figure), args.note):
+        print(path)
     return 0
 
 

@@ -1,0 +1,128 @@
+"""fp32 against bf16 training (``train.precision``): does the faster learner learn the same?
+
+Two lakes of the same grid, one trained in each precision, evaluated alike. Per (arch, n):
+the success rate with its Wilson interval and the mean final distance with its two-level
+bootstrap interval in each precision, and P(bf16 improves on fp32) on both metrics with its
+bootstrap interval (the statistics of the MAPPO-vs-PPO table). A cell counts as *worse beyond
+noise* when the whole interval of P(bf16 better) lies below 1/2 on either metric.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import polars as pl  # noqa: E402
+
+from softarm.atomic import atomic_write, write_text  # noqa: E402
+from softarm.lake.query import wilson_interval  # noqa: E402
+from softarm.report.data import LEARNERS, seed_groups  # noqa: E402
+from softarm.report.figures import COLORS, LABELS, error_bars  # noqa: E402
+from softarm.report.stats import bootstrap_ci, probability_of_improvement  # noqa: E402
+from softarm.report.tables import write_csv  # noqa: E402
+
+PRECISIONS = ("fp32", "bf16")
+FIELDS = ("arch", "n", "seeds", "episodes_fp32", "episodes_bf16",
+          *(f"{m}_{p}{s}" for m in ("success", "distance") for p in PRECISIONS for s in ("", "_low", "_high")),
+          *(f"p_bf16_better_{m}{s}" for m in ("success", "distance") for s in ("", "_low", "_high")),
+          "train_s_fp32", "train_s_bf16", "worse_beyond_noise")
+
+
+def compare(episodes: dict[str, pl.DataFrame], training: dict[str, pl.DataFrame], n_boot: int = 1000) -> list[dict]:
+    """One row per learned (arch, n) present in both precisions' ``episodes`` (final checkpoints, one scenario)."""
+    rows = []
+    learned = {p: set(episodes[p].filter(pl.col("arch").is_in(LEARNERS)).select("arch", "n").unique().iter_rows())
+               for p in PRECISIONS}
+    cells = sorted(learned["fp32"] & learned["bf16"], key=lambda c: (LEARNERS.index(c[0]), c[1]))
+    for arch, n in cells:
+        row: dict = {"arch": arch, "n": int(n)}
+        parts = {p: episodes[p].filter((pl.col("arch") == arch) & (pl.col("n") == n)) for p in PRECISIONS}
+        row["seeds"] = min(parts[p]["seed"].n_unique() for p in PRECISIONS)
+        for p, part in parts.items():
+            success = part["success"].cast(pl.Float64).to_numpy()
+            low, high = wilson_interval(int(success.sum()), success.size)
+            row |= {f"episodes_{p}": part.height, f"success_{p}": 100 * success.mean(),
+                    f"success_{p}_low": 100 * float(low), f"success_{p}_high": 100 * float(high)}
+            mean, low, high = bootstrap_ci(seed_groups(part, "final_distance"), n_boot=n_boot)
+            row |= {f"distance_{p}": mean, f"distance_{p}_low": low, f"distance_{p}_high": high}
+            runs = training[p].filter((pl.col("arch") == arch) & (pl.col("n") == n))
+            row[f"train_s_{p}"] = (float(runs.group_by("seed").agg(pl.col("wall_time_s").max())["wall_time_s"].mean())
+                                   if not runs.is_empty() else float("nan"))
+        for metric, column, lower in (("success", "success", False), ("distance", "final_distance", True)):
+            p, low, high = probability_of_improvement(seed_groups(parts["bf16"], column),
+                                                      seed_groups(parts["fp32"], column),
+                                                      lower_is_better=lower, n_boot=n_boot)
+            row |= {f"p_bf16_better_{metric}": p, f"p_bf16_better_{metric}_low": low,
+                    f"p_bf16_better_{metric}_high": high}
+        row["worse_beyond_noise"] = any(row[f"p_bf16_better_{m}_high"] < 0.5 for m in ("success", "distance"))
+        rows.append(row)
+    return rows
+
+
+def write_markdown(rows: list[dict], path: Path, note: str = "") -> Path:
+    lines = [
+        "**fp32 vs bf16 training** (`train.precision`), final checkpoints, Scenario 1. Success: % [Wilson 95 % CI] "
+        "over the pooled episodes; final distance [m]: mean [95 % CI, two-level bootstrap over seeds and episodes]; "
+        "P(bf16 better): rliable-style P(X > Y) over episodes [95 % bootstrap CI] (final distance: lower is better); "
+        "training: mean wall time per run [s].", "",
+        "| arch | n | seeds | success fp32 | success bf16 | distance fp32 | distance bf16 | "
+        "P(bf16 better) success | P(bf16 better) distance | training s fp32 / bf16 | worse beyond noise |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        def ci(key: str, fmt: str) -> str:
+            return f"{r[key]:{fmt}} [{r[key + '_low']:{fmt}}, {r[key + '_high']:{fmt}}]"
+        lines.append(
+            f"| {r['arch']} | {r['n']} | {r['seeds']} | {ci('success_fp32', '.1f')} | {ci('success_bf16', '.1f')} | "
+            f"{ci('distance_fp32', '.4f')} | {ci('distance_bf16', '.4f')} | {ci('p_bf16_better_success', '.3f')} | "
+            f"{ci('p_bf16_better_distance', '.3f')} | {r['train_s_fp32']:.0f} / {r['train_s_bf16']:.0f} | "
+            f"{'yes' if r['worse_beyond_noise'] else 'no'} |")
+    if note:
+        lines += ["", note]
+    return write_text(path, "\n".join(lines) + "\n")
+
+
+def figure(rows: list[dict], out: Path) -> Path:
+    """Success (with Wilson CIs) per n in both precisions, and P(bf16 better) per n, per arch."""
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
+    offsets = {"fp32": -0.12, "bf16": 0.12}
+    for arch in dict.fromkeys(r["arch"] for r in rows):
+        cell = [r for r in rows if r["arch"] == arch]
+        x = np.arange(len(cell))
+        for p in PRECISIONS:
+            for ax, key in ((axes[0], "success"), (axes[1], "distance")):
+                est = [r[f"{key}_{p}"] for r in cell]
+                err = error_bars(est, [r[f"{key}_{p}_low"] for r in cell], [r[f"{key}_{p}_high"] for r in cell])
+                ax.errorbar(x + offsets[p] + (0.04 if arch == "mappo" else -0.04), est, yerr=err, capsize=3,
+                            marker="o" if p == "fp32" else "s", ls="none", color=COLORS.get(arch),
+                            mfc="white" if p == "bf16" else COLORS.get(arch), label=f"{LABELS.get(arch, arch)}, {p}")
+        for metric, marker in (("success", "o"), ("distance", "s")):
+            est = [r[f"p_bf16_better_{metric}"] for r in cell]
+            err = error_bars(est, [r[f"p_bf16_better_{metric}_low"] for r in cell],
+                             [r[f"p_bf16_better_{metric}_high"] for r in cell])
+            axes[2].errorbar(x + (0.08 if metric == "distance" else -0.08) + (0.03 if arch == "mappo" else -0.03),
+                             est, yerr=err, capsize=3, marker=marker, ls="none", color=COLORS.get(arch),
+                             label=f"{LABELS.get(arch, arch)}, {metric}")
+    ticks = [str(n) for n in dict.fromkeys(r["n"] for r in rows)]
+    for ax in axes:
+        ax.set_xticks(range(len(ticks)), ticks)
+        ax.set_xlabel("sections n")
+    axes[0].set_ylabel("success (%)"), axes[1].set_ylabel("final distance (m)")
+    axes[2].axhline(0.5, color="k", lw=0.8, ls=":"), axes[2].set_ylim(-0.02, 1.02)
+    axes[2].set_ylabel("P(bf16 better than fp32)")
+    axes[0].legend(fontsize=7), axes[2].legend(fontsize=7)
+    fig.suptitle("fp32 vs bf16 training: final checkpoints, Scenario 1 (95 % CIs)")
+    out = atomic_write(out, lambda handle: fig.savefig(handle, format="png", dpi=120, bbox_inches="tight"))
+    plt.close(fig)
+    return out
+
+
+def write_precision(rows: list[dict], out_stem: Path, figure_path: Path, note: str = "") -> list[Path]:
+    out_stem.parent.mkdir(parents=True, exist_ok=True)
+    csv_path = out_stem.with_suffix(".csv")
+    write_csv(csv_path, rows, FIELDS)
+    return [write_markdown(rows, out_stem.with_suffix(".md"), note), csv_path, figure(rows, figure_path)]
