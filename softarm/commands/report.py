@@ -165,19 +165,16 @@ def _figure(args) -> int:
 def _precision(args) -> int:
     import polars as pl
 
-    from softarm.report.data import final_episodes, read_table
+    from softarm.report.data import final_episodes
     from softarm.report.precision import compare, write_precision
 
-    episodes, training = {}, {}
+    episodes = {}
     for name in ("fp32", "bf16"):
         lake = Path(getattr(args, name))
         if not lake.is_dir():
             raise FileNotFoundError(f"--{name} lake {lake} does not exist")
-        frame = final_episodes(lake)
-        episodes[name] = frame.filter(pl.col("scenario") == args.scenario)
-        training[name] = read_table(lake, "training") if (lake / "training").is_dir() else pl.DataFrame(
-            schema={"arch": pl.Utf8, "n": pl.Int64, "seed": pl.Int64, "wall_time_s": pl.Float64})
-    rows = compare(episodes, training, n_boot=args.n_boot)
+        episodes[name] = final_episodes(lake).filter(pl.col("scenario") == args.scenario)
+    rows = compare(episodes, n_boot=args.n_boot)
     if not rows:
         raise ValueError(f"the two lakes share no learned (arch, n) cell in scenario {args.scenario!r}")
     for path in write_precision(rows, Path(args.out), Path(args.figure), args.note):

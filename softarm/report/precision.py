@@ -29,10 +29,10 @@ PRECISIONS = ("fp32", "bf16")
 FIELDS = ("arch", "n", "seeds", "episodes_fp32", "episodes_bf16",
           *(f"{m}_{p}{s}" for m in ("success", "distance") for p in PRECISIONS for s in ("", "_low", "_high")),
           *(f"p_bf16_better_{m}{s}" for m in ("success", "distance") for s in ("", "_low", "_high")),
-          "train_s_fp32", "train_s_bf16", "worse_beyond_noise")
+          "worse_beyond_noise")
 
 
-def compare(episodes: dict[str, pl.DataFrame], training: dict[str, pl.DataFrame], n_boot: int = 1000) -> list[dict]:
+def compare(episodes: dict[str, pl.DataFrame], n_boot: int = 1000) -> list[dict]:
     """One row per learned (arch, n) present in both precisions' ``episodes`` (final checkpoints, one scenario)."""
     rows = []
     learned = {p: set(episodes[p].filter(pl.col("arch").is_in(LEARNERS)).select("arch", "n").unique().iter_rows())
@@ -49,9 +49,6 @@ def compare(episodes: dict[str, pl.DataFrame], training: dict[str, pl.DataFrame]
                     f"success_{p}_low": 100 * float(low), f"success_{p}_high": 100 * float(high)}
             mean, low, high = bootstrap_ci(seed_groups(part, "final_distance"), n_boot=n_boot)
             row |= {f"distance_{p}": mean, f"distance_{p}_low": low, f"distance_{p}_high": high}
-            runs = training[p].filter((pl.col("arch") == arch) & (pl.col("n") == n))
-            row[f"train_s_{p}"] = (float(runs.group_by("seed").agg(pl.col("wall_time_s").max())["wall_time_s"].mean())
-                                   if not runs.is_empty() else float("nan"))
         for metric, column, lower in (("success", "success", False), ("distance", "final_distance", True)):
             p, low, high = probability_of_improvement(seed_groups(parts["bf16"], column),
                                                       seed_groups(parts["fp32"], column),
@@ -67,11 +64,11 @@ def write_markdown(rows: list[dict], path: Path, note: str = "") -> Path:
     lines = [
         "**fp32 vs bf16 training** (`train.precision`), final checkpoints, Scenario 1. Success: % [Wilson 95 % CI] "
         "over the pooled episodes; final distance [m]: mean [95 % CI, two-level bootstrap over seeds and episodes]; "
-        "P(bf16 better): rliable-style P(X > Y) over episodes [95 % bootstrap CI] (final distance: lower is better); "
-        "training: mean wall time per run [s].", "",
+        "P(bf16 better): rliable-style P(X > Y) over episodes [95 % bootstrap CI] (final distance: lower is better). "
+        "Speed is not compared here (`softarm bench train` measures it).", "",
         "| arch | n | seeds | success fp32 | success bf16 | distance fp32 | distance bf16 | "
-        "P(bf16 better) success | P(bf16 better) distance | training s fp32 / bf16 | worse beyond noise |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "P(bf16 better) success | P(bf16 better) distance | worse beyond noise |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         def ci(key: str, fmt: str) -> str:
@@ -79,8 +76,7 @@ def write_markdown(rows: list[dict], path: Path, note: str = "") -> Path:
         lines.append(
             f"| {r['arch']} | {r['n']} | {r['seeds']} | {ci('success_fp32', '.1f')} | {ci('success_bf16', '.1f')} | "
             f"{ci('distance_fp32', '.4f')} | {ci('distance_bf16', '.4f')} | {ci('p_bf16_better_success', '.3f')} | "
-            f"{ci('p_bf16_better_distance', '.3f')} | {r['train_s_fp32']:.0f} / {r['train_s_bf16']:.0f} | "
-            f"{'yes' if r['worse_beyond_noise'] else 'no'} |")
+            f"{ci('p_bf16_better_distance', '.3f')} | {'yes' if r['worse_beyond_noise'] else 'no'} |")
     if note:
         lines += ["", note]
     return write_text(path, "\n".join(lines) + "\n")

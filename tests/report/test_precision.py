@@ -23,11 +23,10 @@ def _worse_copy(synthetic_lake, tmp_path):
 
 
 def test_identical_lakes_are_equal_within_noise_and_a_worse_cell_is_flagged(synthetic_lake, tmp_path):
-    from softarm.report.data import final_episodes, read_table
+    from softarm.report.data import final_episodes
 
     same = final_episodes(synthetic_lake["lake"]).filter(pl.col("scenario") == "nominal")
-    training = read_table(synthetic_lake["lake"], "training")
-    rows = compare({"fp32": same, "bf16": same}, {"fp32": training, "bf16": training}, n_boot=200)
+    rows = compare({"fp32": same, "bf16": same}, n_boot=200)
     assert [(r["arch"], r["n"]) for r in rows] == [("ppo", 2), ("ppo", 4), ("ppo", 8),
                                                    ("mappo", 2), ("mappo", 4), ("mappo", 8)]
     for r in rows:
@@ -35,8 +34,7 @@ def test_identical_lakes_are_equal_within_noise_and_a_worse_cell_is_flagged(synt
         assert r["success_fp32"] == r["success_bf16"] and not r["worse_beyond_noise"]
         assert r["success_fp32_low"] <= r["success_fp32"] <= r["success_fp32_high"]
     worse = final_episodes(_worse_copy(synthetic_lake, tmp_path)).filter(pl.col("scenario") == "nominal")
-    rows = {(r["arch"], r["n"]): r for r in compare({"fp32": same, "bf16": worse},
-                                                   {"fp32": training, "bf16": training}, n_boot=200)}
+    rows = {(r["arch"], r["n"]): r for r in compare({"fp32": same, "bf16": worse}, n_boot=200)}
     assert rows["mappo", 8]["worse_beyond_noise"] and rows["mappo", 8]["p_bf16_better_success_high"] < 0.5
     assert not rows["mappo", 4]["worse_beyond_noise"]
 
