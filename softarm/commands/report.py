@@ -177,7 +177,7 @@ def _precision(args) -> int:
     rows = compare(episodes, n_boot=args.n_boot)
     if not rows:
         raise ValueError(f"the two lakes share no learned (arch, n) cell in scenario {args.scenario!r}")
-    for path in write_precision(rows, Path(args.out), Path(args.figure), args.note):
+    for path in write_precision(rows, Path(args.out), Path(args.figure), args.scenario, args.note):
         print(path)
     return 0
 

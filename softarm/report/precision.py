@@ -60,9 +60,9 @@ def compare(episodes: dict[str, pl.DataFrame], n_boot: int = 1000) -> list[dict]
     return rows
 
 
-def write_markdown(rows: list[dict], path: Path, note: str = "") -> Path:
+def write_markdown(rows: list[dict], path: Path, scenario: str, note: str = "") -> Path:
     lines = [
-        "**fp32 vs bf16 training** (`train.precision`), final checkpoints, Scenario 1. Success: % [Wilson 95 % CI] "
+        f"**fp32 vs bf16 training** (`train.precision`), final checkpoints, scenario {scenario}. Success: % [Wilson 95 % CI] "
         "over the pooled episodes; final distance [m]: mean [95 % CI, two-level bootstrap over seeds and episodes]; "
         "P(bf16 better): rliable-style P(X > Y) over episodes [95 % bootstrap CI] (final distance: lower is better). "
         "Speed is not compared here (`softarm bench train` measures it).", "",
@@ -82,7 +82,7 @@ def write_markdown(rows: list[dict], path: Path, note: str = "") -> Path:
     return write_text(path, "\n".join(lines) + "\n")
 
 
-def figure(rows: list[dict], out: Path) -> Path:
+def figure(rows: list[dict], out: Path, scenario: str) -> Path:
     """Success (with Wilson CIs) per n in both precisions, and P(bf16 better) per n, per arch."""
     fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
     offsets = {"fp32": -0.12, "bf16": 0.12}
@@ -111,14 +111,15 @@ def figure(rows: list[dict], out: Path) -> Path:
     axes[2].axhline(0.5, color="k", lw=0.8, ls=":"), axes[2].set_ylim(-0.02, 1.02)
     axes[2].set_ylabel("P(bf16 better than fp32)")
     axes[0].legend(fontsize=7), axes[2].legend(fontsize=7)
-    fig.suptitle("fp32 vs bf16 training: final checkpoints, Scenario 1 (95 % CIs)")
+    fig.suptitle(f"fp32 vs bf16 training: final checkpoints, scenario {scenario} (95 % CIs)")
     out = atomic_write(out, lambda handle: fig.savefig(handle, format="png", dpi=120, bbox_inches="tight"))
     plt.close(fig)
     return out
 
 
-def write_precision(rows: list[dict], out_stem: Path, figure_path: Path, note: str = "") -> list[Path]:
+def write_precision(rows: list[dict], out_stem: Path, figure_path: Path, scenario: str, note: str = "") -> list[Path]:
     out_stem.parent.mkdir(parents=True, exist_ok=True)
     csv_path = out_stem.with_suffix(".csv")
     write_csv(csv_path, rows, FIELDS)
-    return [write_markdown(rows, out_stem.with_suffix(".md"), note), csv_path, figure(rows, figure_path)]
+    return [write_markdown(rows, out_stem.with_suffix(".md"), scenario, note), csv_path,
+            figure(rows, figure_path, scenario)]
