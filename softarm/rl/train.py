@@ -208,7 +208,8 @@ class TrainingInterrupted(Exception):
 class StopSignals:
     """SIGTERM/SIGINT only set :attr:`signum`, so the update in progress finishes and its state is
     checkpointed (Slurm sends SIGTERM to every process of a job, SIGKILL KillWait seconds later).
-    A second signal stops at once, without a checkpoint."""
+    A second SIGINT (Ctrl-C twice) stops at once, without a checkpoint; a second SIGTERM does not:
+    at a Slurm time limit the trainer gets one from slurmd and another from srun milliseconds later."""
 
     SIGNALS = (signal.SIGTERM, signal.SIGINT)
 
@@ -218,7 +219,9 @@ class StopSignals:
 
     def _handle(self, signum: int, frame: Any) -> None:
         if self.signum is not None:
-            raise SystemExit(128 + signum)
+            if signum == signal.SIGINT:
+                raise SystemExit(128 + signum)
+            return
         self.signum = signum
 
     def __enter__(self) -> StopSignals:

@@ -93,6 +93,26 @@ def test_sigterm_checkpoints_the_last_completed_update(tiny, tmp_path):
     assert a.select(DETERMINISTIC).equals(b.select(DETERMINISTIC)) and a.height == 5
 
 
+def test_a_second_sigterm_still_checkpoints_a_second_sigint_stops_at_once(tiny, tmp_path):
+    """At a Slurm time limit the trainer gets SIGTERM from slurmd and again from srun (measured:
+    15 ms apart); only Ctrl-C twice means "stop now"."""
+    spec, _ = tiny
+
+    def twice(signum):
+        def hook(step):
+            if step == 3:
+                os.kill(os.getpid(), signum)
+                os.kill(os.getpid(), signum)
+        return hook
+
+    with pytest.raises(TrainingInterrupted) as stopped:
+        train(spec, tmp_path / "term", progress=False, tracker=Offline(twice(signal.SIGTERM)))
+    assert stopped.value.update == 3 and "update_00003.pt" in listing(tmp_path / "term")["resume"]
+    with pytest.raises(SystemExit) as stopped_now:
+        train(spec, tmp_path / "int", progress=False, tracker=Offline(twice(signal.SIGINT)))
+    assert stopped_now.value.code == 130 and "update_00003.pt" not in listing(tmp_path / "int")["resume"]
+
+
 def test_wall_time_checkpoints_are_superseded_by_the_scheduled_ones(tiny, tmp_path):
     spec, reference = tiny
     out = tmp_path / "run"
