@@ -23,9 +23,10 @@ def final_tip_distance(policy, n: int, steps: int = 200) -> float:
     return float(np.linalg.norm(state[:, 3 * n - 3 : 3 * n] - np.asarray(policy.env_config.task.target), axis=1).mean())
 
 
+@pytest.mark.parametrize("precision", ["fp32", "bf16"])
 @pytest.mark.parametrize("arch", ["ppo", "mappo"])
-def test_tiny_budget_improves_return(tmp_path, arch):
-    config = write_config(tmp_path / "c.yaml", env=EASY,
+def test_tiny_budget_improves_return(tmp_path, arch, precision):
+    config = write_config(tmp_path / "c.yaml", env=EASY, train={"precision": precision},
                           budget={"updates": 30, "rollout_steps": 1024, "num_arms": 16, "checkpoint_every": 30})
     out = tmp_path / arch
     train(resolve_spec(arch, 2, 0, "smoke", config), out, progress=False, tracker=Tracker(attempts=1))
