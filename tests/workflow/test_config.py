@@ -2,7 +2,7 @@
 
 import pytest
 
-from tests.workflow.workflow_helpers import snakemake
+from tests.workflow.workflow_helpers import assert_stopped_before_any_job, snakemake
 
 
 @pytest.mark.parametrize(
@@ -25,13 +25,7 @@ from tests.workflow.workflow_helpers import snakemake
     ],
 )
 def test_bad_config_stops_before_any_job(workdir, override, expected):
-    result = snakemake(workdir, "-n", overrides=override)
-    assert result.returncode != 0
-    output = result.stdout + result.stderr
-    for text in expected:
-        assert text in output
-    assert "Job stats" not in output
-    assert not (workdir / "results").exists()
+    assert_stopped_before_any_job(snakemake(workdir, "-n", overrides=override), expected, workdir)
 
 
 def test_defaults_fill_missing_sections(workdir):

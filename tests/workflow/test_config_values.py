@@ -5,7 +5,7 @@ import re
 
 import pytest
 
-from tests.workflow.workflow_helpers import snakemake
+from tests.workflow.workflow_helpers import assert_stopped_before_any_job, snakemake
 
 NOTATION = {
     "env": "{physics: {youngs_modulus: 2.0e6, dt: 2.5e-4}, task: {horizon: 1e3}}",
@@ -59,13 +59,7 @@ def test_scientific_notation_via_config_on_the_command_line(workdir):
     ],
 )
 def test_bad_value_via_config_stops_before_any_job(workdir, config, expected):
-    result = snakemake(workdir, "-n", "--config", "budget=smoke", config)
-    assert result.returncode != 0
-    output = result.stdout + result.stderr
-    for text in expected:
-        assert text in output
-    assert "Job stats" not in output
-    assert not (workdir / "results").exists()
+    assert_stopped_before_any_job(snakemake(workdir, "-n", "--config", "budget=smoke", config), expected, workdir)
 
 
 def test_actuator_is_checked_against_every_n_of_the_grid(workdir):
