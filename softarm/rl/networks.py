@@ -151,7 +151,7 @@ class DistributedMAPPO(nn.Module):
 
 def forward_precision(precision: str) -> contextlib.AbstractContextManager:
     """Context of the networks' forward passes: ``bf16`` autocasts matmuls (and the Tanh on their
-    bf16 outputs) to bfloat16 on the CPU's AMX/AVX-512 units; parameters stay fp32."""
+    bf16 outputs) to bfloat16 (AVX-512 BF16 or AMX kernels); parameters stay fp32."""
     return torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16")
 
 
