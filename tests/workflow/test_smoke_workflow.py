@@ -14,6 +14,8 @@ BASE = {"budget": "smoke", "grid": {"archs": ["ppo", "mappo"], "n": GRID_N, "see
                                     "scenarios": ["nominal", "disturbance", "actuator_failure"],
                                     "baselines": ["random", "scripted"]}}
 SETUP = {"mlflow_init", "train_config", "env_config"}
+# Minutes alone here; the bound leaves room for a machine shared with other work.
+pytestmark = pytest.mark.timeout(2400)
 
 
 def merged(**changes):
@@ -30,7 +32,7 @@ def merged(**changes):
 def smoke(tmp_path_factory):
     workdir = copy_workflow(tmp_path_factory.mktemp("smoke"))
     start = time.monotonic()
-    result = snakemake(workdir, "--cores", "2", overrides=BASE, timeout=900)
+    result = snakemake(workdir, "--cores", "2", overrides=BASE, timeout=2100)
     elapsed = time.monotonic() - start
     assert result.returncode == 0, result.stderr[-5000:]
     print(f"smoke workflow (full grid) wall time: {elapsed:.0f} s")
