@@ -1,6 +1,8 @@
 """The smoke workflow on a real one-node Slurm (workflow/cluster/slurm-up.sh) through
 workflow/profiles/slurm, logging to an MLflow server on PostgreSQL (mlflow-server-up.sh),
-compared with the same grid run locally; and an MLflow server that is down during a training.
+compared with the same grid run locally; one training's Slurm job gets SIGTERM mid-run (what a
+time limit or preemption sends) and resumes under the profile's retries; and an MLflow server
+that is down during a training.
 
 Needs root and Debian's apt (the scripts install slurm-wlm, munge and postgresql when missing).
 """
@@ -16,6 +18,9 @@ from pathlib import Path
 
 import polars as pl
 import pytest
+import yaml
+
+from softarm.rl.train import DETERMINISTIC_COLUMNS
 from tests.workflow.workflow_helpers import BIN, REPO, copy_workflow, snakemake
 
 # Two workflow runs in one fixture: past the suite's 900 s per-test limit on a busy machine.
@@ -23,9 +28,14 @@ pytestmark = [pytest.mark.slow, pytest.mark.timeout(3000)]
 
 CLUSTER = REPO / "workflow" / "cluster"
 # Both archs and every scenario, one n: the whole DAG in a third of the full smoke grid's jobs.
+# 40 updates (0.2-0.4 s each here) so that a training can be caught mid-run, between its
+# scheduled checkpoints at 10, 20, 30 and 40 (the learning curves' points).
+UPDATES, EVERY = 40, 10
 GRID = {"budget": "smoke", "grid": {"archs": ["ppo", "mappo"], "n": [2], "seeds": [0],
                                     "scenarios": ["nominal", "disturbance", "actuator_failure"],
-                                    "baselines": ["random", "scripted"]}}
+                                    "baselines": ["random", "scripted"]},
+        "budgets": {"smoke": {"train": {"updates": UPDATES, "checkpoint_every": EVERY}}}}
+INTERRUPTED = "results/runs/ppo/n2/seed0"  # its Slurm job gets SIGTERM mid-run
 # Without an accounting daemon (slurmdbd) sacct knows no jobs: job state comes from squeue.
 NO_ACCOUNTING = ("--slurm-no-account", "--slurm-status-command", "squeue",
                  "--slurm-init-seconds-before-status-checks", "5")
@@ -95,41 +105,97 @@ def _run(workdir, *args, config):
     return elapsed
 
 
+def _run_sigterm_mid_training(workdir, config):
+    """The workflow on Slurm; 0.5 s after the interrupted training has saved update EVERY (so it
+    is in a later update), `scancel --signal=TERM` its job: a SIGTERM to the job's steps,
+    what the profile's `--signal=TERM@300` sends before a time limit. (Not `--full`: measured,
+    the batch shell dies of it, the job ends and its step is killed within 0.2 s, before the
+    trainer can save; the retry then goes on from update EVERY.) Returns (seconds, job id)."""
+    (workdir / "override.yaml").write_text(yaml.safe_dump(config))
+    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
+    start = time.monotonic()
+    with open(workdir / "snakemake.out", "w") as out:
+        proc = subprocess.Popen([str(BIN / "snakemake"), *SLURM, "--configfile", "config.yaml", "override.yaml"],
+                                cwd=workdir, env=env, stdout=out, stderr=subprocess.STDOUT)
+        signalled = None
+        saved = workdir / INTERRUPTED / f"resume/update_{EVERY:05d}.pt"  # linked last, after the checkpoint
+        try:
+            while proc.poll() is None:
+                assert time.monotonic() - start < 1800, "workflow on Slurm still running after 1800 s"
+                if signalled is None and saved.is_file():
+                    time.sleep(0.5)  # past the save of update EVERY (and its metrics' flush to the store)
+                    [signalled] = _slurm_job_ids(workdir, "ppo_2_0")["train"]
+                    subprocess.run(["scancel", "--signal=TERM", str(signalled)], check=True)
+                time.sleep(0.1)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    log = (workdir / "snakemake.out").read_text()
+    assert proc.returncode == 0, log[-5000:]
+    assert signalled is not None, "the training finished before it could be signalled"
+    return time.monotonic() - start, signalled
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory, slurm, mlflow_server):
     url, _ = mlflow_server
     local = copy_workflow(tmp_path_factory.mktemp("local"))
     on_slurm = copy_workflow(tmp_path_factory.mktemp("slurm"))
     local_s = _run(local, "--cores", "2", config=GRID)
-    slurm_s = _run(on_slurm, *SLURM, config={**GRID, "tracking": {"uri": url}})
+    slurm_s, signalled = _run_sigterm_mid_training(on_slurm, {**GRID, "tracking": {"uri": url}})
     print(f"reduced smoke grid: local {local_s:.0f} s, on Slurm {slurm_s:.0f} s")
-    return local, on_slurm, url
+    return local, on_slurm, url, signalled
 
 
-def _slurm_job_ids(workdir):
-    """rule -> the Slurm job ids of its jobs, from the plugin's per-job logs (kept on success)."""
+def _slurm_job_ids(workdir, wildcards=None):
+    """rule -> the Slurm job ids of its jobs (of ``wildcards`` only, e.g. "ppo_2_0"), from the
+    plugin's per-job logs .snakemake/slurm_logs/rule_RULE/WILDCARDS/JOBID.log (kept on success)."""
     ids = {}
     for log in (workdir / ".snakemake" / "slurm_logs").rglob("*.log"):
-        rule = log.relative_to(workdir / ".snakemake" / "slurm_logs").parts[0].removeprefix("rule_")
-        ids.setdefault(rule, set()).add(int(log.stem))
+        parts = log.relative_to(workdir / ".snakemake" / "slurm_logs").parts
+        if wildcards is None or parts[1:-1] == (wildcards,):
+            ids.setdefault(parts[0].removeprefix("rule_"), set()).add(int(log.stem))
     return ids
 
 
-def _completed_in_slurmctld():
+def _ends_in_slurmctld():
+    """Slurm job id -> how slurmctld logged its end: "WEXITSTATUS 0", "WTERMSIG 15", ..."""
     config = subprocess.run(["scontrol", "show", "config"], capture_output=True, text=True, check=True).stdout
     logfile = re.search(r"^SlurmctldLogFile\s*=\s*(\S+)", config, re.M).group(1)
-    return {int(m) for m in re.findall(r"_job_complete: JobId=(\d+) WEXITSTATUS 0", Path(logfile).read_text())}
+    return dict((int(job), end) for job, end in
+                re.findall(r"_job_complete: JobId=(\d+) (W(?:EXITSTATUS|TERMSIG) \d+)", Path(logfile).read_text()))
 
 
 def test_every_training_and_evaluation_job_ran_through_sbatch(runs):
-    _, on_slurm, _ = runs
+    _, on_slurm, _, signalled = runs
     ids = _slurm_job_ids(on_slurm)
-    expected = {"train": 2, "evaluate": 6, "evaluate_curve": 2, "evaluate_baseline": 6, "mlflow_init": 1}
+    # train: ppo and mappo, and the retry of the signalled ppo job.
+    expected = {"train": 3, "evaluate": 6, "evaluate_curve": 2, "evaluate_baseline": 6, "mlflow_init": 1}
     for rule, count in expected.items():
         assert len(ids.get(rule, ())) == count, (rule, ids.get(rule))
     every = [i for group in ids.values() for i in group]
-    assert len(every) == len(set(every))  # one Slurm job per Snakemake job
-    assert set(every) <= _completed_in_slurmctld()  # slurmctld ran each of them to exit status 0
+    assert len(every) == len(set(every))  # one Slurm job per Snakemake job attempt
+    ends = _ends_in_slurmctld()  # slurmctld ran each to exit status 0, but the signalled one
+    assert {i: ends.get(i) for i in every} == {i: "WEXITSTATUS 0" for i in every} | {signalled: ends.get(signalled)}
+    assert ends.get(signalled, "WEXITSTATUS 0") != "WEXITSTATUS 0"
+
+
+def test_a_training_signalled_mid_run_resumed_in_a_second_slurm_job(runs):
+    local, on_slurm, _, signalled = runs
+    first, second = sorted(_slurm_job_ids(on_slurm, "ppo_2_0")["train"])
+    assert first == signalled
+    # The first attempt failed, and the second went on from an update past the scheduled checkpoint
+    # EVERY, not a multiple of it: one that only the trainer's SIGTERM checkpoint saves
+    # (checkpoint_minutes is 10).
+    assert "Error in rule train" in (on_slurm / f".snakemake/slurm_logs/rule_train/ppo_2_0/{first}.log").read_text()
+    resumed = re.search(rf"resuming {INTERRUPTED} from update (\d+)",
+                        (on_slurm / "logs/train/ppo_n2_seed0.log").read_text())
+    assert resumed and EVERY < int(resumed.group(1)) < UPDATES and int(resumed.group(1)) % EVERY, resumed
+    final = f"{INTERRUPTED}/checkpoints/update_{UPDATES:05d}.pt"
+    assert (on_slurm / final).read_bytes() == (local / final).read_bytes()
+    columns = ["update", "env_steps", *DETERMINISTIC_COLUMNS]  # the timing columns are wall-clock
+    a, b = (pl.read_parquet(root / INTERRUPTED / "metrics.parquet", columns=columns) for root in (local, on_slurm))
+    assert a.height == UPDATES and a.equals(b)
 
 
 def _frames(root, table):
@@ -138,7 +204,7 @@ def _frames(root, table):
 
 
 def test_outputs_equal_the_local_run(runs):
-    local, on_slurm, _ = runs
+    local, on_slurm, _, _ = runs
     for lake, table in (("results/lake", "episodes"), ("results/lake", "steps"), ("results/curves", "episodes")):
         names_a, frames_a = _frames(local / lake, table)
         names_b, frames_b = _frames(on_slurm / lake, table)
@@ -152,7 +218,7 @@ def test_outputs_equal_the_local_run(runs):
 def test_trainings_and_nested_evaluations_are_in_the_postgresql_store(runs):
     from mlflow.tracking import MlflowClient
 
-    _, on_slurm, url = runs
+    _, on_slurm, url, _ = runs
     client = MlflowClient(url)
     experiment = client.get_experiment_by_name("softarm")
     assert experiment.tags["mlflow.experimentKind"] == "custom_model_development"
