@@ -4,7 +4,8 @@ Two lakes of the same grid, one trained in each precision, evaluated alike. Per 
 the success rate with its Wilson interval and the mean final distance with its two-level
 bootstrap interval in each precision, and P(bf16 improves on fp32) on both metrics with its
 bootstrap interval (the statistics of the MAPPO-vs-PPO table). A cell counts as *worse beyond
-noise* when the whole interval of P(bf16 better) lies below 1/2 on either metric.
+noise* when the whole interval of P(bf16 better) lies below 1/2 on either metric; only seeds
+trained in both precisions are compared, and a cell with fewer than two is not judged.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ from softarm.report.stats import bootstrap_ci, probability_of_improvement  # noq
 from softarm.report.tables import write_csv  # noqa: E402
 
 PRECISIONS = ("fp32", "bf16")
+MIN_SEEDS = 2
+"""Seeds in both precisions below which a cell is not judged (its CI holds no training-to-training spread)."""
 FIELDS = ("arch", "n", "seeds", "episodes_fp32", "episodes_bf16",
           *(f"{m}_{p}{s}" for m in ("success", "distance") for p in PRECISIONS for s in ("", "_low", "_high")),
           *(f"p_bf16_better_{m}{s}" for m in ("success", "distance") for s in ("", "_low", "_high")),
@@ -41,7 +44,12 @@ def compare(episodes: dict[str, pl.DataFrame], n_boot: int = 1000) -> list[dict]
     for arch, n in cells:
         row: dict = {"arch": arch, "n": int(n)}
         parts = {p: episodes[p].filter((pl.col("arch") == arch) & (pl.col("n") == n)) for p in PRECISIONS}
-        row["seeds"] = min(parts[p]["seed"].n_unique() for p in PRECISIONS)
+        # Only seeds trained in both precisions: a seed's luck must not pass for precision.
+        seeds = sorted(set(parts["fp32"]["seed"].to_list()) & set(parts["bf16"]["seed"].to_list()))
+        if not seeds:
+            continue
+        parts = {p: part.filter(pl.col("seed").is_in(seeds)) for p, part in parts.items()}
+        row["seeds"] = len(seeds)
         for p, part in parts.items():
             success = part["success"].cast(pl.Float64).to_numpy()
             low, high = wilson_interval(int(success.sum()), success.size)
@@ -55,9 +63,14 @@ def compare(episodes: dict[str, pl.DataFrame], n_boot: int = 1000) -> list[dict]
                                                       lower_is_better=lower, n_boot=n_boot)
             row |= {f"p_bf16_better_{metric}": p, f"p_bf16_better_{metric}_low": low,
                     f"p_bf16_better_{metric}_high": high}
-        row["worse_beyond_noise"] = any(row[f"p_bf16_better_{m}_high"] < 0.5 for m in ("success", "distance"))
+        # One training per precision cannot separate precision from the training's luck.
+        row["worse_beyond_noise"] = (any(row[f"p_bf16_better_{m}_high"] < 0.5 for m in ("success", "distance"))
+                                     if len(seeds) >= MIN_SEEDS else None)
         rows.append(row)
     return rows
+
+
+VERDICT = {True: "yes", False: "no", None: f"not judged (< {MIN_SEEDS} seeds)"}
 
 
 def write_markdown(rows: list[dict], path: Path, scenario: str, note: str = "") -> Path:
@@ -76,7 +89,7 @@ def write_markdown(rows: list[dict], path: Path, scenario: str, note: str = "") 
         lines.append(
             f"| {r['arch']} | {r['n']} | {r['seeds']} | {ci('success_fp32', '.1f')} | {ci('success_bf16', '.1f')} | "
             f"{ci('distance_fp32', '.4f')} | {ci('distance_bf16', '.4f')} | {ci('p_bf16_better_success', '.3f')} | "
-            f"{ci('p_bf16_better_distance', '.3f')} | {'yes' if r['worse_beyond_noise'] else 'no'} |")
+            f"{ci('p_bf16_better_distance', '.3f')} | {VERDICT[r['worse_beyond_noise']]} |")
     if note:
         lines += ["", note]
     return write_text(path, "\n".join(lines) + "\n")

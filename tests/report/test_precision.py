@@ -56,3 +56,16 @@ def test_report_precision_names_a_missing_lake(synthetic_lake, tmp_path, capsys)
                  "--out", str(tmp_path / "p"), "--figure", str(tmp_path / "p.png")])
     assert code != 0
     assert "--bf16 lake" in capsys.readouterr().err
+
+
+def test_only_seeds_of_both_precisions_are_compared_and_one_seed_is_not_judged(synthetic_lake, tmp_path):
+    from softarm.report.data import final_episodes
+
+    same = final_episodes(synthetic_lake["lake"]).filter(pl.col("scenario") == "nominal")
+    worse = final_episodes(_worse_copy(synthetic_lake, tmp_path)).filter(pl.col("scenario") == "nominal")
+    rows = {(r["arch"], r["n"]): r for r in compare({"fp32": same.filter(pl.col("seed") == 0), "bf16": worse},
+                                                   n_boot=100)}
+    cell = rows["mappo", 8]
+    assert cell["seeds"] == 1 and cell["episodes_bf16"] == cell["episodes_fp32"] == 200
+    assert cell["p_bf16_better_success_high"] < 0.5 and cell["worse_beyond_noise"] is None
+    assert compare({"fp32": same.filter(pl.col("seed") == 0), "bf16": same.filter(pl.col("seed") == 1)}) == []
