@@ -99,9 +99,10 @@ def figure(rows: list[dict], out: Path, scenario: str) -> Path:
     """Success (with Wilson CIs) per n in both precisions, and P(bf16 better) per n, per arch."""
     fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
     offsets = {"fp32": -0.12, "bf16": 0.12}
+    ns = sorted({r["n"] for r in rows})
     for arch in dict.fromkeys(r["arch"] for r in rows):
         cell = [r for r in rows if r["arch"] == arch]
-        x = np.arange(len(cell))
+        x = np.array([ns.index(r["n"]) for r in cell], dtype=float)
         for p in PRECISIONS:
             for ax, key in ((axes[0], "success"), (axes[1], "distance")):
                 est = [r[f"{key}_{p}"] for r in cell]
@@ -116,9 +117,8 @@ def figure(rows: list[dict], out: Path, scenario: str) -> Path:
             axes[2].errorbar(x + (0.08 if metric == "distance" else -0.08) + (0.03 if arch == "mappo" else -0.03),
                              est, yerr=err, capsize=3, marker=marker, ls="none", color=COLORS.get(arch),
                              label=f"{LABELS.get(arch, arch)}, {metric}")
-    ticks = [str(n) for n in dict.fromkeys(r["n"] for r in rows)]
     for ax in axes:
-        ax.set_xticks(range(len(ticks)), ticks)
+        ax.set_xticks(range(len(ns)), [str(n) for n in ns])
         ax.set_xlabel("sections n")
     axes[0].set_ylabel("success (%)"), axes[1].set_ylabel("final distance (m)")
     axes[2].axhline(0.5, color="k", lw=0.8, ls=":"), axes[2].set_ylim(-0.02, 1.02)
