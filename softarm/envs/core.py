@@ -239,7 +239,7 @@ class ArmBatch:
         agent_rewards = 0.5 * task.lambda_d * (delta[:, -1:] + delta) - task.lambda_a * cost
         self.p, self.f, self.d = p, forces, d
 
-        tip_distance = d[:, -1]
+        tip_distance = d[:, -1].copy()  # not a view: an autoreset below rewrites self.d (= d)
         success = (tip_distance <= task.success_radius) & ~unstable
         terminated = success | unstable
         truncated = (self.t >= task.horizon) & ~terminated

@@ -91,6 +91,10 @@ def test_autoreset_keeps_final_state_and_starts_a_new_episode():
     np.testing.assert_array_equal(result.state, start)
     assert not np.allclose(result.final_state, start)
     assert (batch.t == 0).all()
+    # The step's distances are the final state's, not the rest distances autoreset wrote back.
+    tip = split_state(result.final_state, 2)[0][:, -1]
+    np.testing.assert_allclose(result.tip_distance, np.linalg.norm(tip - np.asarray(config.task.target), axis=1))
+    assert (np.abs(result.tip_distance - batch.rest_tip_distance) > 1e-6).all()
 
 
 def test_non_finite_state_ends_the_episode_as_unstable_without_nan():
