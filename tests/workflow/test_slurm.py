@@ -28,9 +28,11 @@ pytestmark = [pytest.mark.slow, pytest.mark.timeout(3000)]
 
 CLUSTER = REPO / "workflow" / "cluster"
 # Both archs and every scenario, one n: the whole DAG in a third of the full smoke grid's jobs.
-# 40 updates (0.2-0.4 s each here) so that a training can be caught mid-run, between its
-# scheduled checkpoints at 10, 20, 30 and 40 (the learning curves' points).
-UPDATES, EVERY = 40, 10
+# 40 updates (0.05-0.4 s each, by machine and load) so that a training can be caught mid-run,
+# between its scheduled checkpoints at 20 and 40 (the learning curves' points): 19 updates of
+# room for the signal to land in, where CI once saw one sent 0.5 s after update 10's save arrive
+# in update 20 and coincide with a scheduled checkpoint.
+UPDATES, EVERY = 40, 20
 GRID = {"budget": "smoke", "grid": {"archs": ["ppo", "mappo"], "n": [2], "seeds": [0],
                                     "scenarios": ["nominal", "disturbance", "actuator_failure"],
                                     "baselines": ["random", "scripted"]},
@@ -106,7 +108,7 @@ def _run(workdir, *args, config):
 
 
 def _run_sigterm_mid_training(workdir, config):
-    """The workflow on Slurm; 0.5 s after the interrupted training has saved update EVERY (so it
+    """The workflow on Slurm; 0.2 s after the interrupted training has saved update EVERY (so it
     is in a later update), `scancel --signal=TERM` its job: a SIGTERM to the job's steps,
     what the profile's `--signal=TERM@300` sends before a time limit. (Not `--full`: measured,
     the batch shell dies of it, the job ends and its step is killed within 0.2 s, before the
@@ -123,7 +125,7 @@ def _run_sigterm_mid_training(workdir, config):
             while proc.poll() is None:
                 assert time.monotonic() - start < 1800, "workflow on Slurm still running after 1800 s"
                 if signalled is None and saved.is_file():
-                    time.sleep(0.5)  # past the save of update EVERY (and its metrics' flush to the store)
+                    time.sleep(0.2)  # past the save of update EVERY (and its metrics' flush to the store)
                     [signalled] = _slurm_job_ids(workdir, "ppo_2_0")["train"]
                     subprocess.run(["scancel", "--signal=TERM", str(signalled)], check=True)
                 time.sleep(0.1)
