@@ -21,6 +21,7 @@ COMMANDS = {
     "lake": "softarm.commands.lake",
     "report": "softarm.commands.report",
     "render": "softarm.commands.render",
+    "workflow": "softarm.commands.workflow",
 }
 """Command name -> the module that registers it."""
 

@@ -1,8 +1,7 @@
-"""Reading the lake and the metric functions over it (shared with the report).
+"""Reading the lake and the per-cell summary over it (shared with the report).
 
 - :func:`scan` gives a table as a polars LazyFrame (hive partitions as columns);
 - :func:`summarize` gives the per-cell metric table of episodes rows;
-- :func:`wilson_interval` is the success-rate confidence interval;
 - :func:`sql` runs DuckDB SQL with the tables registered as ``episodes``, ``steps``, ``training``,
   on a connection that reads those tables and nothing else.
 """
@@ -18,25 +17,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from softarm.lake.schema import CELL_KEYS, PARTITION_TYPES, TABLES, partition_schema, schema_mismatch
+from softarm.stats import wilson_interval
 
 SUMMARY_KEYS = (*CELL_KEYS, "deterministic")
 """Default grouping of :func:`summarize`: one evaluated cell, sampled or mean actions apart."""
-
-
-def wilson_interval(successes: np.ndarray | int, total: np.ndarray | int, z: float = 1.96) -> tuple[np.ndarray, np.ndarray]:
-    """Wilson score interval (default 95 %) of a binomial proportion; NaN where total is 0.
-
-    The bounds lie in [0, 1] and around the estimate, low <= k / n <= high: rounding alone would
-    put the upper bound of 10,000 successes in 10,000 at 1 - 1.1e-16, below the rate (exactly 1).
-    """
-    k = np.asarray(successes, dtype=np.float64)
-    n = np.asarray(total, dtype=np.float64)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        p = k / n
-        denom = 1.0 + z * z / n
-        centre = (p + z * z / (2 * n)) / denom
-        half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return np.clip(np.minimum(centre - half, p), 0.0, 1.0), np.clip(np.maximum(centre + half, p), 0.0, 1.0)
 
 
 def table_files(lake: str | Path, table: str) -> list[Path]:
@@ -82,6 +66,16 @@ def scan(lake: str | Path, table: str) -> pl.LazyFrame:
     return pl.scan_parquet(Path(lake) / table, hive_partitioning=True, hive_schema=hive)
 
 
+def unique_episodes(episodes: pl.DataFrame | pl.LazyFrame) -> pl.DataFrame | pl.LazyFrame:
+    """``episodes`` with each episode once: one is identified by (cell, ``deterministic``,
+    ``eval_seed``, ``episode``) and is the same row wherever it was computed, so rows repeated by
+    overlapping evaluations (a learning-curve point and the final evaluation of one checkpoint)
+    count once."""
+    names = episodes.collect_schema().names()
+    identity = [k for k in (*SUMMARY_KEYS, "eval_seed", "episode") if k in names]
+    return episodes.unique(subset=identity, keep="first", maintain_order=True)
+
+
 def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY_KEYS) -> pl.DataFrame:
     """Per-group metrics of episodes rows (the paper's Tables I-II plus what they omit).
 
@@ -89,21 +83,19 @@ def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY
     interval ``success_low``/``success_high``, ``final_distance_mean``/``_sd`` [m],
     ``episode_length_mean``/``_sd`` [steps], ``action_magnitude_mean``/``_sd`` [N],
     ``settling_time_mean``/``_sd`` [steps] over the episodes that settled, ``settled``
-    (their count), ``unstable_rate``, ``return_mean``. Standard deviations are sample ones (ddof=1).
-
-    An episode is identified by (cell, ``deterministic``, ``eval_seed``, ``episode``) and is the
-    same row wherever it was computed, so rows repeated by overlapping evaluations (a learning
-    curve point and the final evaluation of one checkpoint) count once.
+    (their count), ``unstable_rate``, ``return_mean``, and ``seeds`` (distinct trainings) where
+    the rows have a seed. Standard deviations are sample ones (ddof=1). Episodes repeated by
+    overlapping evaluations count once (:func:`unique_episodes`).
     """
-    lazy = episodes.lazy()
+    lazy = unique_episodes(episodes.lazy())
     names = lazy.collect_schema().names()
     keys = [k for k in by if k in names]
-    identity = [k for k in (*SUMMARY_KEYS, "eval_seed", "episode") if k in names]
-    lazy = lazy.unique(subset=identity, keep="first")
+    seeds = [pl.col("seed").n_unique().alias("seeds")] if "seed" in names else []
     out = (
         lazy.group_by(keys)
         .agg(
             pl.len().alias("episodes"),
+            *seeds,
             pl.col("success").sum().alias("successes"),
             pl.col("success").mean().alias("success_rate"),
             pl.col("final_distance").mean().alias("final_distance_mean"),
@@ -123,7 +115,7 @@ def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY
     )
     low, high = wilson_interval(out["successes"].to_numpy(), out["episodes"].to_numpy())
     return out.with_columns(success_low=pl.Series(low), success_high=pl.Series(high)).select(
-        *keys, "episodes", "success_rate", "success_low", "success_high",
+        *keys, "episodes", *(["seeds"] if seeds else []), "success_rate", "success_low", "success_high",
         "final_distance_mean", "final_distance_sd", "episode_length_mean", "episode_length_sd",
         "action_magnitude_mean", "action_magnitude_sd", "settling_time_mean", "settling_time_sd",
         "settled", "unstable_rate", "return_mean",

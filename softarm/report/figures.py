@@ -14,8 +14,7 @@ import polars as pl  # noqa: E402
 from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_OF_ARCH, paper_tables  # noqa: E402
 from softarm.atomic import atomic_write  # noqa: E402
 from softarm.report.data import LEARNERS  # noqa: E402
-from softarm.lake.query import wilson_interval  # noqa: E402
-from softarm.report.stats import bootstrap_ci  # noqa: E402
+from softarm.stats import bootstrap_ci, wilson_interval  # noqa: E402
 
 COLORS = {"ppo": "tab:blue", "mappo": "tab:orange", "random": "tab:gray", "scripted": "tab:green"}
 LABELS = {"ppo": "Centralised PPO", "mappo": "Distributed MAPPO", "random": "Random", "scripted": "Scripted"}

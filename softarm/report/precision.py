@@ -20,10 +20,9 @@ import numpy as np  # noqa: E402
 import polars as pl  # noqa: E402
 
 from softarm.atomic import atomic_write, write_text  # noqa: E402
-from softarm.lake.query import wilson_interval  # noqa: E402
 from softarm.report.data import LEARNERS, seed_groups  # noqa: E402
 from softarm.report.figures import COLORS, LABELS, error_bars  # noqa: E402
-from softarm.report.stats import bootstrap_ci, probability_of_improvement  # noqa: E402
+from softarm.stats import bootstrap_ci, probability_of_improvement, wilson_interval  # noqa: E402
 from softarm.report.tables import write_csv  # noqa: E402
 
 PRECISIONS = ("fp32", "bf16")

@@ -17,10 +17,10 @@ import numpy as np
 import polars as pl
 
 from softarm.atomic import write_text
-from softarm.lake.query import wilson_interval
+from softarm.lake.query import summarize, unique_episodes
 from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_LABELS, POLICY_OF_ARCH
 from softarm.report.data import LEARNERS, seed_groups
-from softarm.report.stats import bootstrap_ci, crossover_distribution, probability_of_improvement
+from softarm.stats import bootstrap_ci, crossover_distribution, probability_of_improvement
 
 COLUMN_OF_METRIC = {
     "action_magnitude": "mean_action_magnitude",
@@ -35,24 +35,32 @@ SUMMARY_FIELDS = ("scenario", "metric", "arch", "policy", "n", "mean", "sd", "ci
 
 
 def summarise(episodes: pl.DataFrame, n_boot: int = 1000) -> list[dict]:
-    """One row per (scenario, metric, arch, n) of the final-checkpoint episodes."""
+    """One row per (scenario, metric, arch, n) of the final-checkpoint episodes.
+
+    Mean, sd (ddof 1) and the Wilson interval come from :func:`softarm.lake.query.summarize`, the
+    one per-cell summary (``softarm lake summary`` prints the same numbers); the other metrics'
+    intervals are two-level bootstraps over that summary's deduplicated episodes.
+    """
+    episodes = unique_episodes(episodes)
+    cells = summarize(episodes, by=("scenario", "arch", "n")).iter_rows(named=True)
+    groups = episodes.partition_by(["scenario", "arch", "n"], as_dict=True)
     rows = []
-    for (scenario, arch, n), cell in sorted(episodes.group_by(["scenario", "arch", "n"]), key=lambda kv: kv[0]):
-        seeds = cell["seed"].n_unique()
+    for summary in cells:
+        scenario, arch, n = summary["scenario"], summary["arch"], summary["n"]
+        cell = groups[(scenario, arch, n)]
         for metric in METRICS:
-            column = COLUMN_OF_METRIC[metric]
-            values = cell[column].cast(pl.Float64).to_numpy()
             if metric == "success_rate":
-                low, high = (float(v) for v in wilson_interval(int(values.sum()), values.size))
-                mean, sd, low, high, method = 100 * values.mean(), None, 100 * low, 100 * high, "wilson"
+                mean, sd, method = 100 * summary["success_rate"], None, "wilson"
+                low, high = 100 * summary["success_low"], 100 * summary["success_high"]
             else:
-                mean, low, high = bootstrap_ci(seed_groups(cell, column), n_boot=n_boot)
-                sd, method = float(values.std()), "bootstrap"
+                column = COLUMN_OF_METRIC[metric]
+                _, low, high = bootstrap_ci(seed_groups(cell, column), n_boot=n_boot)
+                mean, sd, method = summary[f"{metric}_mean"], summary[f"{metric}_sd"], "bootstrap"
             rows.append({
                 "scenario": scenario, "metric": metric, "arch": arch,
                 "policy": POLICY_OF_ARCH.get(arch, arch), "n": int(n), "mean": float(mean), "sd": sd,
                 "ci_low": float(low), "ci_high": float(high), "ci_method": method,
-                "episodes": int(values.size), "seeds": int(seeds),
+                "episodes": summary["episodes"], "seeds": summary["seeds"],
             })
     return rows
 

@@ -1,8 +1,10 @@
 import csv
 
+import polars as pl
 import pytest
 
 from softarm.cli import main
+from softarm.lake.query import summarize
 from softarm.paper_data import METRIC_LABELS, paper_tables
 from softarm.report.data import final_episodes
 from softarm.report.tables import summarise, table_layout
@@ -93,3 +95,20 @@ def test_training_cost_mismatch_is_a_usage_error(synthetic_lake, tmp_path, capsy
             *map(str, synthetic_lake["benchmarks"][:2]), "--out", str(tmp_path / "c"), "--figure", str(tmp_path / "c.png")]
     assert main(args) == 2
     assert "1 train summaries but 2 benchmark files" in capsys.readouterr().err
+
+
+def test_tables_and_lake_summary_are_one_summary(synthetic_lake):
+    """Table cells carry `softarm lake summary`'s numbers, and repeated episode rows count once."""
+    episodes = final_episodes(synthetic_lake["lake"])
+    lake = summarize(episodes, by=("scenario", "arch", "n")).filter(
+        (pl.col("scenario") == "nominal") & (pl.col("arch") == "mappo") & (pl.col("n") == 8)).row(0, named=True)
+    rows = summarise(pl.concat([episodes, episodes.head(50)]), n_boot=20)
+    table = {r["metric"]: r for r in rows if (r["scenario"], r["arch"], r["n"]) == ("nominal", "mappo", 8)}
+    assert table["success_rate"]["episodes"] == lake["episodes"] == 400
+    assert table["success_rate"]["mean"] == 100 * lake["success_rate"]
+    assert table["success_rate"]["ci_low"] == 100 * lake["success_low"]
+    for metric in ("final_distance", "episode_length", "action_magnitude"):  # summed in another chunk order
+        assert (table[metric]["mean"], table[metric]["sd"]) == pytest.approx(
+            (lake[f"{metric}_mean"], lake[f"{metric}_sd"]), rel=1e-12)
+    distance = episodes.filter((pl.col("scenario") == "nominal") & (pl.col("arch") == "mappo") & (pl.col("n") == 8))
+    assert table["final_distance"]["sd"] == pytest.approx(distance["final_distance"].std(ddof=1), rel=1e-12)

@@ -95,7 +95,7 @@ def test_sigterm_marks_the_mlflow_run_killed(tmp_path):
 def _init_tracking(tmp_path, uri):
     out = tmp_path / "experiment.json"
     start = time.monotonic()
-    proc = subprocess.run([str(Path(sys.executable).parent / "softarm"), "report", "init-tracking", "--uri", uri, "--out", str(out)], cwd=tmp_path,
+    proc = subprocess.run([str(Path(sys.executable).parent / "softarm"), "workflow", "init-tracking", "--uri", uri, "--out", str(out)], cwd=tmp_path,
                           capture_output=True, text=True, timeout=300)
     return proc, time.monotonic() - start, out
 

@@ -17,9 +17,9 @@ rule env_config:
         mem_mb=500,
         runtime=5,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
-        "softarm report write-config --json {params.cfg:q} --out {output.config} > {log} 2>&1"
+        "softarm workflow write-config --json {params.cfg:q} --out {output.config} > {log} 2>&1"
 
 
 rule evaluate_curve:
@@ -47,7 +47,7 @@ rule evaluate_curve:
         mem_mb=3000,
         runtime=60,
     conda:
-        "../../envs/learn.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "OMP_NUM_THREADS={threads} MLFLOW_TRACKING_URI={params.uri:q} "
         "softarm evaluate-curve --run {params.run} --n {wildcards.n} --scenario nominal "
@@ -78,7 +78,7 @@ rule evaluate:
         mem_mb=3000,
         runtime=120,
     conda:
-        "../../envs/learn.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "OMP_NUM_THREADS={threads} MLFLOW_TRACKING_URI={params.uri:q} "
         "softarm evaluate --checkpoint {input.checkpoint} --arch-label {wildcards.arch} --n {wildcards.n} "
@@ -108,7 +108,7 @@ rule evaluate_baseline:
         mem_mb=2000,
         runtime=60,
     conda:
-        "../../envs/learn.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "MLFLOW_TRACKING_URI={params.uri:q} "
         "softarm evaluate --policy {wildcards.policy} --n {wildcards.n} --scenario {wildcards.scenario} "
@@ -138,7 +138,7 @@ rule mlflow_evaluations:
         mem_mb=2000,
         runtime=30,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "MLFLOW_TRACKING_URI={params.uri:q} softarm lake log-mlflow --lake results/lake --lake results/curves "
         "--runs {params.runs:q} --out {output.runs} > {log} 2>&1"

@@ -18,9 +18,9 @@ rule mlflow_init:
         mem_mb=1000,
         runtime=10,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
-        "softarm report init-tracking --uri {params.uri:q} --out {output.tracking} > {log} 2>&1"
+        "softarm workflow init-tracking --uri {params.uri:q} --out {output.tracking} > {log} 2>&1"
 
 
 rule train_config:
@@ -39,9 +39,9 @@ rule train_config:
         mem_mb=500,
         runtime=5,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
-        "softarm report write-config --json {params.cfg:q} --out {output.config} > {log} 2>&1"
+        "softarm workflow write-config --json {params.cfg:q} --out {output.config} > {log} 2>&1"
 
 
 rule train:
@@ -70,7 +70,7 @@ rule train:
         # A resource, not a param: changing it must not rerun finished trainings.
         checkpoint_minutes=config["checkpoint_minutes"],
     conda:
-        "../../envs/learn.yaml"
+        "../../envs/softarm.yaml"
     shell:
         # exec: the trainer itself gets a SIGTERM (Slurm time limit, preemption), with no shell
         # in between that would exit first and have the job step killed before the checkpoint.
@@ -96,7 +96,7 @@ rule ingest_training:
         mem_mb=1000,
         runtime=5,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "softarm lake ingest-training --run {params.run} --arch {wildcards.arch} --n {wildcards.n} "
         "--seed {wildcards.seed} --out results/lake > {log} 2>&1"

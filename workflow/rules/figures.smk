@@ -19,7 +19,7 @@ rule figure_training_curves:
         mem_mb=2000,
         runtime=10,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "softarm report figure --which training-curves --lake results/lake --curves results/curves "
         "{params.grid} --out {output.figure} > {log} 2>&1"
@@ -42,7 +42,7 @@ rule figure_metric_vs_n:
         mem_mb=4000,
         runtime=30,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "softarm report figure --which metric-vs-n --lake results/lake {params.grid} --n-boot {params.n_boot} "
         "--out {output.figure} > {log} 2>&1"
@@ -66,7 +66,7 @@ rule figure_paper_comparison:
         mem_mb=4000,
         runtime=30,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "softarm report figure --which paper-comparison --lake results/lake {params.grid} "
         "--n-boot {params.n_boot} --out {output.figure} > {log} 2>&1"
@@ -89,7 +89,7 @@ rule figure_settling_time:
         mem_mb=2000,
         runtime=10,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "softarm report figure --which settling-time --lake results/lake --config {input.config} {params.grid} "
         "--out {output.figure} > {log} 2>&1"
@@ -113,7 +113,7 @@ rule figure_snapshots:
         mem_mb=2000,
         runtime=10,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "softarm report figure --which snapshots --lake results/lake --config {input.config} "
         "--n {params.render_n} --seeds {params.seed} --snapshot-n {params.render_n} --out {output.figure} > {log} 2>&1"
@@ -137,7 +137,7 @@ rule render:
         mem_mb=2000,
         runtime=10,
     conda:
-        "../../envs/learn.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "OMP_NUM_THREADS={threads} softarm render --checkpoint {input.checkpoint} --scenario nominal "
         "--seed {params.eval_seed} {params.deterministic} --config {input.config} --out {output.gif} > {log} 2>&1"

@@ -1,9 +1,10 @@
-"""Uncertainty for the report: every mean gets a 95 % interval.
+"""Uncertainty: every mean gets a 95 % interval (pure numpy functions, used by the lake's
+summary and by the report).
 
-Pure numpy functions. Episodes are nested in seeds (trainings), so bootstrap intervals
-resample seeds first and then episodes within each drawn seed (a two-level bootstrap); with
-a single seed this reduces to the ordinary episode bootstrap. Success rates use the Wilson
-score interval, which stays inside [0, 1] and behaves at 0 % and 100 %.
+Episodes are nested in seeds (trainings), so bootstrap intervals resample seeds first and then
+episodes within each drawn seed (a two-level bootstrap); with a single seed this reduces to the
+ordinary episode bootstrap. Success rates use the Wilson score interval (:func:`wilson_interval`),
+which stays inside [0, 1] and behaves at 0 % and 100 %.
 """
 
 from __future__ import annotations
@@ -11,6 +12,23 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
+
+
+def wilson_interval(successes: np.ndarray | int, total: np.ndarray | int, z: float = 1.96) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson score interval (default 95 %) of a binomial proportion; NaN where total is 0.
+
+    The bounds lie in [0, 1] and around the estimate, low <= k / n <= high: rounding alone would
+    put the upper bound of 10,000 successes in 10,000 at 1 - 1.1e-16, below the rate (exactly 1).
+    """
+    k = np.asarray(successes, dtype=np.float64)
+    n = np.asarray(total, dtype=np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = k / n
+        denom = 1.0 + z * z / n
+        centre = (p + z * z / (2 * n)) / denom
+        half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return np.clip(np.minimum(centre - half, p), 0.0, 1.0), np.clip(np.maximum(centre + half, p), 0.0, 1.0)
+
 
 def _resample(groups: Sequence[np.ndarray], rng: np.random.Generator) -> np.ndarray:
     """One two-level bootstrap draw: seeds with replacement, then episodes within each."""

@@ -1,13 +1,13 @@
 import numpy as np
 import pytest
 
-from softarm.lake.query import wilson_interval
-from softarm.report.stats import (
+from softarm.stats import (
     bootstrap_ci,
     crossover,
     crossover_distribution,
     prob_greater,
     probability_of_improvement,
+    wilson_interval,
 )
 
 

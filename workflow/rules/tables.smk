@@ -21,7 +21,7 @@ rule table_scenario1:
         mem_mb=4000,
         runtime=30,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "softarm report table --which scenario1 --lake results/lake --out results/tables/scenario1 "
         "{params.grid} --n-boot {params.n_boot} > {log} 2>&1"
@@ -46,7 +46,7 @@ rule table_scenario2_3:
         mem_mb=4000,
         runtime=30,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "softarm report table --which scenario2_3 --lake results/lake --out results/tables/scenario2_3 "
         "{params.grid} --n-boot {params.n_boot} > {log} 2>&1"
@@ -72,7 +72,7 @@ rule mappo_vs_ppo:
         mem_mb=4000,
         runtime=30,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "softarm report improvement --lake results/lake --out results/tables/mappo_vs_ppo "
         "--figure {output.figure} {params.grid} --n-boot {params.n_boot} > {log} 2>&1"
@@ -97,7 +97,7 @@ rule training_cost:
         mem_mb=1000,
         runtime=10,
     conda:
-        "../../envs/report.yaml"
+        "../../envs/softarm.yaml"
     shell:
         "softarm report training-cost --summaries {input.summaries} --benchmarks {params.benchmarks} "
         "--out results/tables/training_cost --figure {output.figure} > {log} 2>&1"

@@ -1,0 +1,50 @@
+"""``softarm workflow``: plumbing steps of the Snakemake workflow that are neither training,
+evaluation nor report: writing a config section for the jobs, and creating the MLflow store."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from softarm.atomic import write_text
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("workflow", help="workflow plumbing: config files for the jobs, the MLflow store")
+    sub = parser.add_subparsers(dest="step", required=True, metavar="STEP")
+
+    write = sub.add_parser("write-config", help="write a JSON mapping as a YAML config file")
+    write.add_argument("--json", required=True, help="the mapping, as JSON")
+    write.add_argument("--out", required=True, help="YAML path")
+    write.set_defaults(func=_write_config)
+
+    init = sub.add_parser("init-tracking", help="create the MLflow store and experiment once, before any training "
+                          "(never fails: a bad store is one warning)")
+    init.add_argument("--uri", help="tracking URI (default: MLFLOW_TRACKING_URI or sqlite:///mlflow.db here)")
+    init.add_argument("--out", required=True, help="JSON file recording the URI and experiment id")
+    init.set_defaults(func=_init_tracking)
+
+
+def _write_config(args: argparse.Namespace) -> int:
+    import yaml
+
+    try:
+        mapping = json.loads(args.json)
+    except json.JSONDecodeError as err:
+        raise ValueError(f"--json is not valid JSON: {err}") from None
+    if not isinstance(mapping, dict):
+        raise ValueError("--json must hold a mapping")
+    write_text(args.out, yaml.safe_dump(mapping, sort_keys=True))
+    return 0
+
+
+def _init_tracking(args: argparse.Namespace) -> int:
+    """Never fails: a store that is unusable now costs one warning, and the workflow goes on."""
+    from softarm.tracking import EXPERIMENT, Tracker
+
+    tracker = Tracker(args.uri or None, fallback="the workflow goes on; every metric is in the results lake "
+                      "(`softarm lake log-mlflow` logs it once the store works)")
+    experiment_id = tracker.open_experiment()
+    write_text(args.out, json.dumps({"tracking_uri": tracker.uri, "experiment": EXPERIMENT,
+                                     "experiment_id": experiment_id}) + "\n")
+    return 0
