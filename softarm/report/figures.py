@@ -44,14 +44,13 @@ def _row_bars(cell: list[dict]) -> np.ndarray:
 
 def _seed_band(frame: pl.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per update: mean over seeds and a 95 % bootstrap band over seeds (the mean itself for one seed)."""
-    updates, means, lows, highs = [], [], [], []
+    rows = []
     for (update,), part in sorted(frame.group_by(["update"]), key=lambda kv: kv[0]):
         values = part[column].drop_nulls().cast(pl.Float64).to_numpy()
-        if values.size == 0:
-            continue
-        mean, low, high = bootstrap_ci([values[i : i + 1] for i in range(values.size)], n_boot=200)
-        updates.append(update), means.append(mean), lows.append(low), highs.append(high)
-    return np.array(updates), np.array(means), np.array(lows), np.array(highs)
+        if values.size:
+            rows.append((update, *bootstrap_ci([values[i : i + 1] for i in range(values.size)], n_boot=200)))
+    updates, means, lows, highs = np.array(rows, dtype=np.float64).reshape(-1, 4).T
+    return updates, means, lows, highs
 
 
 def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: Path) -> Path:

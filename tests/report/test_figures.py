@@ -6,6 +6,7 @@ import pytest
 from softarm.cli import main
 from softarm.lake.io import write_table
 from softarm.lake.schema import EPISODES
+from softarm.paper_data import METRIC_LABELS, METRICS
 from softarm.report.data import final_episodes
 from softarm.report.figures import error_bars
 from softarm.report.tables import summarise
@@ -58,3 +59,78 @@ def test_improvement_figure_renders_at_the_extremes(extreme_lake, tmp_path):
     assert main(["report", "improvement", "--lake", str(lake), "--out", str(tmp_path / "imp"),
                  "--figure", str(figure), "--n-boot", "20"]) == 0
     assert figure.stat().st_size > 10_000
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures the report functions draw, kept open instead of saved."""
+    from softarm.report import figures
+
+    kept = []
+    monkeypatch.setattr(figures, "_save", lambda fig, out: kept.append(fig) or out)
+    yield kept
+    figures.plt.close("all")
+
+
+def _series(ax):
+    """label -> (x, y) of every labelled line and error-bar series of an axes."""
+    lines = [(line.get_label(), line) for line in ax.get_lines()]
+    lines += [(bars.get_label(), bars.lines[0]) for bars in ax.containers]  # errorbar's data line
+    return {label: (list(line.get_xdata()), list(line.get_ydata())) for label, line in lines
+            if not label.startswith("_")}
+
+
+def test_metric_vs_n_draws_each_cell_where_the_table_puts_it(synthetic_lake, drawn, tmp_path):
+    from softarm.report import figures
+
+    rows = summarise(final_episodes(synthetic_lake["lake"]), n_boot=20)
+    figures.metric_vs_n(rows, tmp_path / "m.png")
+    [fig] = drawn
+    axes = np.array(fig.axes).reshape(4, 3)  # metrics x scenarios
+    assert [ax.get_title() for ax in axes[0]] == ["S1 nominal", "S2 disturbance", "S3 actuator failure"]
+    assert [ax.get_ylabel() for ax in axes[:, 0]] == [METRIC_LABELS[m] for m in METRICS]
+    success = _series(axes[0, 0])  # success rate, nominal
+    assert set(success) == {"Centralised PPO", "Distributed MAPPO", "Random", "Scripted"}
+    expected = {r["n"]: r["mean"] for r in rows
+                if (r["scenario"], r["metric"], r["arch"]) == ("nominal", "success_rate", "mappo")}
+    x, y = success["Distributed MAPPO"]
+    assert dict(zip(x, y)) == expected and sorted(expected) == [2, 4, 8]
+
+
+def test_paper_comparison_shows_ours_beside_the_published_numbers(synthetic_lake, drawn, tmp_path):
+    from softarm.paper_data import paper_tables
+    from softarm.report import figures
+
+    rows = summarise(final_episodes(synthetic_lake["lake"]), n_boot=20)
+    figures.paper_comparison(rows, tmp_path / "p.png")
+    [fig] = drawn
+    ax = fig.axes[METRICS.index("final_distance")]
+    assert ax.get_title() == METRIC_LABELS["final_distance"] and ax.get_xlabel() == "sections n"
+    series = _series(ax)
+    assert set(series) == {f"{who} ({src})" for who in ("Centralised PPO", "Distributed MAPPO")
+                           for src in ("ours", "paper")}
+    paper = {r["n"]: r["mean"] for r in paper_tables()
+             if (r["scenario"], r["metric"], r["policy"]) == ("nominal", "final_distance", "centralised")}
+    x, y = series["Centralised PPO (paper)"]
+    assert dict(zip(np.round(np.array(x) - 0.12, 6), y)) == paper  # drawn 0.12 right of n
+
+
+def test_training_curves_plot_every_learner_per_n(synthetic_lake, drawn, tmp_path):
+    from softarm.report import figures
+    from softarm.report.data import read_table
+
+    training = read_table(synthetic_lake["lake"], "training")
+    curves = read_table(synthetic_lake["curves"], "episodes")
+    figures.training_curves(training, curves, tmp_path / "t.png")
+    [fig] = drawn
+    axes = np.array(fig.axes).reshape(3, -1)
+    assert [ax.get_title() for ax in axes[0]] == [f"n = {n}" for n in sorted(training["n"].unique())]
+    assert [ax.get_ylabel() for ax in axes[:, 0]] == ["mean return", "policy entropy", "checkpoint success (%)"]
+    for ax in axes.ravel():
+        assert set(_series(ax)) == {"Centralised PPO", "Distributed MAPPO"}
+    # The return panel's curve is the seed mean of the training table, update by update.
+    x, y = _series(axes[0, 0])["Distributed MAPPO"]
+    mine = training.filter((training["arch"] == "mappo") & (training["n"] == 2)).group_by("update").agg(
+        figures.pl.col("mean_return").mean()).sort("update")
+    assert x == mine["update"].to_list()
+    np.testing.assert_allclose(y, mine["mean_return"].to_numpy(), rtol=1e-12)
