@@ -89,7 +89,7 @@ def test_metric_vs_n_draws_each_cell_where_the_table_puts_it(synthetic_lake, dra
     axes = np.array(fig.axes).reshape(4, 3)  # metrics x scenarios
     assert [ax.get_title() for ax in axes[0]] == ["S1 nominal", "S2 disturbance", "S3 actuator failure"]
     assert [ax.get_ylabel() for ax in axes[:, 0]] == [METRIC_LABELS[m] for m in METRICS]
-    success = _series(axes[0, 0])  # success rate, nominal
+    success = _series(axes[METRICS.index("success_rate"), 0])  # nominal
     assert set(success) == {"Centralised PPO", "Distributed MAPPO", "Random", "Scripted"}
     expected = {r["n"]: r["mean"] for r in rows
                 if (r["scenario"], r["metric"], r["arch"]) == ("nominal", "success_rate", "mappo")}
