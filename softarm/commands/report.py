@@ -38,6 +38,12 @@ def register(subparsers) -> None:
     _filters(improvement)
     improvement.set_defaults(func=_improvement)
 
+    seeds = sub.add_parser("seeds", help="success of each training seed per (scenario, arch, n): table and strip plot")
+    seeds.add_argument("--out", required=True, help="output stem: STEM.md, STEM.csv")
+    seeds.add_argument("--figure", required=True, help="PNG path")
+    _filters(seeds)
+    seeds.set_defaults(func=_seeds)
+
     figure = sub.add_parser("figure", help="one figure of the report (PNG)")
     figure.add_argument("--which", required=True, choices=FIGURES)
     figure.add_argument("--out", required=True, help="PNG path")
@@ -110,6 +116,19 @@ def _improvement(args) -> int:
     for path in write_mappo_vs_ppo(rows, crossings, Path(args.out)):
         print(path)
     print(figures.mappo_vs_ppo(rows, Path(args.figure)))
+    return 0
+
+
+def _seeds(args) -> int:
+    from softarm.report import figures
+    from softarm.report.tables import per_seed, write_per_seed
+
+    rows = per_seed(_final(args))
+    if not rows:
+        raise ValueError(f"the lake {args.lake} holds no learner evaluations")
+    for path in write_per_seed(rows, Path(args.out)):
+        print(path)
+    print(figures.per_seed(rows, Path(args.figure)))
     return 0
 
 

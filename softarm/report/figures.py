@@ -223,6 +223,29 @@ def mappo_vs_ppo(rows: list[dict], out: Path) -> Path:
     return _save(fig, out)
 
 
+def per_seed(rows: list[dict], out: Path) -> Path:
+    """Each training seed's success vs n, one strip per arch, one panel per scenario (seaborn)."""
+    import seaborn as sns
+
+    frame = pl.DataFrame(rows).with_columns(pl.col("arch").replace_strict(LABELS).alias("policy")).to_pandas()
+    scenarios = [s for s in SCENARIO_LABELS if s in set(frame["scenario"])]
+    hue_order = [LABELS[a] for a in LEARNERS if a in set(frame["arch"])]
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.2 * len(scenarios), 3.6), squeeze=False, sharey=True)
+    for ax, scenario in zip(axes[0], scenarios):
+        sns.stripplot(data=frame[frame["scenario"] == scenario], x="n", y="success_rate", hue="policy",
+                      hue_order=hue_order, palette=[COLORS[a] for a in LEARNERS if LABELS[a] in hue_order],
+                      order=sorted(set(frame["n"])), dodge=True, jitter=0.15, size=6, alpha=0.8, ax=ax)
+        ax.set_title(SCENARIO_LABELS[scenario])
+        ax.set_xlabel("sections n")
+        ax.set_ylabel("success per seed (%)")
+        ax.set_ylim(-3, 103)
+        if ax is not axes[0, 0]:
+            ax.get_legend().remove()
+    axes[0, 0].legend(fontsize=8, title=None)
+    fig.suptitle("Success of each training seed (final checkpoint)")
+    return _save(fig, out)
+
+
 def training_cost(rows: list[dict], out: Path) -> Path:
     """Wall time, env steps/s and learner samples/s per (arch, n)."""
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))

@@ -212,6 +212,37 @@ def write_mappo_vs_ppo(rows: list[dict], crossings: list[dict], out_stem: Path) 
     return [md, csv_path, json_path]
 
 
+SEED_FIELDS = ("scenario", "arch", "n", "seed", "episodes", "success_rate", "success_low", "success_high",
+               "final_distance_mean", "final_distance_sd")
+
+
+def per_seed(episodes: pl.DataFrame) -> list[dict]:
+    """One row per (scenario, arch, n, seed) of the final-checkpoint episodes: each training's
+    success (%, Wilson 95 %) and mean final distance [m], so a cell's spread over seeds shows."""
+    cells = summarize(episodes.filter(pl.col("arch").is_in(LEARNERS)), by=("scenario", "arch", "n", "seed"))
+    rows = cells.select(SEED_FIELDS).with_columns(pl.col(c) * 100 for c in ("success_rate", "success_low", "success_high"))
+    return rows.to_dicts()
+
+
+def write_per_seed(rows: list[dict], out_stem: Path) -> list[Path]:
+    """STEM.csv (every field) and STEM.md: per (scenario, arch, n), each seed's success and the range."""
+    md, csv_path = out_stem.with_suffix(".md"), out_stem.with_suffix(".csv")
+    write_csv(csv_path, rows, SEED_FIELDS)
+    lines = ["**Success per training seed** (final checkpoint, % of episodes; [min, max] over seeds). "
+             "A wide range marks a cell whose mean hides seeds that failed.", "",
+             "| Scenario | Arch | n | seeds | success per seed (%) | range (%) |", "|---|---|---|---|---|---|"]
+    cells: dict[tuple, list[dict]] = {}
+    for row in rows:
+        cells.setdefault((row["scenario"], row["arch"], row["n"]), []).append(row)
+    for (scenario, arch, n), cell in sorted(cells.items(), key=lambda kv: (kv[0][0], LEARNERS.index(kv[0][1]), kv[0][2])):
+        rates = [r["success_rate"] for r in sorted(cell, key=lambda r: r["seed"])]
+        shown = ", ".join(f"{r['seed']}: {r['success_rate']:.1f}" for r in sorted(cell, key=lambda r: r["seed"]))
+        lines.append(f"| {scenario} | {arch} | {n} | {len(cell)} | "
+                     f"{shown} | [{min(rates):.1f}, {max(rates):.1f}] |")
+    write_text(md, "\n".join(lines) + "\n")
+    return [md, csv_path]
+
+
 COST_FIELDS = ("arch", "n", "seeds", "updates", "env_steps", "wall_time_s", "wall_time_s_sd", "env_steps_per_s",
                "samples_per_s", "job_wall_s", "job_max_rss_mb", "job_cpu_time_s")
 

@@ -134,3 +134,18 @@ def test_training_curves_plot_every_learner_per_n(synthetic_lake, drawn, tmp_pat
         figures.pl.col("mean_return").mean()).sort("update")
     assert x == mine["update"].to_list()
     np.testing.assert_allclose(y, mine["mean_return"].to_numpy(), rtol=1e-12)
+
+
+def test_per_seed_figure_has_one_point_per_training(synthetic_lake, drawn, tmp_path):
+    from softarm.report import figures
+    from softarm.report.tables import per_seed
+
+    rows = per_seed(final_episodes(synthetic_lake["lake"]))
+    figures.per_seed(rows, tmp_path / "s.png")
+    [fig] = drawn
+    assert [ax.get_title() for ax in fig.axes] == ["S1 nominal", "S2 disturbance", "S3 actuator failure"]
+    nominal = fig.axes[0]
+    points = np.concatenate([c.get_offsets() for c in nominal.collections])
+    expected = sorted(r["success_rate"] for r in rows if r["scenario"] == "nominal")
+    assert sorted(points[:, 1]) == pytest.approx(expected)
+    assert [t.get_text() for t in nominal.get_legend().get_texts()] == ["Centralised PPO", "Distributed MAPPO"]

@@ -112,3 +112,22 @@ def test_tables_and_lake_summary_are_one_summary(synthetic_lake):
             (lake[f"{metric}_mean"], lake[f"{metric}_sd"]), rel=1e-12)
     distance = episodes.filter((pl.col("scenario") == "nominal") & (pl.col("arch") == "mappo") & (pl.col("n") == 8))
     assert table["final_distance"]["sd"] == pytest.approx(distance["final_distance"].std(ddof=1), rel=1e-12)
+
+
+def test_per_seed_rows_are_each_trainings_own_summary(synthetic_lake, tmp_path):
+    from softarm.report.tables import per_seed, write_per_seed
+
+    episodes = final_episodes(synthetic_lake["lake"])
+    rows = per_seed(episodes)
+    assert {r["arch"] for r in rows} == {"ppo", "mappo"}  # baselines have no training seeds
+    row = next(r for r in rows if (r["scenario"], r["arch"], r["n"], r["seed"]) == ("nominal", "mappo", 8, 1))
+    mine = episodes.filter((pl.col("scenario") == "nominal") & (pl.col("arch") == "mappo") & (pl.col("n") == 8)
+                           & (pl.col("seed") == 1))
+    assert row["episodes"] == mine.height
+    assert row["success_rate"] == pytest.approx(100 * mine["success"].mean())
+    assert row["success_low"] <= row["success_rate"] <= row["success_high"]
+    md, csv_path = write_per_seed(rows, tmp_path / "seeds")
+    line = next(ln for ln in md.read_text().splitlines() if ln.startswith("| nominal | mappo | 8 |"))
+    cell = [r["success_rate"] for r in rows if (r["scenario"], r["arch"], r["n"]) == ("nominal", "mappo", 8)]
+    assert f"[{min(cell):.1f}, {max(cell):.1f}]" in line and "| 2 |" in line
+    assert len(list(csv.DictReader(csv_path.open()))) == len(rows)

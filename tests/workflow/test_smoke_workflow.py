@@ -4,6 +4,7 @@ import copy
 import sqlite3
 import time
 
+import polars as pl
 import pytest
 from tests.workflow.workflow_helpers import copy_workflow, job_counts, snakemake
 
@@ -50,7 +51,7 @@ def test_outputs(smoke):
         for ext in ("md", "tex", "csv"):
             assert (smoke / "results/tables" / f"{name}.{ext}").stat().st_size > 0
     for name in ("training_curves", "metric_vs_n", "paper_comparison", "snapshots", "settling_time",
-                 "training_cost", "mappo_vs_ppo"):
+                 "training_cost", "mappo_vs_ppo", "seeds"):
         assert (smoke / "results/figures" / f"{name}.png").stat().st_size > 10_000
     for arch in ("ppo", "mappo"):
         assert (smoke / f"results/figures/episode_{arch}_n8.gif").stat().st_size > 0
@@ -58,6 +59,8 @@ def test_outputs(smoke):
     assert "| Success Rate (%) | Distributed |" in md
     cost = (smoke / "results/tables/training_cost.md").read_text()
     assert all(f"mappo | {n} |" in cost and f"ppo | {n} |" in cost for n in GRID_N)
+    seeds = pl.read_csv(smoke / "results/tables/seeds.csv")
+    assert seeds.height == len(GRID_N) * 2 * 3 and set(seeds["seed"]) == {0}  # (n, arch, scenario), one seed
 
 
 def test_mlflow_has_training_and_nested_evaluation_runs(smoke):

@@ -81,6 +81,8 @@ def all_targets():
         "results/figures/metric_vs_n.png",
         "results/figures/paper_comparison.png",
         "results/figures/snapshots.png",
+        "results/tables/seeds.md",
+        "results/figures/seeds.png",
         *[f"results/figures/episode_{arch}_n{RENDER_N}.gif" for arch in ARCHS],
         "results/mlflow/evaluations.json",
     ]

@@ -78,6 +78,30 @@ rule mappo_vs_ppo:
         "--figure {output.figure} {params.grid} --n-boot {params.n_boot} > {log} 2>&1"
 
 
+rule per_seed:
+    input:
+        episodes=final_evals(baselines=False),
+    output:
+        md=report("results/tables/seeds.md", caption="../report/seeds.rst", category="Tables"),
+        csv="results/tables/seeds.csv",
+        figure=report("results/figures/seeds.png", caption="../report/seeds.rst", category="Figures"),
+    log:
+        "logs/tables/seeds.log",
+    benchmark:
+        "benchmarks/tables/seeds.tsv"
+    params:
+        grid=GRID_FILTER,
+        stem=lambda wildcards, output: output.md.removesuffix(".md"),
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=30,
+    conda:
+        "../../envs/softarm.yaml"
+    shell:
+        "softarm report seeds --lake results/lake --out {params.stem} --figure {output.figure} {params.grid} > {log} 2>&1"
+
+
 rule training_cost:
     input:
         summaries=learner_runs(f"{RUN}/train_summary.json"),
