@@ -281,17 +281,6 @@ def log_evaluation(
     return run_id
 
 
-def training_run_id(run_dir: str | Path) -> str | None:
-    """The MLflow run id a training recorded in ``run_dir/train_summary.json`` (None if absent)."""
-    import json
-
-    summary = Path(run_dir) / "train_summary.json"
-    try:
-        return json.loads(summary.read_text()).get("mlflow_run_id")
-    except (OSError, ValueError):
-        return None
-
-
 TRAINING_KEY_TAG = "softarm.training_key"
 
 
@@ -299,23 +288,25 @@ def ensure_training_run(run_dir: str | Path, tracker: Tracker | None = None) -> 
     """The MLflow run of the training in ``run_dir`` in ``tracker``'s store, completed from its files if needed.
 
     A training logs itself while it runs; if the store was down (or another one), the run is
-    created here from ``train_summary.json`` and ``metrics.parquet``, once (found again by its
-    key tag); a run the training left unfinished gets the metrics it missed. None when the
-    training has no summary or the store is unusable.
+    created here from its summary and metrics (:class:`softarm.rl.rundir.RunDir`), once (found
+    again by its key tag); a run the training left unfinished gets the metrics it missed. None
+    when the training has no summary or the store is unusable.
     """
-    import json
-
     import polars as pl
 
-    run_dir = Path(run_dir).resolve()
+    from softarm.rl.rundir import RunDir
+
+    run = RunDir(Path(run_dir).resolve())
+    summary = run.read_summary()
+    if summary is None:
+        return None
     try:
-        summary = json.loads((run_dir / "train_summary.json").read_text())
-        tracking = json.loads((run_dir / "tracking.json").read_text()) if (run_dir / "tracking.json").is_file() else {}
-        metrics = pl.read_parquet(run_dir / "metrics.parquet")
+        tracking = run.read_tracking()
+        metrics = run.read_metrics()
     except (OSError, ValueError):
         return None
     tracker = tracker or Tracker(fallback="its metrics stay in metrics.parquet and the lake")
-    key = f"{run_dir}|{summary.get('config_hash')}"
+    key = f"{run.root}|{summary.get('config_hash')}"
 
     def find() -> tuple[str | None, str | None, int]:
         """(run id, status, last logged update) of the training's run in this store."""

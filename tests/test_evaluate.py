@@ -141,9 +141,10 @@ def test_random_policy_rows_do_not_depend_on_batch_size_or_sharding():
 
 @pytest.mark.parametrize("deterministic", [False, True])
 def test_checkpoint_rows_do_not_depend_on_batch_size_or_sharding(trained_run, deterministic):
-    from softarm.rl.checkpoint import list_checkpoints, load_policy
+    from softarm.rl.checkpoint import load_policy
+    from softarm.rl.rundir import RunDir
 
-    (_, path), *_ = list_checkpoints(trained_run)
+    (_, path), *_ = RunDir(trained_run).checkpoints()
     policy = CheckpointPolicy(load_policy(path), deterministic)
     one = run_episodes(policy, 3, "nominal", 10, 0, config=SHORT, batch_size=10, step_episodes=2)
     episodes, steps = _shards(policy, 3, "nominal", SHORT, 0, [0, 1, 4, 10], [1, 2, 4], step_episodes=2)

@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from softarm.tracking import training_run_id
+from softarm.rl.rundir import RunDir
 
 DEFAULT_LAKE = "results/lake"
 
@@ -172,7 +172,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         policy = ev.CheckpointPolicy(loaded, args.deterministic)
         seed_label = args.seed_label if args.seed_label is not None else loaded.seed
         cell = {"arch": loaded.arch, "n": loaded.n_sections, "update": int(loaded.update)}
-        parent, source = training_run_id(args.checkpoint.resolve().parent.parent), str(args.checkpoint.resolve())
+        parent, source = RunDir.of_checkpoint(args.checkpoint.resolve()).mlflow_run_id(), str(args.checkpoint.resolve())
     else:
         n = _expected_n(args)
         if n is None:
@@ -208,17 +208,16 @@ def run_curve(args: argparse.Namespace) -> int:
     cfg, episodes, step_episodes = _settings(args, curve=True)
     if not args.run.is_dir():
         raise FileNotFoundError(f"run directory {args.run} does not exist")
-    from softarm.rl.checkpoint import list_checkpoints
-
-    files = list_checkpoints(args.run)
+    run = RunDir(args.run)
+    files = run.checkpoints()
     if not files:
-        raise FileNotFoundError(f"no checkpoints {args.run}/checkpoints/update_*.pt")
+        raise FileNotFoundError(f"no checkpoints {run.checkpoint_dir}/update_*.pt")
     # Load and check every checkpoint before the first evaluation writes anything.
     loaded = [_load_checkpoint(path, args) for _, path in files]
     archs = {(p.arch, p.n_sections) for p in loaded}
     if len(archs) > 1:
         raise ValueError(f"checkpoints of {args.run} disagree on (arch, n): {sorted(archs)}")
-    parent = training_run_id(args.run)
+    parent = run.mlflow_run_id()
     seed_label = args.seed_label if args.seed_label is not None else loaded[0].seed
     for (_, path), policy in zip(files, loaded):
         cell = {"arch": policy.arch, "n": policy.n_sections, "seed": args.seed if seed_label is None else seed_label,

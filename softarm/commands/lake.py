@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from softarm.commands.evaluate import DEFAULT_LAKE
+from softarm.rl.rundir import WORKFLOW_RUNS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -36,8 +37,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     m = sub.add_parser("log-mlflow", help="log every evaluated cell of the lakes to MLflow, nested under its training")
     m.add_argument("--lake", type=Path, action="append", required=True, help="lake root (repeatable)")
-    m.add_argument("--runs", default="results/runs/{arch}/n{n}/seed{seed}",
-                   help="training run directory of a cell, a pattern of arch, n, seed")
+    m.add_argument("--runs", default=WORKFLOW_RUNS,
+                   help=f"training run directory of a cell, a pattern of arch, n, seed (default {WORKFLOW_RUNS})")
     m.add_argument("--out", type=Path, required=True, help="JSON list of the logged runs (written last)")
     m.set_defaults(func=run_log_mlflow)
 
@@ -74,9 +75,10 @@ def run_ingest(args: argparse.Namespace) -> int:
     from softarm.envs.core import check_n_sections
     from softarm.lake.io import write_table
     from softarm.lake.schema import TRAINING
+    from softarm.rl.rundir import RunDir
 
     check_n_sections(args.n)
-    source = args.run / "metrics.parquet"
+    source = RunDir(args.run).metrics
     if not source.is_file():
         raise FileNotFoundError(f"training metrics {source} do not exist")
     table = pq.read_table(source)

@@ -84,6 +84,9 @@ STEPS = TableSpec(
     ),
 )
 
+TRAINING_TIMING_COLUMNS = ("wall_time_s", "env_steps_per_s", "samples_per_s")
+"""Columns of :data:`TRAINING` read off the clock; every other column is reproducible bit for bit."""
+
 TRAINING = TableSpec(
     name="training",
     partition_keys=("arch", "n", "seed"),
@@ -108,6 +111,8 @@ TRAINING = TableSpec(
         ]
     ),
 )
+"""One row per PPO update of a training run: the run's ``metrics.parquet`` (:class:`softarm.rl.rundir.RunDir`)
+has exactly these columns, in this order; :mod:`softarm.rl.train` takes its metric names from here."""
 
 TABLES = {spec.name: spec for spec in (EPISODES, STEPS, TRAINING)}
 

@@ -3,17 +3,12 @@
 A checkpoint is a dict of tensors and primitive containers only (see
 :meth:`softarm.rl.train.Learner.payload`), so loading one never runs code.
 
-A run folder holds the scheduled checkpoints in ``checkpoints/`` (what the evaluators read, the
-same files however often the run was interrupted) and the newest state in ``resume/`` (a hard
-link to the newest scheduled checkpoint, or a wall-time / SIGTERM checkpoint in between). The
-workflow declares only the final checkpoint as an output, so Snakemake never deletes
-``resume/`` and a rerun continues from it.
+Where a run keeps its checkpoints is :class:`softarm.rl.rundir.RunDir`'s business.
 """
 
 from __future__ import annotations
 
 import os
-import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -28,28 +23,10 @@ from softarm.rl.networks import build_agent
 from softarm.rl.rollout import RunningNorm
 
 FORMAT = "softarm-rl-checkpoint/1"
-NAME = re.compile(r"update_(\d{5,})\.pt")
 
 
 class CheckpointError(ValueError):
     """A checkpoint file that cannot be read (corrupted, truncated, or not a softarm checkpoint)."""
-
-
-def checkpoint_path(out: Path, update: int) -> Path:
-    return Path(out) / "checkpoints" / f"update_{update:05d}.pt"
-
-
-def resume_path(out: Path, update: int) -> Path:
-    return Path(out) / "resume" / f"update_{update:05d}.pt"
-
-
-def list_checkpoints(out: Path, folder: str = "checkpoints") -> list[tuple[int, Path]]:
-    """(update, path) of every checkpoint file in ``out/<folder>``, oldest first."""
-    where = Path(out) / folder
-    if not where.is_dir():
-        return []
-    found = [(int(m.group(1)), p) for p in where.iterdir() if (m := NAME.fullmatch(p.name))]
-    return sorted(found)
 
 
 def link_checkpoint(src: Path, dst: Path) -> None:
@@ -113,26 +90,6 @@ def load_failure(err: Exception) -> str:
         return type(err).__name__
     first = reasons[0].split(". ")[0].rstrip(".")
     return first if len(first) <= 240 else first[:240] + "..."
-
-
-def remove_stale_temp_files(out: Path) -> None:
-    """Delete temp files a killed :func:`atomic_write` or :func:`link_checkpoint` left in ``out``."""
-    for folder in (Path(out) / "checkpoints", Path(out) / "resume"):
-        if folder.is_dir():
-            for tmp in [*folder.glob(".update_*.tmp"), *folder.glob(".metrics.parquet.*.tmp")]:
-                tmp.unlink(missing_ok=True)
-
-
-def newest_valid_checkpoint(out: Path) -> dict[str, Any] | None:
-    """The payload of the newest readable checkpoint in ``out/checkpoints`` or ``out/resume``
-    (damaged newer ones are reported and skipped)."""
-    found = sorted([*list_checkpoints(out), *list_checkpoints(out, "resume")], key=lambda item: item[0])
-    for _, path in reversed(found):
-        try:
-            return load_checkpoint(path)
-        except CheckpointError as err:
-            print(f"softarm train: warning: skipping {err}", file=sys.stderr)
-    return None
 
 
 class TrainedPolicy:

@@ -10,8 +10,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -27,28 +25,19 @@ import torch
 from softarm.config import EnvConfig, to_dict
 from softarm.configfile import env_config, load_config
 from softarm.envs.core import ArmBatch, check_n_sections, state_dim
-from softarm.atomic import atomic_write
-from softarm.rl.checkpoint import (
-    checkpoint_path,
-    link_checkpoint,
-    list_checkpoints,
-    newest_valid_checkpoint,
-    remove_stale_temp_files,
-    resume_path,
-    save_checkpoint,
-)
+from softarm.lake.schema import TRAINING, TRAINING_TIMING_COLUMNS
+from softarm.rl.checkpoint import link_checkpoint, save_checkpoint
 from softarm.rl.hparams import ARCHS, BUDGETS, Budget, Hyperparams, resolve_budget, resolve_hparams
 from softarm.rl.networks import build_agent
 from softarm.rl.ppo import make_batch, make_optimizer, ppo_update
 from softarm.rl.rollout import RunningNorm, collect_rollout
+from softarm.rl.rundir import RunDir
 from softarm.tracking import Tracker, flatten
 
-DETERMINISTIC_COLUMNS = (
-    "mean_return", "success_rate", "episode_length", "entropy", "policy_loss", "value_loss",
-    "approx_kl", "clip_fraction", "explained_variance",
-)
-TIMING_COLUMNS = ("wall_time_s", "env_steps_per_s", "samples_per_s")
-METRIC_COLUMNS = ("update", "env_steps", "wall_time_s", *DETERMINISTIC_COLUMNS, "env_steps_per_s", "samples_per_s")
+METRIC_COLUMNS = tuple(TRAINING.schema.names)
+"""The columns of a run's metrics, one row per update: the lake's training table."""
+DETERMINISTIC_COLUMNS = tuple(c for c in METRIC_COLUMNS if c not in ("update", "env_steps", *TRAINING_TIMING_COLUMNS))
+"""The learner's statistics of an update (kept in the checkpoint: a resumed run has them bit for bit)."""
 
 
 @dataclass(frozen=True)
@@ -169,32 +158,6 @@ def git_commit() -> str | None:
     return out.stdout.strip() or None
 
 
-def write_metrics(path: Path, rows: list[dict[str, float]]) -> None:
-    """``metrics.parquet``: one row per update, the columns of METRIC_COLUMNS, written atomically."""
-    import polars as pl
-
-    schema = {c: (pl.Int64 if c in ("update", "env_steps") else pl.Float64) for c in METRIC_COLUMNS}
-    frame = pl.DataFrame({c: [row[c] for row in rows] for c in METRIC_COLUMNS}, schema=schema)
-    atomic_write(path, lambda f: frame.write_parquet(f))
-
-
-def read_timings(path: Path) -> dict[int, dict[str, float]]:
-    """Timing columns of an earlier attempt's metrics (``resume/metrics.parquet``), by update (empty if absent)."""
-    if not path.is_file():
-        return {}
-    import polars as pl
-
-    try:
-        frame = pl.read_parquet(path, columns=["update", *TIMING_COLUMNS])
-    except Exception:  # noqa: BLE001 - a damaged file only loses timings, which are not reproducible anyway
-        return {}
-    return {row["update"]: row for row in frame.iter_rows(named=True)}
-
-
-def json_write(path: Path, data: dict[str, Any]) -> None:
-    atomic_write(path, lambda f: f.write((json.dumps(data, indent=2, allow_nan=True) + "\n").encode()))
-
-
 class TrainingInterrupted(Exception):
     """SIGTERM or SIGINT stopped the run after ``update`` updates, all of them checkpointed."""
 
@@ -234,88 +197,93 @@ class StopSignals:
             signal.signal(s, handler)
 
 
-def set_aside_stale_run(out: Path, found: dict[str, Any], wanted: dict[str, Any]) -> None:
-    """Move the files of a run with another configuration to ``out/stale`` (replacing an older
-    set aside there), so the new configuration starts fresh and nothing is silently mixed."""
+def set_aside_stale_run(run: RunDir, found: dict[str, Any], wanted: dict[str, Any]) -> None:
+    """Move the files of a run with another configuration to ``stale/``, so the new configuration
+    starts fresh and nothing is silently mixed."""
     old, new = flatten(found), flatten(wanted)
     changed = sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
-    stale = out / "stale"
-    shutil.rmtree(stale, ignore_errors=True)
-    stale.mkdir()
-    for name in ("checkpoints", "resume", "metrics.parquet", "train_summary.json", "tracking.json"):
-        if (out / name).exists():
-            os.replace(out / name, stale / name)
+    stale = run.set_aside()
     shown = ", ".join(changed[:5]) + (f" and {len(changed) - 5} more" if len(changed) > 5 else "")
-    print(f"softarm train: {out} held checkpoints of another configuration (differs in {shown}); "
+    print(f"softarm train: {run} held checkpoints of another configuration (differs in {shown}); "
           f"moved them to {stale}, starting from update 0", file=sys.stderr)
+
+
+def restored_rows(run: RunDir, learner: Learner) -> list[dict[str, float]]:
+    """The metric rows of the updates a resumed ``learner`` has done: its history, and the timings
+    of the earlier attempt where its progress file still has them (NaN where not)."""
+    timings = run.read_progress_timings()
+    steps_per_update = learner.spec.budget.steps_per_arm * learner.spec.budget.num_arms
+    rows = []
+    for i in range(learner.update):
+        timing = timings.get(i + 1, {})
+        rows.append({"update": i + 1, "env_steps": (i + 1) * steps_per_update}
+                    | {k: learner.history[k][i] for k in DETERMINISTIC_COLUMNS}
+                    | {k: timing.get(k, math.nan) for k in TRAINING_TIMING_COLUMNS})
+    return rows
+
+
+def open_tracking(run: RunDir, spec: RunSpec, tracker: Tracker, commit: str | None) -> str | None:
+    """Start the run's MLflow run, or reopen the one ``tracking.json`` names if it is in the same store."""
+    previous = run.read_tracking()
+    previous_run = previous.get("run_id") if previous.get("tracking_uri") == tracker.uri else None
+    run_id = tracker.start(
+        run_name=f"{spec.arch}-n{spec.n}-s{spec.seed}",
+        params=spec.resolved(),
+        tags={"git_commit": commit or "unknown", "config_hash": spec.config_hash(), "arch": spec.arch,
+              "n": str(spec.n), "seed": str(spec.seed), "budget": spec.budget_name},
+        run_id=previous_run,
+    )
+    run.write_tracking(run_id, tracker.uri)
+    return run_id
 
 
 def train(spec: RunSpec, out: str | Path, progress: bool = True, tracker: Tracker | None = None,
           checkpoint_minutes: float = 0.0) -> dict[str, Any]:
-    """Train (or resume) the run ``spec`` into ``out``; returns the summary written to train_summary.json.
+    """Train (or resume) the run ``spec`` into the run folder ``out`` (:class:`RunDir`); returns the
+    summary written to train_summary.json.
 
-    Checkpoints every ``budget.checkpoint_every`` updates and the last into ``out/checkpoints``;
+    Checkpoints every ``budget.checkpoint_every`` updates and the last into ``checkpoints/``;
     besides, every ``checkpoint_minutes`` of wall time (0: never) and on SIGTERM/SIGINT into
-    ``out/resume`` only, so the scheduled files are the same however the run was interrupted.
+    ``resume/`` only, so the scheduled files are the same however the run was interrupted.
     SIGTERM/SIGINT raise :class:`TrainingInterrupted` once the state is saved.
     ``tracker`` defaults to a :class:`softarm.tracking.Tracker` on the default store.
     """
     from tqdm import tqdm
 
-    out = Path(out)
+    run = RunDir(out)
+    budget = spec.budget
     with StopSignals() as stop:
         learner = Learner(spec)
-        payload = newest_valid_checkpoint(out)
+        payload = run.newest_valid_checkpoint()
         if payload is not None and payload["config"] != spec.resolved():
-            set_aside_stale_run(out, payload["config"], spec.resolved())
+            set_aside_stale_run(run, payload["config"], spec.resolved())
             payload = None
         if payload is not None:
             learner.load(payload)
-            print(f"softarm train: resuming {out} from update {learner.update}", file=sys.stderr)
-        (out / "checkpoints").mkdir(parents=True, exist_ok=True)
-        remove_stale_temp_files(out)
-        progress_path = out / "resume" / "metrics.parquet"
-        timings = read_timings(progress_path)
-        rows = []
-        for i in range(learner.update):
-            timing = timings.get(i + 1, {})
-            rows.append({"update": i + 1, "env_steps": (i + 1) * spec.budget.steps_per_arm * spec.budget.num_arms}
-                        | {k: learner.history[k][i] for k in DETERMINISTIC_COLUMNS}
-                        | {k: timing.get(k, math.nan) for k in TIMING_COLUMNS})
+            print(f"softarm train: resuming {run} from update {learner.update}", file=sys.stderr)
+        run.checkpoint_dir.mkdir(parents=True, exist_ok=True)
+        run.remove_stale_temp_files()
+        rows = restored_rows(run, learner)
         wall_base = rows[-1]["wall_time_s"] if rows and not math.isnan(rows[-1]["wall_time_s"]) else 0.0
 
         commit = git_commit()
-        tracking_path = out / "tracking.json"
         tracker = tracker or Tracker()
-        previous = json.loads(tracking_path.read_text()) if tracking_path.is_file() else {}
-        # Resume the same MLflow run only in the same store.
-        previous_run = previous.get("run_id") if previous.get("tracking_uri") == tracker.uri else None
-        run_id = tracker.start(
-            run_name=f"{spec.arch}-n{spec.n}-s{spec.seed}",
-            params=spec.resolved(),
-            tags={"git_commit": commit or "unknown", "config_hash": spec.config_hash(), "arch": spec.arch,
-                  "n": str(spec.n), "seed": str(spec.seed), "budget": spec.budget_name},
-            run_id=previous_run,
-        )
-        json_write(tracking_path, {"run_id": run_id, "tracking_uri": tracker.uri})
+        run_id = open_tracking(run, spec, tracker, commit)
 
-        budget = spec.budget
         saved = learner.update  # the newest update on disk
         last_save = time.monotonic()
 
         def save(scheduled: bool) -> Path:
             nonlocal saved, last_save
             # Progress metrics first: a kill between the two leaves rows past the checkpoint, never fewer.
-            write_metrics(progress_path, rows)
-            newest = resume_path(out, learner.update)
+            run.write_progress(rows)
+            newest = run.resume_checkpoint(learner.update)
             if scheduled:
-                save_checkpoint(checkpoint_path(out, learner.update), learner.payload())
-                link_checkpoint(checkpoint_path(out, learner.update), newest)
+                save_checkpoint(run.checkpoint(learner.update), learner.payload())
+                link_checkpoint(run.checkpoint(learner.update), newest)
             else:
                 save_checkpoint(newest, learner.payload())
-            for update, older in list_checkpoints(out, "resume"):
-                if update < learner.update:
-                    older.unlink(missing_ok=True)
+            run.prune_resume(keep=learner.update)
             saved, last_save = learner.update, time.monotonic()
             tracker.flush()
             return newest
@@ -340,12 +308,12 @@ def train(spec: RunSpec, out: str | Path, progress: bool = True, tracker: Tracke
                 newest = save(scheduled=False) if learner.update > saved else None
                 raise TrainingInterrupted(stop.signum, learner.update, newest)
             # A rerun of a finished run whose outputs Snakemake removed: give the final state its names back.
-            final, newest = checkpoint_path(out, budget.updates), resume_path(out, budget.updates)
+            final, newest = run.checkpoint(budget.updates), run.resume_checkpoint(budget.updates)
             if not final.is_file():
                 link_checkpoint(newest, final)
             elif not newest.is_file():
                 link_checkpoint(final, newest)
-            write_metrics(out / "metrics.parquet", rows)
+            run.write_metrics(rows)
         except BaseException:
             tracker.finish(status="KILLED")
             raise
@@ -353,13 +321,12 @@ def train(spec: RunSpec, out: str | Path, progress: bool = True, tracker: Tracke
             bar.close()
         tracker.finish()
 
-    wall = rows[-1]["wall_time_s"] if rows else 0.0
     summary = {
         "arch": spec.arch, "n": spec.n, "seed": spec.seed, "budget": spec.budget_name,
-        "updates": learner.update, "env_steps": learner.env_steps, "wall_time_s": wall,
+        "updates": learner.update, "env_steps": learner.env_steps, "wall_time_s": rows[-1]["wall_time_s"] if rows else 0.0,
         "env_steps_per_s": float(np.nanmean([r["env_steps_per_s"] for r in rows])) if rows else math.nan,
         "samples_per_s": float(np.nanmean([r["samples_per_s"] for r in rows])) if rows else math.nan,
         "mlflow_run_id": run_id, "git_commit": commit, "config_hash": spec.config_hash(),
     }
-    json_write(out / "train_summary.json", summary)
+    run.write_summary(summary)
     return summary

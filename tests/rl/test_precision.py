@@ -7,7 +7,7 @@ import torch
 from softarm.config import EnvConfig, TaskParams
 from softarm.rl.hparams import Hyperparams
 from softarm.rl.networks import build_agent, forward_precision
-from softarm.rl.checkpoint import checkpoint_path, save_checkpoint
+from softarm.rl.checkpoint import save_checkpoint
 from softarm.rl.ppo import make_batch
 from softarm.rl.rollout import RunningNorm, collect_rollout, gae
 from softarm.rl.train import Learner, resolve_spec, train
@@ -71,7 +71,7 @@ def test_bf16_resume_is_bit_identical(tmp_path, arch):
     learner = Learner(spec)
     for _ in range(2):
         learner.step()
-    save_checkpoint(checkpoint_path(resumed, 2), learner.payload())
+    save_checkpoint(RunDir(resumed).checkpoint(2), learner.payload())
     train(spec, resumed, progress=False)
     final = "checkpoints/update_00004.pt"
     assert (straight / final).read_bytes() == (resumed / final).read_bytes()

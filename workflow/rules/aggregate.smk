@@ -80,7 +80,7 @@ rule mappo_vs_ppo:
 
 rule training_cost:
     input:
-        summaries=learner_runs(f"{RUN}/train_summary.json"),
+        summaries=learner_runs(str(RUN.summary)),
     output:
         md=report("results/tables/training_cost.md", caption="../report/training_cost.rst", category="Tables"),
         csv="results/tables/training_cost.csv",

@@ -1,9 +1,9 @@
 # Helpers shared by the rules: the grid, the budget, the paths of one cell.
 import json
-import os
 from itertools import product
 
 from softarm.configfile import validate_workflow_config
+from softarm.rl.rundir import WORKFLOW_RUNS, RunDir
 
 # The schema checks the structure; softarm checks the env, train and budget values and their
 # cross-field rules for every n of the grid, so a bad value stops the run before any job.
@@ -26,7 +26,8 @@ RENDER_N = config["report"]["render_n"] if config["report"]["render_n"] in NS el
 # Wall-clock minutes a training may take per budget (for cluster executors).
 TRAIN_RUNTIME = {"smoke": 15, "default": 120, "paper": 4320}[BUDGET]
 
-RUN = "results/runs/{arch}/n{n}/seed{seed}"
+# The run folder of a training as a pattern of the wildcards; RunDir knows what is inside.
+RUN = RunDir(WORKFLOW_RUNS)
 CELL = "arch={arch}/n={n}/seed={seed}/scenario={scenario}"
 BASELINE_CELL = "arch={policy}/n={n}/seed=0/scenario={scenario}"
 GRID_FILTER = " ".join(["--n", *map(str, NS), "--seeds", *map(str, SEEDS), "--archs", *ARCHS, *BASELINES])

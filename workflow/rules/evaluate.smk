@@ -37,7 +37,7 @@ rule evaluate_curve:
     benchmark:
         "benchmarks/evaluate_curve/{arch}_n{n}_seed{seed}.tsv"
     params:
-        run=lambda w, input: os.path.dirname(os.path.dirname(input.final)),
+        run=str(RUN),
         episodes=EVAL_BUDGET["curve_episodes"],
         eval_seed=EVAL_SEED,
         deterministic=DETERMINISTIC,
@@ -122,7 +122,7 @@ rule mlflow_evaluations:
     input:
         episodes=final_evals(),
         curves=learner_runs("results/curves/episodes/arch={arch}/n={n}/seed={seed}/scenario=nominal"),
-        summaries=learner_runs(f"{RUN}/train_summary.json"),
+        summaries=learner_runs(str(RUN.summary)),
         tracking=rules.mlflow_init.output.tracking,
     output:
         runs="results/mlflow/evaluations.json",
@@ -132,7 +132,7 @@ rule mlflow_evaluations:
         "benchmarks/mlflow_evaluations.tsv"
     params:
         uri=TRACKING_URI,
-        runs=lambda wildcards: RUN,
+        runs=lambda wildcards: str(RUN),
     threads: 1
     resources:
         mem_mb=2000,

@@ -52,15 +52,15 @@ rule train:
         # Only the final checkpoint: Snakemake deletes a job's outputs before it runs it again,
         # and the earlier checkpoints and resume/ must survive a kill so that the rerun goes on
         # from them (softarm train sets them aside itself when they are of other settings).
-        final=f"{RUN}/checkpoints/update_{FINAL_UPDATE:05d}.pt",
-        metrics=f"{RUN}/metrics.parquet",
-        summary=f"{RUN}/train_summary.json",
+        final=str(RUN.checkpoint(FINAL_UPDATE)),
+        metrics=str(RUN.metrics),
+        summary=str(RUN.summary),
     log:
         "logs/train/{arch}_n{n}_seed{seed}.log",
     benchmark:
         "benchmarks/train/{arch}_n{n}_seed{seed}.tsv"
     params:
-        run=RUN,
+        run=str(RUN),
         budget=BUDGET,
         uri=TRACKING_URI,
     threads: 1
@@ -90,7 +90,7 @@ rule ingest_training:
     benchmark:
         "benchmarks/ingest_training/{arch}_n{n}_seed{seed}.tsv"
     params:
-        run=lambda w, input: os.path.dirname(input.metrics),
+        run=str(RUN),
     threads: 1
     resources:
         mem_mb=1000,
