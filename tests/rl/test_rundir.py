@@ -97,7 +97,7 @@ def test_metrics_have_the_lake_training_columns(tmp_path):
     with pytest.raises(KeyError, match="samples_per_s"):
         run.write_metrics([{k: v for k, v in row(1).items() if k != "samples_per_s"}])
     with pytest.raises(ValueError, match="training.update must not hold nulls"):
-        run.write_metrics([row(1, update=None)])
+        run.write_metrics([row(1) | {"update": None}])
     assert run.read_metrics().height == 2  # the failed writes lost nothing
 
 
