@@ -1,7 +1,8 @@
 # softarm workflow configuration. Every key is described, with its default, in
 # workflow/schemas/config.schema.yaml; the Snakefile validates this file before any job runs.
 
-# Budget preset used by this run: smoke (tests), default (one machine), paper (full scale).
+# Budget preset used by this run: smoke (tests), default (one machine), paper (full scale);
+# the presets are softarm/budgets.py's, and budgets: below overrides single fields of them.
 budget: default
 
 grid:
@@ -33,13 +34,5 @@ checkpoint_minutes: 10
 # Bootstrap draws per CI; n of the GIFs and snapshots (the largest grid n if not in the grid).
 report: {n_boot: 1000, render_n: 8}
 
-budgets:
-  smoke:
-    train: {updates: 3, rollout_steps: 512, num_arms: 8, checkpoint_every: 2}
-    evaluate: {episodes: 16, baseline_episodes: 16, curve_episodes: 8, step_episodes: 2}
-  default:
-    train: {updates: 300, rollout_steps: 2000, num_arms: 32, checkpoint_every: 100}
-    evaluate: {episodes: 1000, baseline_episodes: 1000, curve_episodes: 100, step_episodes: 20}
-  paper:
-    train: {updates: 10000, rollout_steps: 2000, num_arms: 32, checkpoint_every: 200}
-    evaluate: {episodes: 10000, baseline_episodes: 1000, curve_episodes: 100, step_episodes: 20}
+# Overrides of the budget presets, e.g. {paper: {train: {updates: 5000}, evaluate: {episodes: 2000}}}.
+budgets: {}

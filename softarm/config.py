@@ -21,6 +21,11 @@ N_ELEMENTS = 12
 
 MAX_SECTIONS = N_ELEMENTS
 SCENARIOS = ("nominal", "disturbance", "actuator_failure")
+"""Scenario 1, 2 and 3 of the paper."""
+ARCHS = ("ppo", "mappo")
+"""The learners (softarm.rl): centralised PPO and distributed MAPPO."""
+BASELINES = ("random", "scripted")
+"""The baseline policies (softarm.policies)."""
 
 
 @dataclass(frozen=True)

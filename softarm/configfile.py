@@ -5,7 +5,7 @@ them into frozen dataclasses (``from_mapping`` rejects unknown keys by name):
 
 - ``env``: overrides of :class:`softarm.config.EnvConfig` (physics, task, disturbance, failure);
 - ``train``: overrides of the PPO/MAPPO hyperparameters (``softarm.rl``);
-- ``budgets``: the presets ``smoke``, ``default``, ``paper`` (``train`` and ``evaluate`` parts);
+- ``budgets``: overrides of the presets ``smoke``, ``default``, ``paper`` (:mod:`softarm.budgets`);
 - ``budget``, ``grid``, ``tracking``: read by the workflow.
 
 Numbers are read as a person writes them: PyYAML follows YAML 1.1, where ``2.0e6`` and ``1e-3``
@@ -90,13 +90,19 @@ def env_config(config: dict[str, Any]) -> EnvConfig:
 def validate_workflow_config(config: dict[str, Any]) -> None:
     """Every check a job of the workflow would make of ``config``, made once before any job.
 
-    The schema has checked the structure; here softarm's typed parameter sets check the env,
-    train and budget values and their cross-field rules (``physics.dt`` divides
+    The schema has checked the structure; here softarm checks the names of the grid against its
+    own, and its typed parameter sets check the env, train and budget values and their cross-field rules (``physics.dt`` divides
     ``task.control_dt``; ``failure.actuator`` names an actuator of every n of ``grid.n``).
     ValueError names the key.
     """
-    from softarm.rl.hparams import resolve_budget, resolve_hparams
+    from softarm.budgets import PRESETS, resolve_preset
+    from softarm.config import ARCHS, BASELINES, SCENARIOS
+    from softarm.rl.hparams import resolve_hparams
 
+    for key, names in (("archs", ARCHS), ("scenarios", SCENARIOS), ("baselines", BASELINES)):
+        unknown = [name for name in config["grid"].get(key, ()) if name not in names]
+        if unknown:
+            raise ValueError(f"grid.{key} must hold only {', '.join(names)}; got {unknown[0]!r}")
     env = env_config(config)
     for n in config["grid"]["n"]:
         try:
@@ -104,4 +110,8 @@ def validate_workflow_config(config: dict[str, Any]) -> None:
         except ValueError as err:
             raise ValueError(f"env.{err} (n = {n} is in grid.n)") from None
     resolve_hparams(config)
-    resolve_budget(config, config["budget"])
+    resolve_preset(config, config["budget"])
+    for name in config.get("budgets") or {}:
+        if name not in PRESETS:
+            raise ValueError(f"budgets.{name} is not a budget preset (one of {', '.join(PRESETS)})")
+        resolve_preset(config, name)

@@ -70,7 +70,8 @@ def test_resolve_scalar_reads_numbers_as_written(text, value):
 
 
 def test_scientific_notation_in_a_config_file(tmp_path):
-    from softarm.rl.hparams import resolve_budget, resolve_hparams
+    from softarm.budgets import resolve_preset
+    from softarm.rl.hparams import resolve_hparams
 
     path = tmp_path / "config.yaml"
     path.write_text("env: {physics: {youngs_modulus: 2.0e6, dt: 2.5e-4}, task: {horizon: 1e3}}\n"
@@ -82,7 +83,7 @@ def test_scientific_notation_in_a_config_file(tmp_path):
     assert (env.physics.youngs_modulus, env.physics.dt, env.task.horizon, env.substeps) == (2.0e6, 2.5e-4, 1000, 8)
     hparams = resolve_hparams(config)
     assert (hparams.actor_lr, hparams.minibatch_size) == (3e-4, 4000)
-    assert resolve_budget(config, "smoke").updates == 10
+    assert resolve_preset(config, "smoke").train.updates == 10
 
 
 def test_a_fraction_is_not_an_integer():
@@ -115,3 +116,18 @@ def test_workflow_config_checks_the_actuator_for_every_n():
 def test_workflow_config_checks_env_train_and_budget(config, key):
     with pytest.raises(ValueError, match=key.replace(".", r"\.")):
         validate_workflow_config({**WORKFLOW, **config})
+
+
+@pytest.mark.parametrize(
+    "config, message",
+    [
+        ({"grid": {"n": [2], "archs": ["ppo", "sac"]}}, "grid.archs must hold only ppo, mappo; got 'sac'"),
+        ({"grid": {"n": [2], "baselines": ["oracle"]}}, "grid.baselines must hold only random, scripted; got 'oracle'"),
+        ({"budgets": {"tiny": {}}}, "budgets.tiny is not a budget preset (one of smoke, default, paper)"),
+        ({"budget": "tiny"}, "budget must be one of smoke, default, paper; got 'tiny'"),
+    ],
+)
+def test_workflow_config_checks_names_against_softarm(config, message):
+    with pytest.raises(ValueError) as err:
+        validate_workflow_config({**WORKFLOW, **config})
+    assert str(err.value) == message

@@ -268,7 +268,7 @@ BAD = [
     (["--policy", "random", "--n", "2", "--scenario", "nominal", "--episode-start", "-1"], "--episode-start must be >= 0"),
     (["--policy", "random", "--n", "2", "--scenario", "nominal", "--batch-size", "0"], "--batch-size must be >= 1"),
     (["--policy", "random", "--n", "2", "--scenario", "nominal", "--step-episodes", "-1"], "--step-episodes must be >= 0"),
-    (["--policy", "random", "--n", "2", "--scenario", "nominal", "--budget", "huge"], "--budget 'huge' is not in"),
+    (["--policy", "random", "--n", "2", "--scenario", "nominal", "--budget", "huge"], "--budget must be one of smoke, default, paper; got 'huge'"),
 ]
 
 

@@ -24,7 +24,8 @@ def run(args: argparse.Namespace) -> dict:
 
     from softarm.config import EnvConfig, from_mapping
     from softarm.rl.checkpoint import load_checkpoint
-    from softarm.rl.hparams import Budget, Hyperparams
+    from softarm.budgets import TrainBudget
+    from softarm.rl.hparams import Hyperparams
     from softarm.rl.networks import forward_precision
     from softarm.rl.rollout import collect_rollout, gae, gaussian_log_prob
     from softarm.rl.train import Learner, RunSpec
@@ -33,7 +34,7 @@ def run(args: argparse.Namespace) -> dict:
     payload = load_checkpoint(args.checkpoint)
     config = payload["config"]
     spec = RunSpec(config["arch"], config["n"], config["seed"], config["budget_name"],
-                   from_mapping(Budget, config["budget"], prefix="budget"),
+                   from_mapping(TrainBudget, config["budget"], prefix="budget"),
                    from_mapping(Hyperparams, config["train"], prefix="train"),
                    from_mapping(EnvConfig, config["env"], prefix="env"))
     learner = Learner(spec)

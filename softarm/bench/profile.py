@@ -10,7 +10,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from softarm.rl.hparams import ARCHS, PRECISIONS
+from softarm.config import ARCHS
+from softarm.rl.hparams import PRECISIONS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -22,7 +22,9 @@ import numpy as np
 
 from softarm.bench import pinned_core
 from softarm.configfile import load_config
-from softarm.rl.hparams import ARCHS, PRECISIONS, resolve_budget
+from softarm.budgets import resolve_preset
+from softarm.config import ARCHS
+from softarm.rl.hparams import PRECISIONS
 
 GRID_N = (2, 3, 4, 6, 8, 12)
 OLD_PATH = "fp32"
@@ -43,7 +45,7 @@ def measure(arch: str, n: int, updates: int, config: dict, precision: str) -> di
     if updates < 1:
         raise ValueError(f"--updates must be >= 1, got {updates}")
     spec = resolve_spec(arch, n, 0, "paper")
-    spec = dataclasses.replace(spec, budget=resolve_budget(config, "paper"))
+    spec = dataclasses.replace(spec, budget=resolve_preset(config, "paper").train)
     learners = {p: Learner(dataclasses.replace(spec, hparams=dataclasses.replace(spec.hparams, precision=p)))
                 for p in dict.fromkeys((OLD_PATH, precision))}
     for learner in learners.values():
@@ -87,7 +89,7 @@ def run(args: argparse.Namespace) -> dict:
 
     torch.set_num_threads(1)
     config = load_config(args.config)
-    paper = resolve_budget(config, "paper")
+    paper = resolve_preset(config, "paper").train
     table = [measure(arch, n, args.updates, config, args.precision) for arch in ARCHS for n in sorted(args.n)]
     hours = {path: {f"{a}-n{n}": s * paper.updates / 3600 for (a, n), s in
                     per_update_seconds(table, f"s_per_update_{path}").items()}

@@ -31,12 +31,11 @@ import numpy as np
 
 from softarm.bench import pinned_core
 from softarm.bench import train as bench_train
-from softarm.config import EnvConfig
+from softarm.config import ARCHS, BASELINES, SCENARIOS, EnvConfig
 from softarm.configfile import load_config
-from softarm.rl.hparams import ARCHS, PRECISIONS, resolve_budget
+from softarm.budgets import resolve_preset
+from softarm.rl.hparams import PRECISIONS
 
-SCENARIOS = ("nominal", "disturbance", "actuator_failure")
-BASELINES = ("random", "scripted")
 AGGREGATE_JOBS = 16
 """Jobs after the evaluations that cost about a start-up each (tables, figures, MLflow, report)."""
 
@@ -135,11 +134,9 @@ def workflow_jobs(train_s: dict[tuple[str, int], float], eval_s: dict[str, dict[
                   scripted: dict[int, tuple[float, float]], startup: float, config: dict,
                   learned_steps: int) -> list[Job]:
     """Every job of the paper-budget workflow (grid: both archs, all n, seed 0, three scenarios, both baselines)."""
-    budget = resolve_budget(config, "paper")
-    evaluate = (config.get("budgets") or {}).get("paper", {}).get("evaluate", {})
-    episodes = int(evaluate.get("episodes", 10_000))
-    baseline_episodes = int(evaluate.get("baseline_episodes", episodes))
-    curve_episodes = int(evaluate.get("curve_episodes", 100))
+    paper = resolve_preset(config, "paper")
+    budget, episodes = paper.train, paper.evaluate.episodes
+    baseline_episodes, curve_episodes = paper.evaluate.baseline_episodes, paper.evaluate.curve_episodes
     horizon = EnvConfig().task.horizon
     checkpoints = -(-budget.updates // budget.checkpoint_every)
     jobs = []

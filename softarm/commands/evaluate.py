@@ -7,6 +7,7 @@ import os
 import sys
 from pathlib import Path
 
+from softarm.config import BASELINES
 from softarm.rl.rundir import RunDir
 
 DEFAULT_LAKE = "results/lake"
@@ -21,7 +22,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--checkpoint", type=Path, help="trained policy file (softarm.rl.checkpoint)")
-    src.add_argument("--policy", choices=("random", "scripted"), help="a baseline instead of a checkpoint")
+    src.add_argument("--policy", choices=BASELINES, help="a baseline instead of a checkpoint")
     p.add_argument("--n", type=int, help="sections (required with --policy; with --checkpoint, the expected n)")
     _common(p)
     p.add_argument("--episode-start", type=int, default=0, help="first episode index A (default 0)")
@@ -42,15 +43,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _common(p: argparse.ArgumentParser, curve: bool = False) -> None:
     p.add_argument("--scenario", required=True, help="nominal, disturbance or actuator_failure")
-    p.add_argument("--episodes", type=int, help="episodes E (default: the config budget's "
-                   f"{'curve_episodes' if curve else 'episodes'}, else {100 if curve else 1000})")
+    p.add_argument("--episodes", type=int, help="episodes E (default: the budget's "
+                   f"{'curve_episodes' if curve else 'episodes'}, softarm.budgets with the config's overrides)")
     p.add_argument("--seed", type=int, required=True, help="evaluation seed (the action noise streams)")
     p.add_argument("--out", type=Path, default=Path(DEFAULT_LAKE), help=f"lake root (default {DEFAULT_LAKE})")
     p.add_argument("--config", type=Path, help="config.yaml (env overrides and budgets)")
-    p.add_argument("--budget", help="budget preset for the defaults (default: the config's 'budget')")
+    p.add_argument("--budget", help="budget preset for the defaults (default: the config's 'budget', else default)")
     p.add_argument("--deterministic", action="store_true", help="use the mean action instead of sampling")
     p.add_argument("--step-episodes", type=int, help="record per-step rows of episodes 0..K-1 "
-                   f"(default: {'0' if curve else 'the budget step_episodes, else 20'})")
+                   f"(default: {'0' if curve else 'the budget step_episodes'})")
     p.add_argument("--batch-size", type=int, default=1000, help="arms simulated at once (default 1000)")
     p.add_argument("--arch-label", "--expect-arch", dest="arch_label",
                    help="arch partition label; for a checkpoint, the arch it must have")
@@ -61,14 +62,14 @@ def _common(p: argparse.ArgumentParser, curve: bool = False) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def _budget_default(args: argparse.Namespace, cfg: dict, key: str, fallback: int) -> int:
-    """``budgets.<budget>.evaluate.<key>`` of the config (budget: --budget, else the config's), else ``fallback``."""
-    budgets = cfg.get("budgets") or {}
-    if args.budget and args.budget not in budgets:
-        raise ValueError(f"--budget {args.budget!r} is not in the config's budgets")
-    budget = args.budget or cfg.get("budget")
-    evaluate = (budgets.get(budget) or {}).get("evaluate") or {}
-    return int(evaluate.get(key, fallback))
+def _budget_default(args: argparse.Namespace, cfg: dict, key: str) -> int:
+    """``key`` of the evaluation budget of preset --budget, else the config's ``budget``, else the
+    default preset, with the config's overrides (:mod:`softarm.budgets`)."""
+    from softarm.budgets import DEFAULT_PRESET, PRESETS, resolve_preset
+
+    if args.budget is not None and args.budget not in PRESETS:
+        raise ValueError(f"--budget must be one of {', '.join(PRESETS)}; got {args.budget!r}")
+    return getattr(resolve_preset(cfg, args.budget or cfg.get("budget") or DEFAULT_PRESET).evaluate, key)
 
 
 def _positive(name: str, value: int, low: int) -> None:
@@ -100,10 +101,10 @@ def _settings(args: argparse.Namespace, curve: bool) -> tuple[dict, int, int]:
     _check_arguments(args, curve)
     cfg = load_config(args.config)
     episodes = args.episodes if args.episodes is not None else _budget_default(
-        args, cfg, "curve_episodes" if curve else "episodes", 100 if curve else 1000)
+        args, cfg, "curve_episodes" if curve else "episodes")
     steps = args.step_episodes
     if steps is None:
-        steps = 0 if curve else _budget_default(args, cfg, "step_episodes", 20)
+        steps = 0 if curve else _budget_default(args, cfg, "step_episodes")
     _positive("--episodes", episodes, 1)
     _positive("--step-episodes", steps, 0)
     _positive("--batch-size", args.batch_size, 1)

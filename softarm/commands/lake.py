@@ -93,6 +93,7 @@ def run_log_mlflow(args: argparse.Namespace) -> int:
     import json
 
     from softarm.atomic import write_text
+    from softarm.config import BASELINES
     from softarm.evaluate import log_cell_summary
     from softarm.lake.query import SUMMARY_KEYS, scan, summarize
     from softarm.lake.schema import CELL_KEYS
@@ -104,7 +105,7 @@ def run_log_mlflow(args: argparse.Namespace) -> int:
         for row in summarize(scan(lake, "episodes"), by=keys).iter_rows(named=True):
             cell = {k: row[k] for k in CELL_KEYS}
             partition = Path(lake, "episodes", *(f"{k}={cell[k]}" for k in CELL_KEYS))
-            baseline = cell["arch"] in ("random", "scripted")
+            baseline = cell["arch"] in BASELINES
             # A training the store missed (down, or another store) is logged first from its files.
             run_dir = args.runs.format(**cell)
             if not baseline and run_dir not in parents:

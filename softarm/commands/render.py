@@ -6,13 +6,14 @@ import argparse
 from pathlib import Path
 
 from softarm.atomic import atomic_write
+from softarm.config import BASELINES
 
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("render", help="animate one episode (GIF)")
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--checkpoint", type=Path, help="trained policy file")
-    source.add_argument("--policy", choices=("random", "scripted"), help="a baseline instead of a checkpoint")
+    source.add_argument("--policy", choices=BASELINES, help="a baseline instead of a checkpoint")
     parser.add_argument("--n", type=int, help="sections (required with --policy)")
     parser.add_argument("--scenario", default="nominal", help="nominal, disturbance or actuator_failure")
     parser.add_argument("--episode", type=int, default=0, help="episode index (its noise stream; default 0)")

@@ -80,7 +80,7 @@ def register(subparsers) -> None:
 def _restrict(frame, args, learners_only_seeds: bool = True):
     import polars as pl
 
-    from softarm.report.data import LEARNERS
+    from softarm.config import ARCHS
 
     if args.archs:
         frame = frame.filter(pl.col("arch").is_in(args.archs))
@@ -88,7 +88,7 @@ def _restrict(frame, args, learners_only_seeds: bool = True):
         frame = frame.filter(pl.col("n").is_in(args.n))
     if args.seeds:
         keep = pl.col("seed").is_in(args.seeds)
-        frame = frame.filter(keep | ~pl.col("arch").is_in(LEARNERS) if learners_only_seeds else keep)
+        frame = frame.filter(keep | ~pl.col("arch").is_in(ARCHS) if learners_only_seeds else keep)
     if frame.is_empty():
         raise ValueError(f"no rows of the lake {args.lake} match the requested archs, n and seeds")
     return frame
@@ -130,7 +130,8 @@ def _figure(args) -> int:
 
     from softarm.configfile import env_config, load_config
     from softarm.report import figures
-    from softarm.report.data import LEARNERS, read_table
+    from softarm.config import ARCHS
+    from softarm.report.data import read_table
     from softarm.report.tables import summarise
 
     env = env_config(load_config(args.config))
@@ -150,7 +151,7 @@ def _figure(args) -> int:
         path = figures.training_curves(training, curves, out)
     else:
         steps = _restrict(read_table(args.lake, "steps"), args)
-        steps = steps.filter((pl.col("scenario") == "nominal") & pl.col("arch").is_in(LEARNERS))
+        steps = steps.filter((pl.col("scenario") == "nominal") & pl.col("arch").is_in(ARCHS))
         available = sorted(set(steps["n"].to_list()))
         if not available:
             raise ValueError("the lake's steps table holds no nominal episode of ppo or mappo")

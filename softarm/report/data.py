@@ -15,9 +15,6 @@ import polars as pl
 
 from softarm.lake.query import scan
 
-LEARNERS = ("ppo", "mappo")
-BASELINES = ("random", "scripted")
-
 
 def read_table(root: str | Path, table: str) -> pl.DataFrame:
     """Every file of one lake table, with the partition keys as columns."""

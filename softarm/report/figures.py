@@ -13,7 +13,7 @@ import polars as pl  # noqa: E402
 
 from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_OF_ARCH, paper_tables  # noqa: E402
 from softarm.atomic import atomic_write  # noqa: E402
-from softarm.report.data import LEARNERS  # noqa: E402
+from softarm.config import ARCHS, BASELINES  # noqa: E402
 from softarm.lake.query import wilson_interval  # noqa: E402
 from softarm.report.stats import bootstrap_ci  # noqa: E402
 
@@ -60,7 +60,7 @@ def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: P
     ns = sorted(set(training["n"].to_list()) | set(curve_episodes["n"].to_list()))
     fig, axes = plt.subplots(3, len(ns), figsize=(3.2 * len(ns), 8), squeeze=False, sharex="col")
     for j, n in enumerate(ns):
-        for arch in LEARNERS:
+        for arch in ARCHS:
             color = COLORS[arch]
             train = training.filter((pl.col("n") == n) & (pl.col("arch") == arch))
             for i, column in enumerate(("mean_return", "entropy")):
@@ -95,7 +95,7 @@ def metric_vs_n(rows: list[dict], out: Path) -> Path:
     for j, scenario in enumerate(scenarios):
         for i, metric in enumerate(METRICS):
             ax = axes[i, j]
-            for arch in ("ppo", "mappo", "scripted", "random"):
+            for arch in (*ARCHS, *reversed(BASELINES)):
                 cell = sorted((r for r in rows if r["scenario"] == scenario and r["metric"] == metric
                                and r["arch"] == arch), key=lambda r: r["n"])
                 if not cell:
@@ -103,7 +103,7 @@ def metric_vs_n(rows: list[dict], out: Path) -> Path:
                 x = np.array([r["n"] for r in cell])
                 m = np.array([r["mean"] for r in cell])
                 ax.errorbar(x, m, yerr=_row_bars(cell), marker="o", capsize=3, color=COLORS[arch],
-                            label=LABELS[arch], linestyle="-" if arch in LEARNERS else "--")
+                            label=LABELS[arch], linestyle="-" if arch in ARCHS else "--")
             ax.set_xticks(sorted({r["n"] for r in rows}))
             if i == 0:
                 ax.set_title(SCENARIO_LABELS[scenario])
@@ -121,7 +121,7 @@ def paper_comparison(rows: list[dict], out: Path) -> Path:
     fig, axes = plt.subplots(1, len(METRICS), figsize=(4.2 * len(METRICS), 3.6), squeeze=False)
     for i, metric in enumerate(METRICS):
         ax = axes[0, i]
-        for arch in LEARNERS:
+        for arch in ARCHS:
             policy = POLICY_OF_ARCH[arch]
             ours = sorted((r for r in rows if r["scenario"] == "nominal" and r["metric"] == metric
                            and r["arch"] == arch), key=lambda r: r["n"])
@@ -173,7 +173,7 @@ def settling_time(episodes: pl.DataFrame, control_dt: float, out: Path) -> Path:
     """Scenario 2: settling time after the impulse vs n (episodes that settle; 95 % CI) and share settled."""
     disturbed = episodes.filter(pl.col("scenario") == "disturbance")
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
-    for arch in ("ppo", "mappo", "scripted", "random"):
+    for arch in (*ARCHS, *reversed(BASELINES)):
         part = disturbed.filter(pl.col("arch") == arch)
         xs, ms, lows, highs, shares, share_lows, share_highs = [], [], [], [], [], [], []
         for (n,), cell in sorted(part.group_by(["n"]), key=lambda kv: kv[0]):
@@ -191,7 +191,7 @@ def settling_time(episodes: pl.DataFrame, control_dt: float, out: Path) -> Path:
             ms.append(m), lows.append(lo), highs.append(hi)
         if not xs:
             continue
-        style = "-" if arch in LEARNERS else "--"
+        style = "-" if arch in ARCHS else "--"
         ax.errorbar(xs, ms, yerr=error_bars(ms, lows, highs), marker="o", capsize=3, color=COLORS[arch],
                     label=LABELS[arch], linestyle=style)
         ax2.errorbar(xs, shares, yerr=error_bars(shares, share_lows, share_highs), marker="o", capsize=3,
@@ -230,7 +230,7 @@ def training_cost(rows: list[dict], out: Path) -> Path:
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
     ns = sorted({r["n"] for r in rows})
     width = 0.38
-    for k, arch in enumerate(LEARNERS):
+    for k, arch in enumerate(ARCHS):
         cell = {r["n"]: r for r in rows if r["arch"] == arch}
         pos = np.arange(len(ns)) + (k - 0.5) * width
         for ax, key, label in zip(axes, ("wall_time_s", "env_steps_per_s", "samples_per_s"),

@@ -20,8 +20,9 @@ import numpy as np  # noqa: E402
 import polars as pl  # noqa: E402
 
 from softarm.atomic import atomic_write, write_text  # noqa: E402
+from softarm.config import ARCHS  # noqa: E402
 from softarm.lake.query import wilson_interval  # noqa: E402
-from softarm.report.data import LEARNERS, seed_groups  # noqa: E402
+from softarm.report.data import seed_groups  # noqa: E402
 from softarm.report.figures import COLORS, LABELS, error_bars  # noqa: E402
 from softarm.report.stats import bootstrap_ci, probability_of_improvement  # noqa: E402
 from softarm.report.tables import write_csv  # noqa: E402
@@ -38,9 +39,9 @@ FIELDS = ("arch", "n", "seeds", "episodes_fp32", "episodes_bf16",
 def compare(episodes: dict[str, pl.DataFrame], n_boot: int = 1000) -> list[dict]:
     """One row per learned (arch, n) present in both precisions' ``episodes`` (final checkpoints, one scenario)."""
     rows = []
-    learned = {p: set(episodes[p].filter(pl.col("arch").is_in(LEARNERS)).select("arch", "n").unique().iter_rows())
+    learned = {p: set(episodes[p].filter(pl.col("arch").is_in(ARCHS)).select("arch", "n").unique().iter_rows())
                for p in PRECISIONS}
-    cells = sorted(learned["fp32"] & learned["bf16"], key=lambda c: (LEARNERS.index(c[0]), c[1]))
+    cells = sorted(learned["fp32"] & learned["bf16"], key=lambda c: (ARCHS.index(c[0]), c[1]))
     for arch, n in cells:
         row: dict = {"arch": arch, "n": int(n)}
         parts = {p: episodes[p].filter((pl.col("arch") == arch) & (pl.col("n") == n)) for p in PRECISIONS}

@@ -17,9 +17,10 @@ import numpy as np
 import polars as pl
 
 from softarm.atomic import write_text
+from softarm.config import ARCHS
 from softarm.lake.query import wilson_interval
 from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_LABELS, POLICY_OF_ARCH
-from softarm.report.data import LEARNERS, seed_groups
+from softarm.report.data import seed_groups
 from softarm.report.stats import bootstrap_ci, crossover_distribution, probability_of_improvement
 
 COLUMN_OF_METRIC = {
@@ -78,7 +79,7 @@ def table_layout(rows: list[dict], columns: list[tuple[str, int]]) -> list[list[
     index = _index(rows)
     body = []
     for metric in METRICS:
-        for arch in LEARNERS:
+        for arch in ARCHS:
             body.append([METRIC_LABELS[metric], POLICY_LABELS[POLICY_OF_ARCH[arch]]]
                         + [_cell_text(index.get((s, metric, arch, n)), metric) for s, n in columns])
     return body
@@ -138,7 +139,7 @@ def scenario_table(rows: list[dict], which: str, ns: list[int]) -> tuple[list[tu
 
 def write_scenario_table(rows: list[dict], which: str, out_stem: Path) -> list[Path]:
     """Writes ``<out_stem>.md``, ``.tex`` and ``.csv``; returns their paths."""
-    ns = sorted({r["n"] for r in rows if r["arch"] in LEARNERS})
+    ns = sorted({r["n"] for r in rows if r["arch"] in ARCHS})
     columns, caption = scenario_table(rows, which, ns)
     scenarios = {s for s, _ in columns}
     body = table_layout(rows, columns)
@@ -161,7 +162,7 @@ def mappo_vs_ppo(episodes: pl.DataFrame, n_boot: int = 1000) -> tuple[list[dict]
     share of bootstrap draws giving each value.
     """
     rows, crossings = [], []
-    for (scenario,), part in sorted(episodes.filter(pl.col("arch").is_in(LEARNERS)).group_by(["scenario"])):
+    for (scenario,), part in sorted(episodes.filter(pl.col("arch").is_in(ARCHS)).group_by(["scenario"])):
         for metric, column, lower in (("final_distance", "final_distance", True), ("success_rate", "success", False)):
             ns, xs, ys = [], [], []
             for n in sorted(part["n"].unique().to_list()):

@@ -1,8 +1,8 @@
-"""Hyperparameters and budget presets of the learners, as frozen dataclasses.
+"""Hyperparameters of the learners, as a frozen dataclass.
 
 Defaults are the paper's table (section III.A); ``config.yaml``'s ``train`` section overrides
-:class:`Hyperparams` and ``budgets.<name>.train`` overrides a :class:`Budget` preset, both
-through :func:`softarm.config.from_mapping` (unknown keys are rejected by name).
+:class:`Hyperparams` through :func:`softarm.config.from_mapping` (unknown keys are rejected by
+name). How much a training gets is :mod:`softarm.budgets`'s.
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ from typing import Any
 
 from softarm.config import from_mapping
 
-ARCHS = ("ppo", "mappo")
 PRECISIONS = ("fp32", "bf16")
 
 
@@ -85,56 +84,6 @@ class Hyperparams:
             raise ValueError(f"train.init_log_std must be finite, got {self.init_log_std!r}")
 
 
-@dataclass(frozen=True)
-class Budget:
-    """How much training one (arch, n, seed) run gets."""
-
-    updates: int
-    """PPO updates (one rollout each)."""
-    rollout_steps: int
-    """Env steps per update, in total over the vector of arms (rounded up to a multiple of num_arms)."""
-    num_arms: int
-    """Arms simulated side by side in one PyElastica block."""
-    checkpoint_every: int
-    """A checkpoint every this many updates (and at the last one)."""
-
-    def __post_init__(self) -> None:
-        for name in ("updates", "rollout_steps", "num_arms", "checkpoint_every"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"budget.{name} must be an integer >= 1, got {value!r}")
-
-    @property
-    def steps_per_arm(self) -> int:
-        """Rollout length T of each arm per update."""
-        return -(-self.rollout_steps // self.num_arms)
-
-
-BUDGETS = {
-    "smoke": Budget(updates=3, rollout_steps=512, num_arms=8, checkpoint_every=2),
-    # One machine: 300 updates reach 100 % success at n = 2 and 8 (docs/interpretation.md) in ~1/33 of the paper's steps.
-    "default": Budget(updates=300, rollout_steps=2000, num_arms=32, checkpoint_every=100),
-    "paper": Budget(updates=10_000, rollout_steps=2000, num_arms=32, checkpoint_every=200),
-}
-"""Built-in presets; ``config.yaml`` ``budgets.<name>.train`` overrides their fields."""
-
-
 def resolve_hparams(config: dict[str, Any]) -> Hyperparams:
     """The :class:`Hyperparams` of a loaded config mapping (its ``train`` section)."""
     return from_mapping(Hyperparams, config.get("train"), prefix="train")
-
-
-def resolve_budget(config: dict[str, Any], name: str) -> Budget:
-    """Preset ``name`` overridden by ``config['budgets'][name]['train']``."""
-    if name not in BUDGETS:
-        raise ValueError(f"budget must be one of {', '.join(BUDGETS)}; got {name!r}")
-    budgets = config.get("budgets") or {}
-    if not isinstance(budgets, dict):
-        raise ValueError("budgets must be a mapping")
-    preset = budgets.get(name) or {}
-    if not isinstance(preset, dict):
-        raise ValueError(f"budgets.{name} must be a mapping")
-    overrides = preset.get("train") or {}
-    if not isinstance(overrides, dict):
-        raise ValueError(f"budgets.{name}.train must be a mapping")
-    return from_mapping(Budget, {**BUDGETS[name].__dict__, **overrides}, prefix=f"budgets.{name}.train")

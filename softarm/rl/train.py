@@ -22,12 +22,13 @@ from typing import Any
 import numpy as np
 import torch
 
-from softarm.config import EnvConfig, to_dict
+from softarm.budgets import PRESETS, TrainBudget, resolve_preset
+from softarm.config import ARCHS, EnvConfig, to_dict
 from softarm.configfile import env_config, load_config
 from softarm.envs.core import ArmBatch, check_n_sections, state_dim
 from softarm.lake.schema import TRAINING, TRAINING_TIMING_COLUMNS
 from softarm.rl.checkpoint import link_checkpoint, save_checkpoint
-from softarm.rl.hparams import ARCHS, BUDGETS, Budget, Hyperparams, resolve_budget, resolve_hparams
+from softarm.rl.hparams import Hyperparams, resolve_hparams
 from softarm.rl.networks import build_agent
 from softarm.rl.ppo import make_batch, make_optimizer, ppo_update
 from softarm.rl.rollout import RunningNorm, collect_rollout
@@ -48,7 +49,7 @@ class RunSpec:
     n: int
     seed: int
     budget_name: str
-    budget: Budget
+    budget: TrainBudget
     hparams: Hyperparams
     env: EnvConfig
 
@@ -72,10 +73,11 @@ def resolve_spec(arch: str, n: int, seed: int, budget: str, config_path: str | P
     check_n_sections(n)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
-    if budget not in BUDGETS:
-        raise ValueError(f"budget must be one of {', '.join(BUDGETS)}; got {budget!r}")
+    if budget not in PRESETS:
+        raise ValueError(f"budget must be one of {', '.join(PRESETS)}; got {budget!r}")
     config = load_config(config_path)
-    return RunSpec(arch, n, seed, budget, resolve_budget(config, budget), resolve_hparams(config), env_config(config))
+    return RunSpec(arch, n, seed, budget, resolve_preset(config, budget).train, resolve_hparams(config),
+                   env_config(config))
 
 
 class Learner:

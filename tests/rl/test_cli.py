@@ -46,12 +46,13 @@ def test_bad_config_key_exits_2(tmp_path, capsys, section, values, fragment):
     assert not out.exists()
 
 
-def test_project_config_budgets_resolve_and_match_the_presets():
+def test_project_config_overrides_no_preset():
+    from softarm.budgets import PRESETS, resolve_preset
     from softarm.configfile import load_config
-    from softarm.rl.hparams import BUDGETS, resolve_budget, resolve_hparams
+    from softarm.rl.hparams import resolve_hparams
 
     config = load_config(ROOT / "config.yaml")
     assert resolve_hparams(config).clip == 0.2
-    for name in ("default", "paper"):
-        assert resolve_budget(config, name) == BUDGETS[name]
-    assert resolve_budget(config, "paper").updates == 10_000 and BUDGETS["paper"].checkpoint_every == 200
+    for name, preset in PRESETS.items():  # the README's numbers are the presets'
+        assert resolve_preset(config, name) == preset
+    assert PRESETS["paper"].train.updates == 10_000 and PRESETS["paper"].evaluate.episodes == 10_000

@@ -8,7 +8,7 @@ from tests.workflow.workflow_helpers import assert_stopped_before_any_job, snake
 @pytest.mark.parametrize(
     ("override", "expected"),
     [
-        ({"grid": {"archs": ["ppo", "sac"]}}, ["'sac' is not one of", "['grid']['archs']"]),
+        ({"grid": {"archs": ["ppo", "sac"]}}, ["grid.archs must hold only ppo, mappo; got 'sac'"]),
         ({"grid": {"n": [0]}}, ["0 is less than the minimum of 1", "['grid']['n']"]),
         ({"grid": {"n": [2, 13]}}, ["13 is greater than the maximum of 12", "['grid']['n']"]),
         ({"budgets": {"smoke": {"train": {"updates": -5}}}}, ["['budgets']['smoke']['train']['updates']"]),
@@ -16,9 +16,12 @@ from tests.workflow.workflow_helpers import assert_stopped_before_any_job, snake
         ({"budgets": {"paper": {"evaluate": {"baseline_episodes": 0}}}},
          ["['budgets']['paper']['evaluate']['baseline_episodes']"]),
         ({"gird": {"n": [2]}}, ["'gird' was unexpected"]),
-        ({"grid": {"scenarios": ["nominal", "wind"]}}, ["'wind' is not one of", "['grid']['scenarios']"]),
+        ({"grid": {"scenarios": ["nominal", "wind"]}}, ["grid.scenarios must hold only nominal, disturbance, actuator_failure; got 'wind'"]),
+        ({"grid": {"baselines": ["oracle"]}}, ["grid.baselines must hold only random, scripted; got 'oracle'"]),
         ({"grid": {"seeds": "zero"}}, ["'zero' is not of type 'array'", "['grid']['seeds']"]),
-        ({"budget": "huge"}, ["'huge' is not one of", "['budget']"]),
+        ({"budget": "huge"}, ["budget must be one of smoke, default, paper; got 'huge'"]),
+        ({"budgets": {"huge": {"train": {"updates": 5}}}}, ["budgets.huge is not a budget preset (one of smoke, default, paper)"]),
+        ({"budgets": {"smoke": {"evaluat": {}}}}, ["'evaluat' was unexpected", "['budgets']['smoke']"]),
         ({"train": {"ent_coef": -1}}, ["train.ent_coef"]),
         ({"train": {"entcoef": 0.1}}, ["unknown key train.entcoef"]),
         ({"env": {"task": {"horizon": 0}}}, ["task.horizon"]),

@@ -2,6 +2,8 @@
 import json
 from itertools import product
 
+from softarm.budgets import resolve_preset
+from softarm.config import ARCHS as ALL_ARCHS, BASELINES as ALL_BASELINES, SCENARIOS as ALL_SCENARIOS, to_dict
 from softarm.configfile import validate_workflow_config
 from softarm.rl.rundir import WORKFLOW_RUNS, RunDir
 
@@ -10,9 +12,10 @@ from softarm.rl.rundir import WORKFLOW_RUNS, RunDir
 validate_workflow_config(config)
 
 BUDGET = config["budget"]
-TRAIN_BUDGET = config["budgets"][BUDGET]["train"]
-EVAL_BUDGET = config["budgets"][BUDGET]["evaluate"]
-FINAL_UPDATE = TRAIN_BUDGET["updates"]
+# The preset (softarm.budgets) with the config's overrides: the numbers are written nowhere else.
+TRAIN_BUDGET = resolve_preset(config, BUDGET).train
+EVAL_BUDGET = resolve_preset(config, BUDGET).evaluate
+FINAL_UPDATE = TRAIN_BUDGET.updates
 ARCHS = config["grid"]["archs"]
 NS = sorted(config["grid"]["n"])
 SEEDS = config["grid"]["seeds"]
@@ -23,8 +26,8 @@ DETERMINISTIC = "--deterministic" if config["evaluation"]["deterministic"] else 
 TRACKING_URI = config["tracking"]["uri"]
 N_BOOT = config["report"]["n_boot"]
 RENDER_N = config["report"]["render_n"] if config["report"]["render_n"] in NS else max(NS)
-# Wall-clock minutes a training may take per budget (for cluster executors).
-TRAIN_RUNTIME = {"smoke": 15, "default": 120, "paper": 4320}[BUDGET]
+# Wall-clock minutes a training may take (for cluster executors), from its number of env steps.
+TRAIN_RUNTIME = TRAIN_BUDGET.runtime_minutes
 
 # The run folder of a training as a pattern of the wildcards; RunDir knows what is inside.
 RUN = RunDir(WORKFLOW_RUNS)
@@ -34,17 +37,22 @@ GRID_FILTER = " ".join(["--n", *map(str, NS), "--seeds", *map(str, SEEDS), "--ar
 
 
 wildcard_constraints:
-    arch="ppo|mappo",
-    policy="random|scripted",
+    arch="|".join(ALL_ARCHS),
+    policy="|".join(ALL_BASELINES),
     n=r"\d+",
     seed=r"\d+",
-    scenario="nominal|disturbance|actuator_failure",
+    scenario="|".join(ALL_SCENARIOS),
+
+
+def run_dir(wildcards):
+    """The run folder of the training (arch, n, seed) of ``wildcards``."""
+    return str(RUN).format(arch=wildcards.arch, n=wildcards.n, seed=wildcards.seed)
 
 
 def train_config_json():
     """What a training reads: a change here reruns every training (params trigger)."""
     return json.dumps(
-        {"env": config["env"], "train": config["train"], "budgets": {BUDGET: {"train": TRAIN_BUDGET}}},
+        {"env": config["env"], "train": config["train"], "budgets": {BUDGET: {"train": to_dict(TRAIN_BUDGET)}}},
         sort_keys=True,
     )
 

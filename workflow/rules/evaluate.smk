@@ -37,8 +37,8 @@ rule evaluate_curve:
     benchmark:
         "benchmarks/evaluate_curve/{arch}_n{n}_seed{seed}.tsv"
     params:
-        run=str(RUN),
-        episodes=EVAL_BUDGET["curve_episodes"],
+        run=run_dir,
+        episodes=EVAL_BUDGET.curve_episodes,
         eval_seed=EVAL_SEED,
         deterministic=DETERMINISTIC,
         uri=TRACKING_URI,
@@ -68,8 +68,8 @@ rule evaluate:
     benchmark:
         "benchmarks/evaluate/{arch}_n{n}_seed{seed}_{scenario}.tsv"
     params:
-        episodes=EVAL_BUDGET["episodes"],
-        step_episodes=EVAL_BUDGET["step_episodes"],
+        episodes=EVAL_BUDGET.episodes,
+        step_episodes=EVAL_BUDGET.step_episodes,
         eval_seed=EVAL_SEED,
         deterministic=DETERMINISTIC,
         uri=TRACKING_URI,
@@ -99,8 +99,8 @@ rule evaluate_baseline:
     benchmark:
         "benchmarks/evaluate_baseline/{policy}_n{n}_{scenario}.tsv"
     params:
-        episodes=EVAL_BUDGET["baseline_episodes"],
-        step_episodes=EVAL_BUDGET["step_episodes"],
+        episodes=EVAL_BUDGET.baseline_episodes,
+        step_episodes=EVAL_BUDGET.step_episodes,
         eval_seed=EVAL_SEED,
         uri=TRACKING_URI,
     threads: 1

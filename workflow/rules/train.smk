@@ -60,7 +60,7 @@ rule train:
     benchmark:
         "benchmarks/train/{arch}_n{n}_seed{seed}.tsv"
     params:
-        run=str(RUN),
+        run=run_dir,
         budget=BUDGET,
         uri=TRACKING_URI,
     threads: 1
@@ -90,7 +90,7 @@ rule ingest_training:
     benchmark:
         "benchmarks/ingest_training/{arch}_n{n}_seed{seed}.tsv"
     params:
-        run=str(RUN),
+        run=run_dir,
     threads: 1
     resources:
         mem_mb=1000,

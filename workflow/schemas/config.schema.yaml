@@ -1,9 +1,10 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
 description: >-
   softarm workflow configuration (config.yaml). The Snakefile validates it, filling the
-  defaults below, before any job runs; a misspelt key, an unknown arch or scenario, an n
-  outside 1..12, a non-positive budget or a wrong type stops the run naming the key. The
-  env and train sections are checked further against softarm's typed parameter sets.
+  defaults below, before any job runs; a misspelt key, an n outside 1..12, a non-positive
+  budget or a wrong type stops the run naming the key. The names (archs, scenarios,
+  baselines, budget presets) and the env, train and budgets values are checked further
+  against softarm's own (softarm.configfile.validate_workflow_config).
 type: object
 additionalProperties: false
 definitions:
@@ -12,38 +13,34 @@ definitions:
     minimum: 1
   train_budget:
     type: object
-    description: Training budget of one (arch, n, seed) run (softarm.rl.hparams.Budget).
+    description: Overrides of a preset's training budget (softarm.budgets.TrainBudget, a docstring per field).
     additionalProperties: false
     properties:
-      updates: {$ref: "#/definitions/count", description: "PPO updates (one rollout each); the last one is checkpointed.", default: 1000}
-      rollout_steps: {$ref: "#/definitions/count", description: "Env steps per update over all arms.", default: 2000}
-      num_arms: {$ref: "#/definitions/count", description: "Arms simulated side by side.", default: 16}
-      checkpoint_every: {$ref: "#/definitions/count", description: "A checkpoint every this many updates (paper: 200).", default: 200}
-    required: [updates, rollout_steps, num_arms, checkpoint_every]
+      updates: {$ref: "#/definitions/count", description: "PPO updates (one rollout each); the last one is checkpointed."}
+      rollout_steps: {$ref: "#/definitions/count", description: "Env steps per update over all arms."}
+      num_arms: {$ref: "#/definitions/count", description: "Arms simulated side by side."}
+      checkpoint_every: {$ref: "#/definitions/count", description: "A checkpoint every this many updates."}
   eval_budget:
     type: object
-    description: Evaluation budget.
+    description: Overrides of a preset's evaluation budget (softarm.budgets.EvalBudget, a docstring per field).
     additionalProperties: false
     properties:
-      episodes: {$ref: "#/definitions/count", description: "Episodes of each learned cell's final checkpoint per scenario (paper: 10000).", default: 1000}
-      baseline_episodes: {$ref: "#/definitions/count", description: "Episodes of each baseline cell (random, scripted) per scenario (paper: 1000; docs/interpretation.md gives the success CI this buys).", default: 1000}
-      curve_episodes: {$ref: "#/definitions/count", description: "Episodes per checkpoint for the learning curves.", default: 100}
-      step_episodes: {$ref: "#/definitions/count", description: "Episodes per final evaluation whose steps are recorded (snapshots).", default: 20}
-    required: [episodes, baseline_episodes, curve_episodes, step_episodes]
+      episodes: {$ref: "#/definitions/count", description: "Episodes of each learned cell's final checkpoint per scenario."}
+      baseline_episodes: {$ref: "#/definitions/count", description: "Episodes of each baseline cell per scenario."}
+      curve_episodes: {$ref: "#/definitions/count", description: "Episodes per checkpoint for the learning curves."}
+      step_episodes: {$ref: "#/definitions/count", description: "Episodes per final evaluation whose steps are recorded (snapshots)."}
   preset:
     type: object
-    description: One budget preset.
+    description: Overrides of one budget preset.
     additionalProperties: false
     properties:
       train: {$ref: "#/definitions/train_budget"}
       evaluate: {$ref: "#/definitions/eval_budget"}
-    required: [train, evaluate]
 properties:
   budget:
     type: string
-    enum: [smoke, default, paper]
     default: default
-    description: Budget preset of this run (snakemake --config budget=paper).
+    description: Budget preset of this run (snakemake --config budget=paper), one of softarm.budgets.PRESETS.
   grid:
     type: object
     description: The cells of the study.
@@ -52,8 +49,8 @@ properties:
     properties:
       archs:
         type: array
-        description: Learners; ppo is the centralised policy, mappo the distributed one.
-        items: {type: string, enum: [ppo, mappo]}
+        description: Learners (softarm.config.ARCHS); ppo is the centralised policy, mappo the distributed one.
+        items: {type: string}
         minItems: 1
         uniqueItems: true
         default: [ppo, mappo]
@@ -73,15 +70,15 @@ properties:
         default: [0]
       scenarios:
         type: array
-        description: Evaluation scenarios (1 nominal, 2 disturbance, 3 actuator failure, every n).
-        items: {type: string, enum: [nominal, disturbance, actuator_failure]}
+        description: Evaluation scenarios (softarm.config.SCENARIOS; 1 nominal, 2 disturbance, 3 actuator failure, every n).
+        items: {type: string}
         minItems: 1
         uniqueItems: true
         default: [nominal, disturbance, actuator_failure]
       baselines:
         type: array
-        description: Baseline policies evaluated per (n, scenario).
-        items: {type: string, enum: [random, scripted]}
+        description: Baseline policies evaluated per (n, scenario) (softarm.config.BASELINES).
+        items: {type: string}
         uniqueItems: true
         default: [random, scripted]
   env:
@@ -100,13 +97,11 @@ properties:
     default: {}
   budgets:
     type: object
-    description: The budget presets.
-    additionalProperties: false
-    properties:
-      smoke: {$ref: "#/definitions/preset", description: "Minutes, for the tests."}
-      default: {$ref: "#/definitions/preset", description: "One 2-core machine, under 30 min (docs/workflow.md, Measured)."}
-      paper: {$ref: "#/definitions/preset", description: "The paper's scale (10,000 updates, 10,000 episodes)."}
-    required: [smoke, default, paper]
+    description: >-
+      Overrides of the budget presets (softarm.budgets.PRESETS: smoke, minutes, for the tests;
+      default, one 2-core machine; paper, the paper's scale), by preset name.
+    default: {}
+    additionalProperties: {$ref: "#/definitions/preset"}
   evaluation:
     type: object
     description: How the evaluations act.
@@ -138,4 +133,4 @@ properties:
     properties:
       n_boot: {$ref: "#/definitions/count", default: 1000, description: "Bootstrap draws per confidence interval."}
       render_n: {type: integer, minimum: 1, maximum: 12, default: 8, description: "n of the GIFs and the snapshot figure (the largest grid n if absent)."}
-required: [budget, grid, budgets]
+required: [budget, grid]
