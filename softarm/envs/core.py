@@ -41,11 +41,13 @@ def check_scenario(scenario: Any) -> str:
 
 
 def state_dim(n_sections: int) -> int:
+    """Width of the state s: section positions p (3n), forces f (3n), goal g (3); the one place it is stated."""
     return 6 * n_sections + 3
 
 
 def agent_obs_dim(n_sections: int) -> int:
-    return 6 * n_sections + 4
+    """Width of an agent's observation o_i: the state's entries, reordered, and the agent id."""
+    return state_dim(n_sections) + 1
 
 
 def split_state(state: np.ndarray, n_sections: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from softarm.envs.core import state_dim
+from softarm.envs.core import agent_obs_dim, state_dim
 from softarm.rl.hparams import Hyperparams
 
 
@@ -86,7 +86,7 @@ def observation_index(n: int) -> torch.Tensor:
     """[n, 6n+3] state indices of o_i without its id: [p_i, f_i, g, p_-i, f_-i] (the env's order)."""
     p = np.arange(3 * n).reshape(n, 3)
     f = 3 * n + p
-    g = np.arange(6 * n, 6 * n + 3)
+    g = np.arange(state_dim(n) - 3, state_dim(n))
     rows = []
     for i in range(n):
         others = [j for j in range(n) if j != i]
@@ -108,7 +108,7 @@ class DistributedMAPPO(nn.Module):
         super().__init__()
         n = self.n = n_sections
         self.heads = n
-        obs_dim = 6 * n + 4
+        obs_dim = agent_obs_dim(n)
         self.register_buffer("obs_index", observation_index(n), persistent=False)
         self.register_buffer("ids", (torch.arange(n, dtype=torch.float32) / max(n - 1, 1)).unsqueeze(-1),
                              persistent=False)
