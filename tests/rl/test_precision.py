@@ -10,6 +10,7 @@ from softarm.rl.networks import build_agent, forward_precision
 from softarm.rl.checkpoint import save_checkpoint
 from softarm.rl.ppo import make_batch
 from softarm.rl.rollout import RunningNorm, collect_rollout, gae
+from softarm.rl.rundir import RunDir
 from softarm.rl.train import Learner, resolve_spec, train
 from softarm.envs.core import ArmBatch, state_dim
 
