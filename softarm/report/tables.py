@@ -17,9 +17,10 @@ import numpy as np
 import polars as pl
 
 from softarm.atomic import write_text
+from softarm.config import ARCHS
 from softarm.lake.query import summarize, unique_episodes
 from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_LABELS, POLICY_OF_ARCH
-from softarm.report.data import LEARNERS, seed_groups
+from softarm.report.data import seed_groups
 from softarm.stats import bootstrap_ci, crossover_distribution, probability_of_improvement
 
 COLUMN_OF_METRIC = {
@@ -86,7 +87,7 @@ def table_layout(rows: list[dict], columns: list[tuple[str, int]]) -> list[list[
     index = _index(rows)
     body = []
     for metric in METRICS:
-        for arch in LEARNERS:
+        for arch in ARCHS:
             body.append([METRIC_LABELS[metric], POLICY_LABELS[POLICY_OF_ARCH[arch]]]
                         + [_cell_text(index.get((s, metric, arch, n)), metric) for s, n in columns])
     return body
@@ -146,7 +147,7 @@ def scenario_table(rows: list[dict], which: str, ns: list[int]) -> tuple[list[tu
 
 def write_scenario_table(rows: list[dict], which: str, out_stem: Path) -> list[Path]:
     """Writes ``<out_stem>.md``, ``.tex`` and ``.csv``; returns their paths."""
-    ns = sorted({r["n"] for r in rows if r["arch"] in LEARNERS})
+    ns = sorted({r["n"] for r in rows if r["arch"] in ARCHS})
     columns, caption = scenario_table(rows, which, ns)
     scenarios = {s for s, _ in columns}
     body = table_layout(rows, columns)
@@ -169,7 +170,7 @@ def mappo_vs_ppo(episodes: pl.DataFrame, n_boot: int = 1000) -> tuple[list[dict]
     share of bootstrap draws giving each value.
     """
     rows, crossings = [], []
-    for (scenario,), part in sorted(episodes.filter(pl.col("arch").is_in(LEARNERS)).group_by(["scenario"])):
+    for (scenario,), part in sorted(episodes.filter(pl.col("arch").is_in(ARCHS)).group_by(["scenario"])):
         for metric, column, lower in (("final_distance", "final_distance", True), ("success_rate", "success", False)):
             ns, xs, ys = [], [], []
             for n in sorted(part["n"].unique().to_list()):
@@ -219,7 +220,7 @@ SEED_FIELDS = ("scenario", "arch", "n", "seed", "episodes", "success_rate", "suc
 def per_seed(episodes: pl.DataFrame) -> list[dict]:
     """One row per (scenario, arch, n, seed) of the final-checkpoint episodes: each training's
     success (%, Wilson 95 %) and mean final distance [m], so a cell's spread over seeds shows."""
-    cells = summarize(episodes.filter(pl.col("arch").is_in(LEARNERS)), by=("scenario", "arch", "n", "seed"))
+    cells = summarize(episodes.filter(pl.col("arch").is_in(ARCHS)), by=("scenario", "arch", "n", "seed"))
     rows = cells.select(SEED_FIELDS).with_columns(pl.col(c) * 100 for c in ("success_rate", "success_low", "success_high"))
     return rows.to_dicts()
 
@@ -234,7 +235,7 @@ def write_per_seed(rows: list[dict], out_stem: Path) -> list[Path]:
     cells: dict[tuple, list[dict]] = {}
     for row in rows:
         cells.setdefault((row["scenario"], row["arch"], row["n"]), []).append(row)
-    for (scenario, arch, n), cell in sorted(cells.items(), key=lambda kv: (kv[0][0], LEARNERS.index(kv[0][1]), kv[0][2])):
+    for (scenario, arch, n), cell in sorted(cells.items(), key=lambda kv: (kv[0][0], ARCHS.index(kv[0][1]), kv[0][2])):
         rates = [r["success_rate"] for r in sorted(cell, key=lambda r: r["seed"])]
         shown = ", ".join(f"{r['seed']}: {r['success_rate']:.1f}" for r in sorted(cell, key=lambda r: r["seed"]))
         lines.append(f"| {scenario} | {arch} | {n} | {len(cell)} | "
