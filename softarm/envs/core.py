@@ -104,6 +104,9 @@ class StepResult(NamedTuple):
     """Control steps taken in the episode this step belongs to (1 after the first step)."""
     action_norm: np.ndarray
     """L2 norm of the joint applied force vector [N]."""
+    positions: np.ndarray
+    """[B, N_NODES, 3] node positions of every rod [m], like ``state`` after any reset this step made
+    (at rest where an episode ended and was autoreset, or where an arm blew up)."""
 
 
 class ArmBatch:
@@ -267,6 +270,7 @@ class ArmBatch:
             tip_distance=tip_distance,
             episode_step=episode_step,
             action_norm=action_norm,
+            positions=self.sim.positions,
         )
 
     def get_state(self) -> dict[str, np.ndarray]:
