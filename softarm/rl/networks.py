@@ -8,7 +8,7 @@ advantage:
 - :class:`DistributedMAPPO`: H = n, A = 3 (one head per agent, the per-agent rewards).
 
 The joint action is ``u.reshape(*, 3n)`` in both cases (agent i owns columns 3i..3i+2, the
-env's layout), and the force is ``f_max * tanh(u)``.
+env's layout), and the force is ``f_max * tanh(u)`` (:func:`squash`).
 """
 
 from __future__ import annotations
@@ -22,6 +22,15 @@ from torch import nn
 
 from softarm.envs.core import state_dim
 from softarm.rl.hparams import Hyperparams
+
+
+def squash(u: torch.Tensor | np.ndarray, f_max: float) -> torch.Tensor | np.ndarray:
+    """Forces f_max * tanh(u) [N] of pre-tanh actions ``u``, in ``u``'s kind and precision.
+
+    The learners squash fp32 tensors and the evaluator float64 arrays; each keeps its own tanh,
+    so neither the rollouts nor the evaluation rows change by a bit.
+    """
+    return f_max * (torch.tanh(u) if isinstance(u, torch.Tensor) else np.tanh(u))
 
 
 class StackedLinear(nn.Module):

@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from softarm.envs.core import ArmBatch
+from softarm.rl.networks import squash
 
 
 class RunningNorm:
@@ -122,7 +123,7 @@ def collect_rollout(
             mean = agent.mean(x)
             u = mean + std * torch.randn(mean.shape, generator=generator)
             us[t] = u
-            result = env.step((f_max * torch.tanh(u)).reshape(batch, -1).double().numpy())
+            result = env.step(squash(u, f_max).reshape(batch, -1).double().numpy())
             if norm.enabled:
                 norm.update(result.final_state)
             final_obs[t] = norm(result.final_state)
