@@ -97,6 +97,19 @@ def test_autoreset_keeps_final_state_and_starts_a_new_episode():
     assert (np.abs(result.tip_distance - batch.rest_tip_distance) > 1e-6).all()
 
 
+def test_step_result_positions_are_the_rods_after_the_step():
+    batch = ArmBatch(2, 3, autoreset=False)
+    batch.reset()
+    result = batch.step(np.full((3, 6), 5.0))
+    assert result.positions.shape == (3, 13, 3)
+    np.testing.assert_array_equal(result.positions, batch.sim.positions)
+    # The forcing nodes are the state's positions; the tip is the last node.
+    np.testing.assert_array_equal(result.positions[:, batch.nodes], split_state(result.state, 2)[0])
+    assert not np.allclose(result.positions, batch.rest_positions)
+    result.positions[...] = 0.0  # a copy: writing it changes no rod
+    assert np.abs(batch.sim.positions).max() > 0
+
+
 def test_non_finite_state_ends_the_episode_as_unstable_without_nan():
     batch = ArmBatch(2, 3, autoreset=False)
     batch.reset()
@@ -108,6 +121,7 @@ def test_non_finite_state_ends_the_episode_as_unstable_without_nan():
     assert np.isfinite(result.agent_rewards).all()
     # The blown-up arm was put back at rest, and its neighbours never saw the NaN.
     assert np.isfinite(batch.sim.positions).all()
+    np.testing.assert_array_equal(result.positions[1], batch.rest_positions)
     result = batch.step(np.ones((3, 6)))
     assert not result.unstable.any()
 
