@@ -37,7 +37,7 @@ def with_dt(config: EnvConfig, dt: float) -> EnvConfig:
 def scripted_forces(config: EnvConfig, n_sections: int, steps: int) -> np.ndarray:
     """Forces [T, n, 3] of the scripted controller reaching for the target (large motion)."""
     from softarm.envs.core import ArmBatch
-    from softarm.policies import ScriptedPolicy
+    from softarm.evaluation.policies import ScriptedPolicy
 
     policy = ScriptedPolicy(n_sections, config)
     batch = ArmBatch(n_sections, 1, config=dataclasses.replace(
@@ -45,7 +45,7 @@ def scripted_forces(config: EnvConfig, n_sections: int, steps: int) -> np.ndarra
     ), autoreset=False)
     state, forces = batch.reset(), np.empty((steps, n_sections, 3))
     for step in range(steps):
-        forces[step] = batch.applied_forces(policy.act(state))[0]
+        forces[step] = batch.applied_forces(policy.act(state, None))[0]
         state = batch.step(forces[step].reshape(1, -1)).state
     return forces
 

@@ -1,7 +1,7 @@
 """MLflow tracking that never stops a training run or an evaluation.
 
 One MLflow run per training (experiment ``softarm``), and one per evaluation nested under its
-training run (:func:`log_evaluation`). The store defaults to
+training run (:func:`log_cell_summary`, :func:`log_evaluation`). The store defaults to
 ``sqlite:///<cwd>/mlflow.db`` (so ``mlflow ui`` in the workflow root shows the runs);
 ``MLFLOW_TRACKING_URI`` overrides it; on a cluster, ``http://HOST:PORT`` of an ``mlflow server``.
 Every store call runs in a helper thread and is retried with backoff for at most ``timeout_s``
@@ -241,6 +241,32 @@ class Tracker:
         self.flush()
         if self.enabled and self.run_id is not None:
             self._call("end run", lambda: self._get_client().set_terminated(self.run_id, status=status))
+
+
+MLFLOW_DISABLE_ENV = "SOFTARM_NO_MLFLOW"
+"""Set to 1 to turn MLflow logging of evaluations off (tests, quick runs)."""
+
+
+def log_cell_summary(summary: Mapping[str, Any], cell: Mapping[str, Any], partition: str | Path,
+                     parent: str | None, params: Mapping[str, Any]) -> str | None:
+    """Log the summary row of one evaluated cell (:func:`softarm.lake.query.summarize`) to MLflow,
+    nested under its training run.
+
+    The run's key is the lake partition plus the noise seed and action mode, so logging the
+    same evaluation again replaces its run.
+    """
+    metrics = {k: float(v) for k, v in summary.items()
+               if isinstance(v, (int, float)) and not isinstance(v, bool) and v is not None and k not in cell}
+    label = " ".join(f"{k}={cell[k]}" for k in ("arch", "n", "seed", "scenario", "update"))
+    key = f"{Path(partition).resolve()}|eval_seed={params.get('eval_seed')}|deterministic={summary.get('deterministic')}"
+    return log_evaluation(
+        run_name=f"eval {label}",
+        params={**cell, **params},
+        metrics=metrics,
+        tags={"softarm.kind": "evaluation", "softarm.lake_partition": str(Path(partition).resolve())},
+        parent=parent,
+        key=key,
+    )
 
 
 EVAL_KEY_TAG = "softarm.eval_key"

@@ -6,8 +6,8 @@ import pytest
 
 from softarm.config import EnvConfig
 from softarm.envs.core import ArmBatch
+from softarm.evaluation.policies import RandomPolicy, ScriptedPolicy
 from softarm.physics_study import convergence, full_force_stability
-from softarm.policies import RandomPolicy, ScriptedPolicy
 
 CONFIG = EnvConfig()
 GRID = (2, 3, 4, 6, 8, 12)
@@ -33,13 +33,14 @@ def test_target_is_far_from_the_rest_tip():
     assert batch.rest_tip_distance >= 0.3
 
 
-def run_episodes(n, policy, num_arms):
+def run_episodes(n, policy, num_arms, seed=0):
+    rng = np.random.default_rng(seed)
     batch = ArmBatch(n, num_arms, autoreset=False)
     state = batch.reset()
     success = np.zeros(num_arms, dtype=bool)
     done = np.zeros(num_arms, dtype=bool)
     while not done.all():
-        result = batch.step(policy.act(state))
+        result = batch.step(policy.act(state, rng.uniform(size=(num_arms, 3 * n))))
         ended = (result.terminated | result.truncated) & ~done
         success |= ended & result.success
         done |= ended
@@ -53,5 +54,5 @@ def test_scripted_controller_reaches_the_target_for_every_n(n):
 
 
 def test_random_policy_almost_never_succeeds():
-    rates = [run_episodes(n, RandomPolicy(n, CONFIG, seed=n), 16).mean() for n in (2, 8, 12)]
+    rates = [run_episodes(n, RandomPolicy(n, CONFIG), 16, seed=n).mean() for n in (2, 8, 12)]
     assert max(rates) < 0.05

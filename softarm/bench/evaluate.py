@@ -15,8 +15,9 @@ import time
 
 from softarm.bench import one_core
 from softarm.config import EnvConfig
-from softarm.evaluate import DeterministicBaseline, RandomBaseline, run_episodes, write_evaluation
-from softarm.policies import ScriptedPolicy
+from softarm.evaluation.policies import PolicySpec, make_policy
+from softarm.evaluation.runner import run_episodes
+from softarm.lake.evaluation import write_evaluation
 
 PROJECT_EPISODES = 10_000
 GOALS_S = {"scripted": 120.0, "random": 600.0}
@@ -39,8 +40,8 @@ def run(args: argparse.Namespace) -> dict:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1")
     config = EnvConfig()
     policies = {
-        "scripted": (DeterministicBaseline(ScriptedPolicy(args.n, config).act), args.fast_episodes),
-        "random": (RandomBaseline(config), args.slow_episodes),
+        "scripted": (make_policy(PolicySpec(policy="scripted", n=args.n, env_config=config)), args.fast_episodes),
+        "random": (make_policy(PolicySpec(policy="random", n=args.n, env_config=config)), args.slow_episodes),
     }
     rows = []
     with one_core() as core, tempfile.TemporaryDirectory() as lake:
@@ -49,7 +50,7 @@ def run(args: argparse.Namespace) -> dict:
             result = run_episodes(policy, args.n, args.scenario, episodes, seed=0, config=config,
                                   step_episodes=args.step_episodes, batch_size=args.batch_size)
             cell = {"arch": name, "n": args.n, "seed": 0, "scenario": args.scenario, "update": 0}
-            write_evaluation(lake, result, cell, 0, episodes, 0)
+            write_evaluation(lake, result.episodes, result.steps, cell, 0, episodes, 0)
             wall = time.perf_counter() - start
             projected = wall * PROJECT_EPISODES / episodes
             success = result.episodes.column("success").to_numpy(zero_copy_only=False).mean()

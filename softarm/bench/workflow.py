@@ -55,13 +55,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def startup_seconds() -> float:
     """Wall time of a fresh interpreter importing what an evaluation or training job imports."""
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import softarm.evaluate, softarm.rl.train"], check=True)
+    subprocess.run([sys.executable, "-c", "import softarm.evaluation.runner, softarm.rl.train"], check=True)
     return time.perf_counter() - start
 
 
 def seconds_per_arm_step(policy, n: int, env: EnvConfig, episodes: int = 1000, horizon: int = 40) -> float:
     """Seconds per control step of one arm when ``policy`` is evaluated 1000 arms at a time."""
-    from softarm.evaluate import run_episodes
+    from softarm.evaluation.runner import run_episodes
 
     short = dataclasses.replace(env, task=dataclasses.replace(env.task, horizon=horizon))
     run_episodes(policy, n, "nominal", 16, seed=0, config=short, batch_size=16)  # warm-up (numba, allocations)
@@ -72,10 +72,10 @@ def seconds_per_arm_step(policy, n: int, env: EnvConfig, episodes: int = 1000, h
 
 def scripted_episode(n: int, env: EnvConfig) -> tuple[float, float]:
     """(seconds per arm-step, control steps per episode) of the scripted controller (deterministic)."""
-    from softarm.evaluate import DeterministicBaseline, run_episodes
-    from softarm.policies import ScriptedPolicy
+    from softarm.evaluation.policies import PolicySpec, make_policy
+    from softarm.evaluation.runner import run_episodes
 
-    policy = DeterministicBaseline(ScriptedPolicy(n, env).act)
+    policy = make_policy(PolicySpec(policy="scripted", n=n, env_config=env))
     start = time.perf_counter()
     result = run_episodes(policy, n, "nominal", 1000, seed=0, config=env, batch_size=1000)
     return (time.perf_counter() - start) / result.control_steps, result.control_steps / 1000
@@ -83,17 +83,17 @@ def scripted_episode(n: int, env: EnvConfig) -> tuple[float, float]:
 
 def evaluation_costs(ns: list[int], env: EnvConfig) -> dict[str, dict[int, float]]:
     """Seconds per arm-step of each controller kind (learned arch or baseline) at each measured n."""
-    from softarm.evaluate import CheckpointPolicy, RandomBaseline
-    from softarm.rl.checkpoint import TrainedPolicy
+    from softarm.evaluation.policies import PolicySpec, make_policy
+    from softarm.evaluation.trained import TrainedPolicy
     from softarm.rl.train import Learner, resolve_spec
 
     costs: dict[str, dict[int, float]] = {kind: {} for kind in (*ARCHS, "random")}
     for n in ns:
         for arch in ARCHS:
             # A freshly initialised actor costs what a trained one does per step.
-            loaded = TrainedPolicy(Learner(resolve_spec(arch, n, 0, "smoke")).payload())
-            costs[arch][n] = seconds_per_arm_step(CheckpointPolicy(loaded, deterministic=False), n, env)
-        costs["random"][n] = seconds_per_arm_step(RandomBaseline(env), n, env)
+            actor = TrainedPolicy(Learner(resolve_spec(arch, n, 0, "smoke")).payload())
+            costs[arch][n] = seconds_per_arm_step(actor, n, env)
+        costs["random"][n] = seconds_per_arm_step(make_policy(PolicySpec(policy="random", n=n, env_config=env)), n, env)
     return costs
 
 

@@ -116,42 +116,39 @@ def _expected_n(args: argparse.Namespace) -> int | None:
     return args.expect_n if args.expect_n is not None else args.n
 
 
-def _load_checkpoint(path: Path, args: argparse.Namespace):
-    """The loaded checkpoint, checked against the asked arch and n."""
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {path} does not exist")
-    from softarm.rl.checkpoint import load_policy
+def _policy(args: argparse.Namespace, cfg: dict, checkpoint: Path | None, baseline: str | None):
+    """The controller of ``checkpoint`` or ``baseline``, checked against the flags and acting in --config's env."""
+    from softarm.configfile import env_config
+    from softarm.evaluation.policies import PolicySpec, make_policy
 
-    loaded = load_policy(path, deterministic=args.deterministic)
-    n = _expected_n(args)
-    if args.arch_label is not None and loaded.arch != args.arch_label:
-        raise ValueError(f"checkpoint {path} is arch {loaded.arch!r}, expected {args.arch_label!r}")
-    if n is not None and loaded.n_sections != n:
-        raise ValueError(f"checkpoint {path} has n={loaded.n_sections}, expected n={n}")
-    return loaded
+    return make_policy(PolicySpec(
+        checkpoint=checkpoint, policy=baseline, n=_expected_n(args), arch=args.arch_label,
+        deterministic=args.deterministic, env_config=env_config(cfg) if args.config else None,
+    ))
 
 
-def _evaluate_one(args, policy, cell: dict, env_cfg, episodes: int, episode_start: int, step_episodes: int,
+def _evaluate_one(args, policy, cell: dict, episodes: int, episode_start: int, step_episodes: int,
                   parent: str | None, source: str) -> dict:
+    import polars as pl
     from tqdm import tqdm
 
-    from softarm import evaluate as ev
+    from softarm.evaluation.runner import run_episodes
+    from softarm.lake.evaluation import write_evaluation
     from softarm.lake.query import format_frame, summarize
+    from softarm.tracking import MLFLOW_DISABLE_ENV, log_cell_summary
 
     label = f"{cell['arch']} n={cell['n']} seed={cell['seed']} {cell['scenario']} update={cell['update']}"
     with tqdm(total=episodes, desc=label, unit="ep", disable=True if args.quiet else None, file=sys.stderr) as bar:
-        result = ev.run_episodes(policy, int(cell["n"]), cell["scenario"], episodes, args.seed,
-                                 episode_start=episode_start, config=env_cfg, step_episodes=step_episodes,
-                                 batch_size=args.batch_size, progress=bar.update)
-    paths = ev.write_evaluation(args.out, result, cell, episode_start, episodes, args.seed)
-    import polars as pl
-
+        result = run_episodes(policy, int(cell["n"]), cell["scenario"], episodes, args.seed,
+                              episode_start=episode_start, config=policy.env_config, step_episodes=step_episodes,
+                              batch_size=args.batch_size, progress=bar.update)
+    paths = write_evaluation(args.out, result.episodes, result.steps, cell, episode_start, episodes, args.seed)
     summary = summarize(pl.from_arrow(result.episodes).with_columns(**{k: pl.lit(v) for k, v in cell.items()}))
     print(format_frame(summary))
     for table, path in paths.items():
         print(f"{table}: {path}")
-    if not (args.no_mlflow or os.environ.get(ev.MLFLOW_DISABLE_ENV) == "1"):
-        ev.log_cell_summary(
+    if not (args.no_mlflow or os.environ.get(MLFLOW_DISABLE_ENV) == "1"):
+        log_cell_summary(
             summary.row(0, named=True), cell, Path(paths["episodes"]).parent, parent,
             params={"episodes": episodes, "episode_start": episode_start, "eval_seed": args.seed,
                     "deterministic": policy.noise is None, "source": source, "batch_size": args.batch_size},
@@ -160,51 +157,26 @@ def _evaluate_one(args, policy, cell: dict, env_cfg, episodes: int, episode_star
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
-    from softarm import evaluate as ev
-    from softarm.configfile import env_config
-
     cfg, episodes, step_episodes = _settings(args, curve=False)
     if args.checkpoint is not None:
         if args.update is not None:
             raise ValueError("--update labels baselines only; a checkpoint has its own update")
-        loaded = _load_checkpoint(args.checkpoint, args)
-        env_cfg = env_config(cfg) if args.config else loaded.env_config
-        policy = ev.CheckpointPolicy(loaded, args.deterministic)
+        loaded = _policy(args, cfg, args.checkpoint, None)
         seed_label = args.seed_label if args.seed_label is not None else loaded.seed
         cell = {"arch": loaded.arch, "n": loaded.n_sections, "update": int(loaded.update)}
         parent, source = training_run_id(args.checkpoint.resolve().parent.parent), str(args.checkpoint.resolve())
     else:
-        n = _expected_n(args)
-        if n is None:
-            raise ValueError("--policy needs --n")
-        if args.arch_label is not None and args.arch_label != args.policy:
-            raise ValueError(f"--arch-label {args.arch_label!r} does not match --policy {args.policy!r}")
-        env_cfg = env_config(cfg)
-        policy = _baseline(args.policy, n, env_cfg, args.deterministic)
+        loaded = _policy(args, cfg, None, args.policy)
         seed_label = args.seed_label
-        cell = {"arch": args.policy, "n": n, "update": args.update or 0}
+        cell = {"arch": loaded.arch, "n": loaded.n_sections, "update": args.update or 0}
         parent, source = None, args.policy
     cell = {"arch": cell["arch"], "n": cell["n"], "seed": args.seed if seed_label is None else seed_label,
             "scenario": args.scenario, "update": cell["update"]}
-    _evaluate_one(args, policy, cell, env_cfg, episodes, args.episode_start, step_episodes, parent, source)
+    _evaluate_one(args, loaded, cell, episodes, args.episode_start, step_episodes, parent, source)
     return 0
 
 
-def _baseline(name: str, n: int, env_cfg, deterministic: bool):
-    from softarm import evaluate as ev
-    from softarm.policies import ScriptedPolicy
-
-    if name == "scripted":
-        return ev.DeterministicBaseline(ScriptedPolicy(n, env_cfg).act)
-    if deterministic:
-        raise ValueError("--deterministic has no meaning for the random policy")
-    return ev.RandomBaseline(env_cfg)
-
-
 def run_curve(args: argparse.Namespace) -> int:
-    from softarm import evaluate as ev
-    from softarm.configfile import env_config
-
     cfg, episodes, step_episodes = _settings(args, curve=True)
     if not args.run.is_dir():
         raise FileNotFoundError(f"run directory {args.run} does not exist")
@@ -214,7 +186,7 @@ def run_curve(args: argparse.Namespace) -> int:
     if not files:
         raise FileNotFoundError(f"no checkpoints {args.run}/checkpoints/update_*.pt")
     # Load and check every checkpoint before the first evaluation writes anything.
-    loaded = [_load_checkpoint(path, args) for _, path in files]
+    loaded = [_policy(args, cfg, path, None) for _, path in files]
     archs = {(p.arch, p.n_sections) for p in loaded}
     if len(archs) > 1:
         raise ValueError(f"checkpoints of {args.run} disagree on (arch, n): {sorted(archs)}")
@@ -223,7 +195,5 @@ def run_curve(args: argparse.Namespace) -> int:
     for (_, path), policy in zip(files, loaded):
         cell = {"arch": policy.arch, "n": policy.n_sections, "seed": args.seed if seed_label is None else seed_label,
                 "scenario": args.scenario, "update": int(policy.update)}
-        env_cfg = env_config(cfg) if args.config else policy.env_config
-        _evaluate_one(args, ev.CheckpointPolicy(policy, args.deterministic), cell, env_cfg, episodes, 0,
-                      step_episodes, parent, str(path.resolve()))
+        _evaluate_one(args, policy, cell, episodes, 0, step_episodes, parent, str(path.resolve()))
     return 0

@@ -91,10 +91,9 @@ def run_log_mlflow(args: argparse.Namespace) -> int:
     import json
 
     from softarm.atomic import write_text
-    from softarm.evaluate import log_cell_summary
     from softarm.lake.query import SUMMARY_KEYS, scan, summarize
     from softarm.lake.schema import CELL_KEYS
-    from softarm.tracking import ensure_training_run
+    from softarm.tracking import ensure_training_run, log_cell_summary
 
     logged, parents = [], {}
     for lake in args.lake:

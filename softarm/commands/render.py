@@ -25,25 +25,14 @@ def register(subparsers) -> None:
     parser.set_defaults(func=run)
 
 
-def _policy(args, env_cfg):
-    from softarm import evaluate as ev
-    from softarm.policies import ScriptedPolicy
+def _policy(args: argparse.Namespace):
+    from softarm.configfile import env_config, load_config
+    from softarm.evaluation.policies import PolicySpec, make_policy
 
-    if args.checkpoint is not None:
-        if not args.checkpoint.is_file():
-            raise FileNotFoundError(f"checkpoint {args.checkpoint} does not exist")
-        from softarm.rl.checkpoint import load_policy
-
-        loaded = load_policy(args.checkpoint, deterministic=args.deterministic)
-        if args.n is not None and loaded.n_sections != args.n:
-            raise ValueError(f"checkpoint {args.checkpoint} has n={loaded.n_sections}, expected n={args.n}")
-        cfg = env_cfg if args.config else loaded.env_config
-        return ev.CheckpointPolicy(loaded, args.deterministic), loaded.n_sections, cfg, f"{loaded.arch} update {loaded.update}"
-    if args.n is None:
-        raise ValueError("--policy needs --n")
-    if args.policy == "scripted":
-        return ev.DeterministicBaseline(ScriptedPolicy(args.n, env_cfg).act), args.n, env_cfg, "scripted"
-    return ev.RandomBaseline(env_cfg), args.n, env_cfg, "random"
+    return make_policy(PolicySpec(
+        checkpoint=args.checkpoint, policy=args.policy, n=args.n, deterministic=args.deterministic,
+        env_config=env_config(load_config(args.config)) if args.config else None,
+    ))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -54,16 +43,17 @@ def run(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from softarm import evaluate as ev
-    from softarm.configfile import env_config, load_config
+    from softarm.evaluation.runner import run_episodes
 
     if args.frames < 2 or args.fps < 1:
         raise ValueError("--frames must be >= 2 and --fps >= 1")
     if args.episode < 0:
         raise ValueError(f"--episode must be >= 0, got {args.episode}")
-    policy, n, cfg, label = _policy(args, env_config(load_config(args.config)))
-    result = ev.run_episodes(policy, n, args.scenario, 1, args.seed, episode_start=args.episode, config=cfg,
-                             step_episodes=args.episode + 1)
+    policy = _policy(args)
+    n, cfg = policy.n_sections, policy.env_config
+    label = f"{policy.arch} update {policy.update}" if args.checkpoint is not None else policy.arch
+    result = run_episodes(policy, n, args.scenario, 1, args.seed, episode_start=args.episode, config=cfg,
+                          step_episodes=args.episode + 1)
     steps = result.steps.to_pydict()
     nodes = np.asarray(steps["nodes"]).reshape(len(steps["step"]), -1, 3)
     tip = nodes[:, -1]

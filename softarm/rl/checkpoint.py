@@ -1,4 +1,4 @@
-"""Checkpoints: atomic writes, safe loads (``weights_only=True``), and the evaluator's policy loader.
+"""Checkpoints: atomic writes and safe loads (``weights_only=True``).
 
 A checkpoint is a dict of tensors and primitive containers only (see
 :meth:`softarm.rl.train.Learner.payload`), so loading one never runs code.
@@ -7,7 +7,8 @@ A run folder holds the scheduled checkpoints in ``checkpoints/`` (what the evalu
 same files however often the run was interrupted) and the newest state in ``resume/`` (a hard
 link to the newest scheduled checkpoint, or a wall-time / SIGTERM checkpoint in between). The
 workflow declares only the final checkpoint as an output, so Snakemake never deletes
-``resume/`` and a rerun continues from it.
+``resume/`` and a rerun continues from it. A checkpoint's actor as a controller:
+:func:`softarm.evaluation.trained.load_policy`.
 """
 
 from __future__ import annotations
@@ -18,14 +19,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 
 from softarm.atomic import atomic_write
-from softarm.config import EnvConfig, from_mapping
-from softarm.rl.hparams import Hyperparams
-from softarm.rl.networks import build_agent
-from softarm.rl.rollout import RunningNorm
 
 FORMAT = "softarm-rl-checkpoint/1"
 NAME = re.compile(r"update_(\d{5,})\.pt")
@@ -133,52 +129,3 @@ def newest_valid_checkpoint(out: Path) -> dict[str, Any] | None:
         except CheckpointError as err:
             print(f"softarm train: warning: skipping {err}", file=sys.stderr)
     return None
-
-
-class TrainedPolicy:
-    """The actor of a checkpoint, acting on raw states like the baselines in :mod:`softarm.policies`.
-
-    Attributes ``arch``, ``n_sections``, ``update``, ``seed``, ``env_config`` and ``hparams`` let a
-    caller check the checkpoint is the one it expects. MAPPO: each agent's action depends only on
-    o_i and the messages c_i; no critic is built or loaded.
-    """
-
-    def __init__(self, payload: dict[str, Any], deterministic: bool = False) -> None:
-        config = payload["config"]
-        self.arch: str = payload["arch"]
-        self.n_sections: int = int(payload["n_sections"])
-        self.update: int = int(payload["update"])
-        self.seed: int = int(payload["seed"])
-        self.deterministic = deterministic
-        self.hparams = from_mapping(Hyperparams, config["train"], prefix="train")
-        self.env_config: EnvConfig = from_mapping(EnvConfig, config["env"], prefix="env")
-        self.f_max = self.env_config.task.f_max
-        self.agent = build_agent(self.arch, self.n_sections, self.hparams, critic=False)
-        actor_state = {k: v for k, v in payload["model"].items() if not k.startswith("critic.")}
-        self.agent.load_state_dict(actor_state)
-        self.agent.eval()
-        self.norm = RunningNorm(6 * self.n_sections + 3, self.hparams.normalize_obs)
-        self.norm.load_state_dict(payload["normalizer"])
-
-    def act(self, state: np.ndarray, rng: torch.Generator | None = None) -> np.ndarray:
-        """Forces [B, 3n] in N for raw states [B, 6n+3]; sampled (from ``rng``) unless deterministic."""
-        state = np.asarray(state, dtype=np.float64)
-        if state.ndim != 2 or state.shape[1] != 6 * self.n_sections + 3:
-            raise ValueError(f"state must have shape [B, {6 * self.n_sections + 3}], got {state.shape}")
-        with torch.no_grad():
-            u = self.agent.mean(self.norm(state))
-            if not self.deterministic:
-                u = u + torch.exp(self.agent.log_std) * torch.randn(u.shape, generator=rng)
-            return (self.f_max * torch.tanh(u)).reshape(state.shape[0], -1).double().numpy()
-
-
-def load_policy(
-    path: str | Path, deterministic: bool = False, arch: str | None = None, n_sections: int | None = None
-) -> TrainedPolicy:
-    """The policy (actor only) of the checkpoint at ``path``; ValueError if it is not of ``arch`` / ``n_sections``."""
-    policy = TrainedPolicy(load_checkpoint(Path(path)), deterministic=deterministic)
-    if arch is not None and policy.arch != arch:
-        raise ValueError(f"checkpoint {path} is a {policy.arch} policy, expected {arch}")
-    if n_sections is not None and policy.n_sections != n_sections:
-        raise ValueError(f"checkpoint {path} has n={policy.n_sections}, expected n={n_sections}")
-    return policy

@@ -2,13 +2,15 @@
 
 import hashlib
 
+import numpy as np
+import polars as pl
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
 from softarm import cli
 from softarm.lake.io import write_table
-from softarm.lake.query import lake_summary, sql
+from softarm.lake.query import lake_summary, sql, summarize, wilson_interval
 from softarm.lake.schema import EPISODES, STEPS, TRAINING
 
 CELL = {"arch": "ppo", "n": 4, "seed": 0, "scenario": "nominal", "update": 200}
@@ -165,3 +167,22 @@ def test_a_foreign_file_in_the_lake_is_named(lake, capsys, relative, content, me
         code, out, err = softarm(capsys, "lake", *argv, "--lake", str(lake))
         assert code == 2 and out == ""
         assert len(err.splitlines()) == 1 and f"lake file {path}: " in err and message in err
+
+
+def test_wilson_interval_and_summary():
+    low, high = wilson_interval(np.array([0, 5, 10]), np.array([10, 10, 10]))
+    assert low[0] == 0.0 and high[2] == 1.0
+    assert low[1] == pytest.approx(0.2366, abs=1e-4) and high[1] == pytest.approx(0.7634, abs=1e-4)
+    frame = pl.DataFrame({
+        "arch": ["a"] * 4, "episode": [0, 1, 2, 1], "eval_seed": [0] * 4, "success": [True, False, True, False],
+        "final_distance": [0.01, 0.5, 0.02, 0.5], "episode_length": [100, 1000, 200, 1000],
+        "mean_action_magnitude": [10.0, 20.0, 30.0, 20.0], "settling_time": [70, None, 170, None],
+        "unstable": [False] * 4, "return": [1.0, -1.0, 2.0, -1.0],
+    })
+    row = summarize(frame).row(0, named=True)
+    assert row["episodes"] == 3  # episode 1 twice counts once
+    assert row["success_rate"] == pytest.approx(2 / 3)
+    assert row["final_distance_mean"] == pytest.approx(0.53 / 3)
+    assert row["episode_length_sd"] == pytest.approx(np.std([100, 1000, 200], ddof=1))
+    assert row["settling_time_mean"] == 120 and row["settled"] == 2
+    assert row["action_magnitude_mean"] == 20.0

@@ -1,28 +1,11 @@
 import os
 import pickle
 
-import numpy as np
 import pytest
 import torch
 
-from softarm.rl.checkpoint import CheckpointError, load_checkpoint, load_policy
-from softarm.rl.train import resolve_spec, train
-
-from tests.rl.rl_helpers import write_config
-
-
-@pytest.fixture(scope="module")
-def trained(tmp_path_factory):
-    out = tmp_path_factory.mktemp("run")
-    config = write_config(out / "config.yaml", budget={"updates": 2, "rollout_steps": 64, "num_arms": 4,
-                                                       "checkpoint_every": 1})
-    paths = {}
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{out / 'mlflow.db'}")
-        for arch in ("ppo", "mappo"):
-            train(resolve_spec(arch, 3, 0, "smoke", config), out / arch, progress=False)
-            paths[arch] = out / arch / "checkpoints" / "update_00002.pt"
-    return paths
+from softarm.evaluation.trained import load_policy
+from softarm.rl.checkpoint import CheckpointError, load_checkpoint
 
 
 def test_checkpoints_load_with_weights_only(trained):
@@ -42,36 +25,6 @@ def test_damaged_checkpoint_gives_one_line_error(trained, tmp_path, damage):
         load_checkpoint(bad)
     message = str(err.value)
     assert str(bad) in message and "\n" not in message and "corrupted, truncated" in message
-
-
-def test_policy_loader_uses_actor_only(trained):
-    for arch, path in trained.items():
-        policy = load_policy(path, deterministic=True)
-        assert (policy.arch, policy.n_sections, policy.update) == (arch, 3, 2)
-        assert policy.agent.critic is None
-        assert policy.env_config.task.f_max == 15.0
-        state = np.random.default_rng(0).normal(size=(5, 21))
-        a = policy.act(state)
-        assert a.shape == (5, 9) and np.all(np.abs(a) <= 15.0)
-        np.testing.assert_array_equal(a, policy.act(state))
-        stochastic = load_policy(path)
-        a1 = stochastic.act(state, torch.Generator().manual_seed(3))
-        a2 = stochastic.act(state, torch.Generator().manual_seed(3))
-        np.testing.assert_array_equal(a1, a2)
-        assert not np.allclose(a1, a)
-
-
-def test_policy_loader_checks_expected_arch_and_n(trained):
-    assert load_policy(trained["ppo"], arch="ppo", n_sections=3).arch == "ppo"
-    with pytest.raises(ValueError, match="expected mappo"):
-        load_policy(trained["ppo"], arch="mappo")
-    with pytest.raises(ValueError, match="expected n=8"):
-        load_policy(trained["mappo"], n_sections=8)
-
-
-def test_policy_rejects_wrong_state_width(trained):
-    with pytest.raises(ValueError, match="shape"):
-        load_policy(trained["mappo"]).act(np.zeros((2, 15)))
 
 
 class Payload:

@@ -5,7 +5,7 @@ import polars as pl
 import pytest
 
 from softarm.envs.core import ArmBatch
-from softarm.rl.checkpoint import load_policy
+from softarm.evaluation.trained import load_policy
 from softarm.rl.train import resolve_spec, train
 from softarm.tracking import Tracker
 
@@ -19,7 +19,7 @@ def final_tip_distance(policy, n: int, steps: int = 200) -> float:
     env = ArmBatch(n, 8, config=policy.env_config, autoreset=False)
     state = env.reset()
     for _ in range(steps):
-        state = env.step(policy.act(state)).state
+        state = env.step(policy.act(state, None)).state
     return float(np.linalg.norm(state[:, 3 * n - 3 : 3 * n] - np.asarray(policy.env_config.task.target), axis=1).mean())
 
 

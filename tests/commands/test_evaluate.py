@@ -1,31 +1,14 @@
-"""The evaluator: per-episode noise streams, shard independence, metrics, CLI, bad input, MLflow."""
+"""``softarm evaluate`` and ``softarm evaluate-curve``: the lake they write, bad input, MLflow, kills."""
 
 import json
 from pathlib import Path
 
-import numpy as np
 import polars as pl
-import pyarrow as pa
 import pytest
 import yaml
 
 from softarm import cli
-from softarm.config import DisturbanceParams, EnvConfig, TaskParams
-from softarm.envs.core import StepResult
-from softarm.evaluate import (
-    CheckpointPolicy,
-    DeterministicBaseline,
-    EpisodeAccumulator,
-    RandomBaseline,
-    counter_normal,
-    counter_uniform,
-    episode_keys,
-    run_episodes,
-)
-from softarm.lake.query import lake_summary, sql, summarize, wilson_interval
-from softarm.policies import ScriptedPolicy
-
-SHORT = EnvConfig(task=TaskParams(horizon=40), disturbance=DisturbanceParams(step=5))
+from softarm.lake.query import lake_summary, sql
 
 
 def softarm(*argv: str) -> int:
@@ -37,170 +20,6 @@ def softarm(*argv: str) -> int:
 def _no_stray_mlflow(tmp_path, monkeypatch):
     monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'mlflow.db'}")
     monkeypatch.setenv("SOFTARM_NO_MLFLOW", "1")
-
-
-@pytest.fixture(scope="session")
-def trained_run(tmp_path_factory):
-    """A smoke MAPPO run (n=3, seed 1) with its checkpoints and its MLflow parent run."""
-    import os
-
-    from softarm.rl.train import resolve_spec, train
-
-    out = tmp_path_factory.mktemp("run")
-    saved = os.environ.get("MLFLOW_TRACKING_URI")
-    os.environ["MLFLOW_TRACKING_URI"] = f"sqlite:///{out / 'mlflow.db'}"
-    try:
-        train(resolve_spec("mappo", 3, 1, "smoke"), out / "mappo", progress=False)
-    finally:
-        if saved is None:
-            os.environ.pop("MLFLOW_TRACKING_URI")
-        else:
-            os.environ["MLFLOW_TRACKING_URI"] = saved
-    return out / "mappo"
-
-
-def test_noise_streams_are_uniform_independent_and_keyed_by_episode():
-    keys = episode_keys(3, np.arange(2000))
-    u = counter_uniform(keys, np.zeros(2000, dtype=np.int64), 50)
-    assert ((u > 0) & (u < 1)).all()
-    assert abs(u.mean() - 0.5) < 0.005 and abs(u.var() - 1 / 12) < 0.002
-    assert abs(np.corrcoef(u[:, 0], u[:, 1])[0, 1]) < 0.05
-    z = counter_normal(keys, np.full(2000, 7), 50)
-    assert abs(z.mean()) < 0.02 and abs(z.std() - 1) < 0.02
-    # A row's stream depends on (seed, episode, step) only.
-    again = counter_uniform(episode_keys(3, np.array([1999, 5])), np.array([0, 0]), 50)
-    np.testing.assert_array_equal(again, u[[1999, 5]])
-    assert not np.array_equal(counter_uniform(keys[:1], np.array([1]), 50), u[:1])
-    assert not np.array_equal(counter_uniform(episode_keys(4, np.array([0])), np.array([0]), 50), u[:1])
-
-
-def _step(reward, distance, norm, step, success=False, truncated=False):
-    one = lambda v, dtype=float: np.array([v], dtype=dtype)  # noqa: E731
-    return StepResult(
-        state=np.zeros((1, 9)), final_state=np.zeros((1, 9)), reward=one(reward), agent_rewards=np.zeros((1, 1)),
-        terminated=one(success, bool), truncated=one(truncated, bool), success=one(success, bool),
-        unstable=one(False, bool), tip_distance=one(distance), episode_step=one(step, np.int64),
-        action_norm=one(norm),
-    )
-
-
-def test_metrics_of_a_hand_made_episode():
-    acc = EpisodeAccumulator(1, onset_step=1)
-    acc.start(np.array([0]))
-    steps = [_step(1.0, 0.5, 2.0, 1), _step(2.0, 0.2, 4.0, 2), _step(3.0, 0.025, 6.0, 3, success=True)]
-    for s in steps:
-        acc.observe(s, np.array([True]))
-    m = acc.finish(steps[-1], np.array([0]))
-    assert m["success"].tolist() == [True] and m["truncated"].tolist() == [False]
-    assert m["episode_length"].tolist() == [3]
-    assert m["final_distance"].tolist() == [0.025] and m["min_distance"].tolist() == [0.025]
-    assert m["mean_action_magnitude"].tolist() == [4.0]
-    assert m["return"].tolist() == [6.0]
-    # Impulse during step index 1 (the 2nd step): steps 2 and 3 count, so settling time 2.
-    assert m["settling_time"].tolist() == [2]
-
-    # A failure keeps its minimum distance; an inactive slot does not accumulate.
-    acc = EpisodeAccumulator(1, onset_step=1)
-    acc.start(np.array([0]))
-    acc.observe(_step(1.0, 0.3, 5.0, 1), np.array([True]))
-    acc.observe(_step(9.0, 0.0, 99.0, 1), np.array([False]))
-    end = _step(-0.5, 0.4, 1.0, 2, truncated=True)
-    acc.observe(end, np.array([True]))
-    m = acc.finish(end, np.array([0]))
-    assert m["min_distance"].tolist() == [0.3] and m["final_distance"].tolist() == [0.4]
-    assert m["return"].tolist() == [0.5] and m["mean_action_magnitude"].tolist() == [3.0]
-    assert m["settling_time"].tolist() == [-1]  # null in the lake
-
-    # Success before the onset: no settling time.
-    acc = EpisodeAccumulator(1, onset_step=5)
-    acc.start(np.array([0]))
-    end = _step(1.0, 0.01, 1.0, 1, success=True)
-    acc.observe(end, np.array([True]))
-    assert acc.finish(end, np.array([0]))["settling_time"].tolist() == [-1]
-
-
-def _shards(policy, n, scenario, config, seed, cuts, batch_sizes, step_episodes=3):
-    parts = [
-        run_episodes(policy, n, scenario, b - a, seed, episode_start=a, config=config, batch_size=bs,
-                     step_episodes=step_episodes)
-        for (a, b), bs in zip(zip(cuts[:-1], cuts[1:]), batch_sizes)
-    ]
-    return pa.concat_tables([p.episodes for p in parts]), pa.concat_tables([p.steps for p in parts])
-
-
-def test_random_policy_rows_do_not_depend_on_batch_size_or_sharding():
-    one = run_episodes(RandomBaseline(SHORT), 2, "disturbance", 12, 7, config=SHORT, batch_size=12, step_episodes=3)
-    episodes, steps = _shards(RandomBaseline(SHORT), 2, "disturbance", SHORT, 7, [0, 2, 5, 9, 12], [1, 2, 3, 5])
-    assert one.episodes.equals(episodes)
-    assert one.steps.equals(steps)
-    assert one.episodes.column("episode").to_pylist() == list(range(12))
-    assert len(set(one.episodes.column("final_distance").to_pylist())) == 12  # episodes really differ
-    other_seed = run_episodes(RandomBaseline(SHORT), 2, "disturbance", 12, 8, config=SHORT, batch_size=12)
-    assert other_seed.episodes.column("return").to_pylist() != one.episodes.column("return").to_pylist()
-
-
-@pytest.mark.parametrize("deterministic", [False, True])
-def test_checkpoint_rows_do_not_depend_on_batch_size_or_sharding(trained_run, deterministic):
-    from softarm.rl.checkpoint import list_checkpoints, load_policy
-
-    (_, path), *_ = list_checkpoints(trained_run)
-    policy = CheckpointPolicy(load_policy(path), deterministic)
-    one = run_episodes(policy, 3, "nominal", 10, 0, config=SHORT, batch_size=10, step_episodes=2)
-    episodes, steps = _shards(policy, 3, "nominal", SHORT, 0, [0, 1, 4, 10], [1, 2, 4], step_episodes=2)
-    assert one.episodes.equals(episodes) and one.steps.equals(steps)
-    distances = set(one.episodes.column("final_distance").to_pylist())
-    assert len(distances) == (1 if deterministic else 10)
-    assert one.episodes.column("deterministic").to_pylist() == [deterministic] * 10
-
-
-def test_scenario_columns_and_steps_sample():
-    config = EnvConfig(task=TaskParams(horizon=300))
-    scripted = DeterministicBaseline(ScriptedPolicy(4, config).act)
-    dist = run_episodes(scripted, 4, "disturbance", 3, 0, config=config, step_episodes=2)
-    rows = dist.episodes.to_pylist()
-    onset = config.disturbance.step
-    for row in rows:
-        assert row["success"] and row["onset_step"] == onset
-        assert row["settling_time"] == row["episode_length"] - onset
-        assert row["failed_actuator"] is None and row["failure_step"] is None
-        assert row["final_distance"] <= config.task.success_radius
-        assert row["min_distance"] == pytest.approx(row["final_distance"])
-    steps = pl.from_arrow(dist.steps)
-    assert steps["episode"].unique().to_list() == [0, 1]
-    first = steps.filter(pl.col("episode") == 0)
-    assert first["step"].to_list() == list(range(rows[0]["episode_length"] + 1))
-    assert first["time_s"].to_list() == pytest.approx([s * config.task.control_dt for s in first["step"]])
-    assert first["nodes"].list.len().unique().to_list() == [39]
-    assert first["forces"].list.len().unique().to_list() == [12]
-    assert first["distance"][-1] == pytest.approx(rows[0]["final_distance"])
-    assert first["reward"][0] is None and first["reward"][1:].sum() == pytest.approx(rows[0]["return"])
-    last_nodes = np.array(first["nodes"][-1]).reshape(13, 3)
-    assert last_nodes[-1] == pytest.approx([first["tip_x"][-1], first["tip_y"][-1], first["tip_z"][-1]])
-    assert first["action_magnitude"][1:].mean() == pytest.approx(rows[0]["mean_action_magnitude"])
-
-    fail = run_episodes(scripted, 4, "actuator_failure", 2, 0, config=config).episodes.to_pylist()
-    assert [(r["failed_actuator"], r["failure_step"], r["onset_step"]) for r in fail] == [(1, 0, None)] * 2
-    nominal = run_episodes(scripted, 4, "nominal", 2, 0, config=config).episodes.to_pylist()
-    assert all(r["settling_time"] is None and r["failed_actuator"] is None for r in nominal)
-
-
-def test_wilson_interval_and_summary():
-    low, high = wilson_interval(np.array([0, 5, 10]), np.array([10, 10, 10]))
-    assert low[0] == 0.0 and high[2] == 1.0
-    assert low[1] == pytest.approx(0.2366, abs=1e-4) and high[1] == pytest.approx(0.7634, abs=1e-4)
-    frame = pl.DataFrame({
-        "arch": ["a"] * 4, "episode": [0, 1, 2, 1], "eval_seed": [0] * 4, "success": [True, False, True, False],
-        "final_distance": [0.01, 0.5, 0.02, 0.5], "episode_length": [100, 1000, 200, 1000],
-        "mean_action_magnitude": [10.0, 20.0, 30.0, 20.0], "settling_time": [70, None, 170, None],
-        "unstable": [False] * 4, "return": [1.0, -1.0, 2.0, -1.0],
-    })
-    row = summarize(frame).row(0, named=True)
-    assert row["episodes"] == 3  # episode 1 twice counts once
-    assert row["success_rate"] == pytest.approx(2 / 3)
-    assert row["final_distance_mean"] == pytest.approx(0.53 / 3)
-    assert row["episode_length_sd"] == pytest.approx(np.std([100, 1000, 200], ddof=1))
-    assert row["settling_time_mean"] == 120 and row["settled"] == 2
-    assert row["action_magnitude_mean"] == 20.0
 
 
 def _config(tmp_path: Path) -> Path:

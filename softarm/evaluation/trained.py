@@ -1,0 +1,91 @@
+"""Trained controllers: the actor of a checkpoint as a :class:`~softarm.evaluation.policies.Controller`.
+
+The learners' actors are Tanh-Gaussians: force = f_max * tanh(u), u ~ N(mu(s), sigma)
+(:func:`softarm.rl.networks.squash`). Here z comes from the episode's noise stream and
+u = mu + sigma * z, the distribution the learner sampled from, row by row; a deterministic
+controller takes u = mu.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from softarm.config import EnvConfig, from_mapping
+from softarm.evaluation.noise import NoiseKind
+from softarm.rl.checkpoint import load_checkpoint
+from softarm.rl.hparams import Hyperparams
+from softarm.rl.networks import build_agent, squash
+from softarm.rl.rollout import RunningNorm
+
+
+class TrainedPolicy:
+    """The actor of a checkpoint payload, acting on raw states like the baselines.
+
+    Attributes ``arch``, ``n_sections``, ``update``, ``seed`` and ``hparams`` let a caller check
+    the checkpoint is the one it expects; ``env_config`` is the env it acts in (the checkpoint's
+    unless ``env_config`` is given), while ``f_max`` stays the checkpoint's, the force scale the
+    actor was trained with. MAPPO: each agent's action depends only on o_i and the messages c_i;
+    no critic is built or loaded.
+
+    A matrix product's result for one row can depend (by ~1e-7) on how many rows it is
+    computed with, which would make an episode depend on the batch size. So the actor runs on
+    one thread (set for the process here), on chunks of exactly ``CHUNK`` rows (zero-padded);
+    each row's mean is then bit-identical for any batch (tests/evaluation/test_runner.py checks it).
+    """
+
+    CHUNK = 64
+
+    def __init__(self, payload: dict[str, Any], deterministic: bool = False, env_config: EnvConfig | None = None) -> None:
+        torch.set_num_threads(1)
+        config = payload["config"]
+        self.arch: str = payload["arch"]
+        self.n_sections: int = int(payload["n_sections"])
+        self.update: int = int(payload["update"])
+        self.seed: int = int(payload["seed"])
+        self.noise: NoiseKind | None = None if deterministic else "normal"
+        self.hparams = from_mapping(Hyperparams, config["train"], prefix="train")
+        trained_in: EnvConfig = from_mapping(EnvConfig, config["env"], prefix="env")
+        self.env_config = env_config or trained_in
+        self.f_max = trained_in.task.f_max
+        self.agent = build_agent(self.arch, self.n_sections, self.hparams, critic=False)
+        actor_state = {k: v for k, v in payload["model"].items() if not k.startswith("critic.")}
+        self.agent.load_state_dict(actor_state)
+        self.agent.eval()
+        self.norm = RunningNorm(6 * self.n_sections + 3, self.hparams.normalize_obs)
+        self.norm.load_state_dict(payload["normalizer"])
+
+    def mean(self, state: np.ndarray) -> np.ndarray:
+        """Pre-tanh mean u [B, 3n] (float64) of raw states [B, 6n+3]."""
+        batch = state.shape[0]
+        padded = np.zeros((batch + (-batch) % self.CHUNK, state.shape[1]))
+        padded[:batch] = state
+        with torch.no_grad():
+            chunks = [self.agent.mean(self.norm(chunk)).reshape(self.CHUNK, -1)
+                      for chunk in np.split(padded, padded.shape[0] // self.CHUNK)]
+        return torch.cat(chunks).double().numpy()[:batch]
+
+    def act(self, state: np.ndarray, noise: np.ndarray | None) -> np.ndarray:
+        """Forces [B, 3n] in N for raw states [B, 6n+3] and standard normals [B, 3n] (None: the mean action)."""
+        state = np.asarray(state, dtype=np.float64)
+        if state.ndim != 2 or state.shape[1] != 6 * self.n_sections + 3:
+            raise ValueError(f"state must have shape [B, {6 * self.n_sections + 3}], got {state.shape}")
+        u = self.mean(state)
+        if noise is not None:
+            std = np.exp(self.agent.log_std.detach().double().numpy()).reshape(-1)
+            u = u + std * noise
+        return squash(u, self.f_max)
+
+
+def load_policy(path: str | Path, deterministic: bool = False, arch: str | None = None,
+                n_sections: int | None = None, env_config: EnvConfig | None = None) -> TrainedPolicy:
+    """The policy (actor only) of the checkpoint at ``path``; ValueError if it is not of ``arch`` / ``n_sections``."""
+    policy = TrainedPolicy(load_checkpoint(Path(path)), deterministic=deterministic, env_config=env_config)
+    if arch is not None and policy.arch != arch:
+        raise ValueError(f"checkpoint {path} is arch {policy.arch!r}, expected {arch!r}")
+    if n_sections is not None and policy.n_sections != n_sections:
+        raise ValueError(f"checkpoint {path} has n={policy.n_sections}, expected n={n_sections}")
+    return policy
