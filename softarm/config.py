@@ -25,7 +25,7 @@ SCENARIOS = ("nominal", "disturbance", "actuator_failure")
 ARCHS = ("ppo", "mappo")
 """The learners (softarm.rl): centralised PPO and distributed MAPPO."""
 BASELINES = ("random", "scripted")
-"""The baseline policies (softarm.policies)."""
+"""The baseline policies (softarm.evaluation.policies)."""
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,10 @@
-"""Checkpoints: atomic writes, safe loads (``weights_only=True``), and the evaluator's policy loader.
+"""Checkpoints: atomic writes and safe loads (``weights_only=True``).
 
 A checkpoint is a dict of tensors and primitive containers only (see
 :meth:`softarm.rl.train.Learner.payload`), so loading one never runs code.
 
 Where a run keeps its checkpoints is :class:`softarm.rl.rundir.RunDir`'s business.
+A checkpoint's actor as a controller: :func:`softarm.evaluation.trained.load_policy`.
 """
 
 from __future__ import annotations
@@ -13,14 +14,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 
 from softarm.atomic import atomic_write
-from softarm.config import EnvConfig, from_mapping
-from softarm.rl.hparams import Hyperparams
-from softarm.rl.networks import build_agent
-from softarm.rl.rollout import RunningNorm
 
 FORMAT = "softarm-rl-checkpoint/1"
 
@@ -92,50 +88,3 @@ def load_failure(err: Exception) -> str:
     return first if len(first) <= 240 else first[:240] + "..."
 
 
-class TrainedPolicy:
-    """The actor of a checkpoint, acting on raw states like the baselines in :mod:`softarm.policies`.
-
-    Attributes ``arch``, ``n_sections``, ``update``, ``seed``, ``env_config`` and ``hparams`` let a
-    caller check the checkpoint is the one it expects. MAPPO: each agent's action depends only on
-    o_i and the messages c_i; no critic is built or loaded.
-    """
-
-    def __init__(self, payload: dict[str, Any], deterministic: bool = False) -> None:
-        config = payload["config"]
-        self.arch: str = payload["arch"]
-        self.n_sections: int = int(payload["n_sections"])
-        self.update: int = int(payload["update"])
-        self.seed: int = int(payload["seed"])
-        self.deterministic = deterministic
-        self.hparams = from_mapping(Hyperparams, config["train"], prefix="train")
-        self.env_config: EnvConfig = from_mapping(EnvConfig, config["env"], prefix="env")
-        self.f_max = self.env_config.task.f_max
-        self.agent = build_agent(self.arch, self.n_sections, self.hparams, critic=False)
-        actor_state = {k: v for k, v in payload["model"].items() if not k.startswith("critic.")}
-        self.agent.load_state_dict(actor_state)
-        self.agent.eval()
-        self.norm = RunningNorm(6 * self.n_sections + 3, self.hparams.normalize_obs)
-        self.norm.load_state_dict(payload["normalizer"])
-
-    def act(self, state: np.ndarray, rng: torch.Generator | None = None) -> np.ndarray:
-        """Forces [B, 3n] in N for raw states [B, 6n+3]; sampled (from ``rng``) unless deterministic."""
-        state = np.asarray(state, dtype=np.float64)
-        if state.ndim != 2 or state.shape[1] != 6 * self.n_sections + 3:
-            raise ValueError(f"state must have shape [B, {6 * self.n_sections + 3}], got {state.shape}")
-        with torch.no_grad():
-            u = self.agent.mean(self.norm(state))
-            if not self.deterministic:
-                u = u + torch.exp(self.agent.log_std) * torch.randn(u.shape, generator=rng)
-            return (self.f_max * torch.tanh(u)).reshape(state.shape[0], -1).double().numpy()
-
-
-def load_policy(
-    path: str | Path, deterministic: bool = False, arch: str | None = None, n_sections: int | None = None
-) -> TrainedPolicy:
-    """The policy (actor only) of the checkpoint at ``path``; ValueError if it is not of ``arch`` / ``n_sections``."""
-    policy = TrainedPolicy(load_checkpoint(Path(path)), deterministic=deterministic)
-    if arch is not None and policy.arch != arch:
-        raise ValueError(f"checkpoint {path} is a {policy.arch} policy, expected {arch}")
-    if n_sections is not None and policy.n_sections != n_sections:
-        raise ValueError(f"checkpoint {path} has n={policy.n_sections}, expected n={n_sections}")
-    return policy
