@@ -11,7 +11,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
 import polars as pl
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -84,13 +83,14 @@ def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY
     ``episode_length_mean``/``_sd`` [steps], ``action_magnitude_mean``/``_sd`` [N],
     ``settling_time_mean``/``_sd`` [steps] over the episodes that settled, ``settled``
     (their count), ``unstable_rate``, ``return_mean``, and ``seeds`` (distinct trainings) where
-    the rows have a seed. Standard deviations are sample ones (ddof=1). Episodes repeated by
+    a group pools seeds. Standard deviations are sample ones (ddof=1). Episodes repeated by
     overlapping evaluations count once (:func:`unique_episodes`).
     """
     lazy = unique_episodes(episodes.lazy())
     names = lazy.collect_schema().names()
     keys = [k for k in by if k in names]
-    seeds = [pl.col("seed").n_unique().alias("seeds")] if "seed" in names else []
+    pooled = "seed" in names and "seed" not in keys  # seeds pooled in a group: say how many
+    seeds = [pl.col("seed").n_unique().alias("seeds")] if pooled else []
     out = (
         lazy.group_by(keys)
         .agg(
@@ -115,10 +115,23 @@ def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY
     )
     low, high = wilson_interval(out["successes"].to_numpy(), out["episodes"].to_numpy())
     return out.with_columns(success_low=pl.Series(low), success_high=pl.Series(high)).select(
-        *keys, "episodes", *(["seeds"] if seeds else []), "success_rate", "success_low", "success_high",
-        "final_distance_mean", "final_distance_sd", "episode_length_mean", "episode_length_sd",
-        "action_magnitude_mean", "action_magnitude_sd", "settling_time_mean", "settling_time_sd",
-        "settled", "unstable_rate", "return_mean",
+        *keys,
+        "episodes",
+        *(["seeds"] if seeds else []),
+        "success_rate",
+        "success_low",
+        "success_high",
+        "final_distance_mean",
+        "final_distance_sd",
+        "episode_length_mean",
+        "episode_length_sd",
+        "action_magnitude_mean",
+        "action_magnitude_sd",
+        "settling_time_mean",
+        "settling_time_sd",
+        "settled",
+        "unstable_rate",
+        "return_mean",
     )
 
 
@@ -177,8 +190,11 @@ def sql(lake: str | Path, query: str) -> pl.DataFrame:
     for name, spec in TABLES.items():
         keys = partition_schema(spec)
         datasets[name] = ds.dataset(
-            [str(p) for p in table_files(root, name)], schema=pa.schema([*spec.schema, *keys]), format="parquet",
-            partitioning=ds.partitioning(keys, flavor="hive"), partition_base_dir=str(root / name),
+            [str(p) for p in table_files(root, name)],
+            schema=pa.schema([*spec.schema, *keys]),
+            format="parquet",
+            partitioning=ds.partitioning(keys, flavor="hive"),
+            partition_base_dir=str(root / name),
         )
     con = duckdb.connect()
     try:
@@ -196,6 +212,13 @@ def sql(lake: str | Path, query: str) -> pl.DataFrame:
 
 def format_frame(frame: pl.DataFrame, float_precision: int = 4) -> str:
     """A whole frame as a text table (all rows and columns)."""
-    with pl.Config(tbl_rows=-1, tbl_cols=-1, fmt_str_lengths=80, float_precision=float_precision,
-                   tbl_width_chars=1000, tbl_hide_dataframe_shape=True, tbl_hide_column_data_types=True):
+    with pl.Config(
+        tbl_rows=-1,
+        tbl_cols=-1,
+        fmt_str_lengths=80,
+        float_precision=float_precision,
+        tbl_width_chars=1000,
+        tbl_hide_dataframe_shape=True,
+        tbl_hide_column_data_types=True,
+    ):
         return str(frame)
