@@ -89,13 +89,20 @@ class Preset:
 
 
 PRESETS = {
-    "smoke": Preset(TrainBudget(updates=3, rollout_steps=512, num_arms=8, checkpoint_every=2),
-                    EvalBudget(episodes=16, baseline_episodes=16, curve_episodes=8, step_episodes=2)),
-    # One machine: 300 updates reach 100 % success at n = 2 and 8 (docs/interpretation.md) in ~1/33 of the paper's steps.
-    "default": Preset(TrainBudget(updates=300, rollout_steps=2000, num_arms=32, checkpoint_every=100),
-                      EvalBudget(episodes=1000, baseline_episodes=1000, curve_episodes=100, step_episodes=20)),
-    "paper": Preset(TrainBudget(updates=10_000, rollout_steps=2000, num_arms=32, checkpoint_every=200),
-                    EvalBudget(episodes=10_000, baseline_episodes=1000, curve_episodes=100, step_episodes=20)),
+    "smoke": Preset(
+        TrainBudget(updates=3, rollout_steps=512, num_arms=8, checkpoint_every=2),
+        EvalBudget(episodes=16, baseline_episodes=16, curve_episodes=8, step_episodes=2),
+    ),
+    # One machine: 300 updates reach 100 % success at n = 2 and 8 (docs/interpretation.md)
+    # in ~1/33 of the paper's steps.
+    "default": Preset(
+        TrainBudget(updates=300, rollout_steps=2000, num_arms=32, checkpoint_every=100),
+        EvalBudget(episodes=1000, baseline_episodes=1000, curve_episodes=100, step_episodes=20),
+    ),
+    "paper": Preset(
+        TrainBudget(updates=10_000, rollout_steps=2000, num_arms=32, checkpoint_every=200),
+        EvalBudget(episodes=10_000, baseline_episodes=1000, curve_episodes=100, step_episodes=20),
+    ),
 }
 """The presets; ``config.yaml``'s ``budgets.<name>.train`` / ``.evaluate`` override their fields."""
 

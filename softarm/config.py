@@ -221,8 +221,7 @@ def from_mapping(cls: type[T], values: Mapping[str, Any] | None, prefix: str = "
         where = f"{prefix}." if prefix else ""
         raise ValueError(f"unknown key {where}{unknown[0]!s} (allowed: {', '.join(sorted(known))})")
     kwargs = {
-        name: _coerce(value, hints[name], f"{prefix}.{name}" if prefix else name)
-        for name, value in values.items()
+        name: _coerce(value, hints[name], f"{prefix}.{name}" if prefix else name) for name, value in values.items()
     }
     return cls(**kwargs)
 

@@ -91,8 +91,9 @@ def validate_workflow_config(config: dict[str, Any]) -> None:
     """Every check a job of the workflow would make of ``config``, made once before any job.
 
     The schema has checked the structure; here softarm checks the names of the grid against its
-    own, and its typed parameter sets check the env, train and budget values and their cross-field rules (``physics.dt`` divides
-    ``task.control_dt``; ``failure.actuator`` names an actuator of every n of ``grid.n``).
+    own, and its typed parameter sets check the env, train and budget values and their cross-field
+    rules (``physics.dt`` divides ``task.control_dt``; ``failure.actuator`` names an actuator of every
+    n of ``grid.n``).
     ValueError names the key.
     """
     from softarm.budgets import PRESETS, resolve_preset

@@ -40,9 +40,12 @@ def scripted_forces(config: EnvConfig, n_sections: int, steps: int) -> np.ndarra
     from softarm.evaluation.policies import ScriptedPolicy
 
     policy = ScriptedPolicy(n_sections, config)
-    batch = ArmBatch(n_sections, 1, config=dataclasses.replace(
-        config, task=dataclasses.replace(config.task, success_radius=1e-9, horizon=steps)
-    ), autoreset=False)
+    batch = ArmBatch(
+        n_sections,
+        1,
+        config=dataclasses.replace(config, task=dataclasses.replace(config.task, success_radius=1e-9, horizon=steps)),
+        autoreset=False,
+    )
     state, forces = batch.reset(), np.empty((steps, n_sections, 3))
     for step in range(steps):
         forces[step] = batch.applied_forces(policy.act(state, None))[0]

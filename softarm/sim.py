@@ -20,8 +20,8 @@ import numpy as np
 from elastica import (
     AnalyticalLinearDamper,
     BaseSystemCollection,
-    CosseratRod,
     Constraints,
+    CosseratRod,
     Damping,
     Forcing,
     NoForces,
@@ -136,7 +136,7 @@ class _HeldNodeForces(NoForces):
         super().__init__()
         self.forces = forces
 
-    def apply_forces(self, system: CosseratRod, time: np.float64 = np.float64(0.0)) -> None:
+    def apply_forces(self, system: CosseratRod, time: float = 0.0) -> None:
         system.external_forces += self.forces
 
 
@@ -201,9 +201,7 @@ class BlockArmSimulator:
 
     def get_state(self) -> dict[str, np.ndarray]:
         """Copies of every state array (for checkpoints)."""
-        return {name: array.copy() for name, array in self._arrays.items()} | {
-            "time": np.array(self.time)
-        }
+        return {name: array.copy() for name, array in self._arrays.items()} | {"time": np.array(self.time)}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         for name, array in self._arrays.items():
@@ -236,9 +234,7 @@ class NaiveArmSimulator:
             collection = _RodCollection()
             rod = make_rod(physics)
             collection.append(rod)
-            collection.constrain(rod).using(
-                OneEndFixedBC, constrained_position_idx=(0,), constrained_director_idx=(0,)
-            )
+            collection.constrain(rod).using(OneEndFixedBC, constrained_position_idx=(0,), constrained_director_idx=(0,))
             held = np.zeros((3, N_NODES))
             collection.add_forcing_to(rod).using(_HeldNodeForces, held)
             collection.dampen(rod).using(

@@ -14,7 +14,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 
-def wilson_interval(successes: np.ndarray | int, total: np.ndarray | int, z: float = 1.96) -> tuple[np.ndarray, np.ndarray]:
+def wilson_interval(
+    successes: np.ndarray | int, total: np.ndarray | int, z: float = 1.96
+) -> tuple[np.ndarray, np.ndarray]:
     """Wilson score interval (default 95 %) of a binomial proportion; NaN where total is 0.
 
     The bounds lie in [0, 1] and around the estimate, low <= k / n <= high: rounding alone would
@@ -99,9 +101,7 @@ def probability_of_improvement(
     sign = -1.0 if lower_is_better else 1.0
     rng = np.random.default_rng(seed)
     estimate = prob_greater(sign * np.concatenate(xs), sign * np.concatenate(ys))
-    draws = np.array(
-        [prob_greater(sign * _resample(xs, rng), sign * _resample(ys, rng)) for _ in range(n_boot)]
-    )
+    draws = np.array([prob_greater(sign * _resample(xs, rng), sign * _resample(ys, rng)) for _ in range(n_boot)])
     alpha = (1 - level) / 2
     low, high = np.quantile(draws, [alpha, 1 - alpha])
     return estimate, float(min(low, estimate)), float(max(high, estimate))

@@ -93,7 +93,7 @@ def _bounded(fn: Callable[[], T], seconds: float) -> T:
     def target() -> None:
         try:
             outcome["value"] = fn()
-        except BaseException as err:  # noqa: BLE001 - re-raised in the caller's thread
+        except BaseException as err:
             outcome["error"] = err
 
     with _signals_deferred():
@@ -110,8 +110,11 @@ def _bounded(fn: Callable[[], T], seconds: float) -> T:
 def _reason(err: Exception) -> str:
     """One short line for the warning: the error's first sentence, or what a network error means."""
     text = " ".join(str(err).split())
-    for marker, meaning in (("Connection refused", "connection refused"), ("timed out", "no answer in time"),
-                            ("Name or service not known", "unknown host")):
+    for marker, meaning in (
+        ("Connection refused", "connection refused"),
+        ("timed out", "no answer in time"),
+        ("Name or service not known", "unknown host"),
+    ):
         if marker in text:
             return f"{meaning}: {text[:120]}..."
     first = text.split(". ", 1)[0] or type(err).__name__
@@ -130,9 +133,16 @@ def _may_create_schema(uri: str) -> bool:
 class Tracker:
     """A best-effort MLflow run: :meth:`start`, :meth:`log_metrics` (buffered), :meth:`flush`, :meth:`finish`."""
 
-    def __init__(self, uri: str | None = None, attempts: int = 6, backoff_s: float = 0.25,
-                 flush_every_s: float = 30.0, fallback: str = "training goes on, metrics are in metrics.parquet",
-                 timeout_s: float = 10.0, open_timeout_s: float = 120.0) -> None:
+    def __init__(
+        self,
+        uri: str | None = None,
+        attempts: int = 6,
+        backoff_s: float = 0.25,
+        flush_every_s: float = 30.0,
+        fallback: str = "training goes on, metrics are in metrics.parquet",
+        timeout_s: float = 10.0,
+        open_timeout_s: float = 120.0,
+    ) -> None:
         # MLflow's own HTTP retries take minutes; this class retries within its time bound instead.
         os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
         os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", str(max(1, math.ceil(timeout_s))))
@@ -167,13 +177,20 @@ class Tracker:
                 if self._client is None:
                     self._client = _bounded(lambda: MlflowClient(tracking_uri=self.uri), deadline - time.monotonic())
                 return _bounded(fn, deadline - time.monotonic())
-            except Exception as err:  # noqa: BLE001 - any store failure is retried, then tolerated
+            except Exception as err:
                 # An unknown URI scheme never gets better; nothing else is worth retrying past the bound.
-                permanent = self._client is None and isinstance(err, MlflowException) \
+                permanent = (
+                    self._client is None
+                    and isinstance(err, MlflowException)
                     and err.error_code == "INVALID_PARAMETER_VALUE"
+                )
                 pause = self.backoff_s * 2**attempt * (1 + self._jitter.random())
-                if permanent or isinstance(err, _NoAnswer) or attempt == self.attempts - 1 \
-                        or time.monotonic() + pause >= deadline:
+                if (
+                    permanent
+                    or isinstance(err, _NoAnswer)
+                    or attempt == self.attempts - 1
+                    or time.monotonic() + pause >= deadline
+                ):
                     reason = _reason(err)
                     print(
                         f"softarm: warning: MLflow store {self.uri} unusable ({what}: {reason}); {self.fallback}",
@@ -192,7 +209,9 @@ class Tracker:
         """Create the experiment (or give an existing one its tags); its id, or None when tracking is off."""
         return self._call("open experiment", lambda: ensure_experiment(self._get_client()))
 
-    def start(self, run_name: str, params: Mapping[str, Any], tags: Mapping[str, str], run_id: str | None = None) -> str | None:
+    def start(
+        self, run_name: str, params: Mapping[str, Any], tags: Mapping[str, str], run_id: str | None = None
+    ) -> str | None:
         """Open a new run (or reopen ``run_id`` on resume); returns its id, or None when tracking is off."""
 
         def open_run() -> str:
@@ -214,7 +233,8 @@ class Tracker:
         items = [Param(k, v) for k, v in sorted(params.items())]
         for start in range(0, len(items), 100):
             chunk = items[start : start + 100]
-            self._call("log params", lambda: self._get_client().log_batch(self.run_id, params=chunk))
+            # Bind this chunk: a call that outlives its time bound runs on in its thread.
+            self._call("log params", lambda chunk=chunk: self._get_client().log_batch(self.run_id, params=chunk))
 
     def log_metrics(self, metrics: Mapping[str, float], step: int) -> None:
         """Buffer one step's metrics, sent every ``flush_every_s`` (non-finite values are skipped)."""
@@ -235,7 +255,7 @@ class Tracker:
         self._pending = []
         for start in range(0, len(metrics), 1000):
             chunk = metrics[start : start + 1000]
-            self._call("log metrics", lambda: self._get_client().log_batch(self.run_id, metrics=chunk))
+            self._call("log metrics", lambda chunk=chunk: self._get_client().log_batch(self.run_id, metrics=chunk))
 
     def finish(self, status: str = "FINISHED") -> None:
         self.flush()
@@ -247,18 +267,28 @@ MLFLOW_DISABLE_ENV = "SOFTARM_NO_MLFLOW"
 """Set to 1 to turn MLflow logging of evaluations off (tests, quick runs)."""
 
 
-def log_cell_summary(summary: Mapping[str, Any], cell: Mapping[str, Any], partition: str | Path,
-                     parent: str | None, params: Mapping[str, Any]) -> str | None:
+def log_cell_summary(
+    summary: Mapping[str, Any],
+    cell: Mapping[str, Any],
+    partition: str | Path,
+    parent: str | None,
+    params: Mapping[str, Any],
+) -> str | None:
     """Log the summary row of one evaluated cell (:func:`softarm.lake.query.summarize`) to MLflow,
     nested under its training run.
 
     The run's key is the lake partition plus the noise seed and action mode, so logging the
     same evaluation again replaces its run.
     """
-    metrics = {k: float(v) for k, v in summary.items()
-               if isinstance(v, (int, float)) and not isinstance(v, bool) and v is not None and k not in cell}
+    metrics = {
+        k: float(v)
+        for k, v in summary.items()
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and v is not None and k not in cell
+    }
     label = " ".join(f"{k}={cell[k]}" for k in ("arch", "n", "seed", "scenario", "update"))
-    key = f"{Path(partition).resolve()}|eval_seed={params.get('eval_seed')}|deterministic={summary.get('deterministic')}"
+    key = (
+        f"{Path(partition).resolve()}|eval_seed={params.get('eval_seed')}|deterministic={summary.get('deterministic')}"
+    )
     return log_evaluation(
         run_name=f"eval {label}",
         params={**cell, **params},
@@ -357,10 +387,16 @@ def ensure_training_run(run_dir: str | Path, tracker: Tracker | None = None) -> 
     run_id, status, last = found
     if status == "FINISHED":
         return run_id
-    tags = {"git_commit": str(summary.get("git_commit") or "unknown"), "config_hash": str(summary.get("config_hash")),
-            "arch": str(summary["arch"]), "n": str(summary["n"]), "seed": str(summary["seed"]),
-            "budget": str(summary.get("budget")), TRAINING_KEY_TAG: key.replace("'", ""),
-            "softarm.logged_from": "metrics.parquet"}
+    tags = {
+        "git_commit": str(summary.get("git_commit") or "unknown"),
+        "config_hash": str(summary.get("config_hash")),
+        "arch": str(summary["arch"]),
+        "n": str(summary["n"]),
+        "seed": str(summary["seed"]),
+        "budget": str(summary.get("budget")),
+        TRAINING_KEY_TAG: key.replace("'", ""),
+        "softarm.logged_from": "metrics.parquet",
+    }
     params = {k: summary.get(k) for k in ("arch", "n", "seed", "budget", "updates", "env_steps")}
     run_id = tracker.start(f"{summary['arch']}-n{summary['n']}-s{summary['seed']}", params, tags, run_id=run_id)
     for row in metrics.filter(pl.col("update") > last).iter_rows(named=True):

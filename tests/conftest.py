@@ -3,7 +3,6 @@
 import pytest
 
 from softarm.rl.train import resolve_spec, train
-
 from tests.rl.rl_helpers import write_config
 
 
@@ -11,8 +10,9 @@ from tests.rl.rl_helpers import write_config
 def trained(tmp_path_factory):
     """Tiny PPO and MAPPO runs (n=3, 2 updates): their final checkpoints by arch."""
     out = tmp_path_factory.mktemp("run")
-    config = write_config(out / "config.yaml", budget={"updates": 2, "rollout_steps": 64, "num_arms": 4,
-                                                       "checkpoint_every": 1})
+    config = write_config(
+        out / "config.yaml", budget={"updates": 2, "rollout_steps": 64, "num_arms": 4, "checkpoint_every": 1}
+    )
     paths = {}
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{out / 'mlflow.db'}")

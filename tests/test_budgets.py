@@ -22,10 +22,16 @@ def test_an_override_changes_only_its_field():
         ({"budgets": {"smoke": 3}}, "smoke", "budgets.smoke must be a mapping"),
         ({"budgets": {"smoke": {"trian": {}}}}, "smoke", "unknown key budgets.smoke.trian (allowed: evaluate, train)"),
         ({"budgets": {"smoke": {"train": {"update": 2}}}}, "smoke", "unknown key budgets.smoke.train.update"),
-        ({"budgets": {"smoke": {"evaluate": {"episodes": 2.5}}}}, "smoke",
-         "budgets.smoke.evaluate.episodes must be an integer, got 2.5"),
-        ({"budgets": {"smoke": {"evaluate": {"step_episodes": 0}}}}, "smoke",
-         "evaluate.step_episodes must be an integer >= 1, got 0"),
+        (
+            {"budgets": {"smoke": {"evaluate": {"episodes": 2.5}}}},
+            "smoke",
+            "budgets.smoke.evaluate.episodes must be an integer, got 2.5",
+        ),
+        (
+            {"budgets": {"smoke": {"evaluate": {"step_episodes": 0}}}},
+            "smoke",
+            "evaluate.step_episodes must be an integer >= 1, got 0",
+        ),
         ({"budgets": {"smoke": {"train": {"num_arms": 0}}}}, "smoke", "budget.num_arms must be an integer >= 1, got 0"),
     ],
 )

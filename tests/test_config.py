@@ -59,9 +59,22 @@ def test_load_config_errors_name_the_file(tmp_path):
 @pytest.mark.parametrize(
     "text, value",
     [
-        ("2.0e6", 2.0e6), ("1e-3", 1e-3), ("-4.5E+2", -450.0), (".5", 0.5), ("1e3", 1000), ("10", 10),
-        ("1_000", 1000), ("true", True), ("False", False), ("null", None), ("~", None), (".inf", math.inf),
-        ("ppo", "ppo"), ("1__0", "1__0"), ("2e", "2e"), ("sqlite:///mlflow.db", "sqlite:///mlflow.db"),
+        ("2.0e6", 2.0e6),
+        ("1e-3", 1e-3),
+        ("-4.5E+2", -450.0),
+        (".5", 0.5),
+        ("1e3", 1000),
+        ("10", 10),
+        ("1_000", 1000),
+        ("true", True),
+        ("False", False),
+        ("null", None),
+        ("~", None),
+        (".inf", math.inf),
+        ("ppo", "ppo"),
+        ("1__0", "1__0"),
+        ("2e", "2e"),
+        ("sqlite:///mlflow.db", "sqlite:///mlflow.db"),
     ],
 )
 def test_resolve_scalar_reads_numbers_as_written(text, value):
@@ -74,9 +87,11 @@ def test_scientific_notation_in_a_config_file(tmp_path):
     from softarm.rl.hparams import resolve_hparams
 
     path = tmp_path / "config.yaml"
-    path.write_text("env: {physics: {youngs_modulus: 2.0e6, dt: 2.5e-4}, task: {horizon: 1e3}}\n"
-                    "train: {actor_lr: 3e-4, minibatch_size: 4e3}\n"
-                    "budgets: {smoke: {train: {updates: 1e1}}}\n")
+    path.write_text(
+        "env: {physics: {youngs_modulus: 2.0e6, dt: 2.5e-4}, task: {horizon: 1e3}}\n"
+        "train: {actor_lr: 3e-4, minibatch_size: 4e3}\n"
+        "budgets: {smoke: {train: {updates: 1e1}}}\n"
+    )
     assert yaml.safe_load(path.read_text())["env"]["physics"]["youngs_modulus"] == "2.0e6"  # what PyYAML does
     config = load_config(path)
     env = env_config(config)
@@ -101,7 +116,9 @@ WORKFLOW = {"budget": "smoke", "grid": {"n": [8, 2]}}
 
 def test_workflow_config_checks_the_actuator_for_every_n():
     validate_workflow_config({**WORKFLOW, "env": {"failure": {"actuator": 1}}})
-    with pytest.raises(ValueError, match=r"^env\.failure\.actuator must be in 0\.\.1 .* got 5 \(n = 2 is in grid\.n\)$"):
+    with pytest.raises(
+        ValueError, match=r"^env\.failure\.actuator must be in 0\.\.1 .* got 5 \(n = 2 is in grid\.n\)$"
+    ):
         validate_workflow_config({**WORKFLOW, "env": {"failure": {"actuator": 5}}})
 
 

@@ -1,6 +1,5 @@
 """The physics study of docs/physics.md as tests: convergence in dt, stability, a real task."""
 
-
 import numpy as np
 import pytest
 

@@ -26,10 +26,15 @@ GOALS_S = {"scripted": 120.0, "random": 600.0}
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--n", type=int, default=4, help="sections per arm (default 4)")
     parser.add_argument("--scenario", default="nominal")
-    parser.add_argument("--fast-episodes", type=int, default=PROJECT_EPISODES,
-                        help=f"episodes of the scripted controller (default {PROJECT_EPISODES})")
-    parser.add_argument("--slow-episodes", type=int, default=1000,
-                        help="episodes of the random controller (default 1000)")
+    parser.add_argument(
+        "--fast-episodes",
+        type=int,
+        default=PROJECT_EPISODES,
+        help=f"episodes of the scripted controller (default {PROJECT_EPISODES})",
+    )
+    parser.add_argument(
+        "--slow-episodes", type=int, default=1000, help="episodes of the random controller (default 1000)"
+    )
     parser.add_argument("--batch-size", type=int, default=1000, help="arms simulated at once (default 1000)")
     parser.add_argument("--step-episodes", type=int, default=20, help="episodes with per-step rows (default 20)")
 
@@ -47,22 +52,32 @@ def run(args: argparse.Namespace) -> dict:
     with one_core() as core, tempfile.TemporaryDirectory() as lake:
         for name, (policy, episodes) in policies.items():
             start = time.perf_counter()
-            result = run_episodes(policy, args.n, args.scenario, episodes, seed=0, config=config,
-                                  step_episodes=args.step_episodes, batch_size=args.batch_size)
+            result = run_episodes(
+                policy,
+                args.n,
+                args.scenario,
+                episodes,
+                seed=0,
+                config=config,
+                step_episodes=args.step_episodes,
+                batch_size=args.batch_size,
+            )
             cell = {"arch": name, "n": args.n, "seed": 0, "scenario": args.scenario, "update": 0}
             write_evaluation(lake, result.episodes, result.steps, cell, 0, episodes, 0)
             wall = time.perf_counter() - start
             projected = wall * PROJECT_EPISODES / episodes
             success = result.episodes.column("success").to_numpy(zero_copy_only=False).mean()
-            rows.append({
-                "controller": name,
-                "episodes": episodes,
-                "success_rate": round(float(success), 3),
-                "control_steps": result.control_steps,
-                "wall_s": round(wall, 2),
-                "control_steps_per_s": round(result.control_steps / wall),
-                "projected_10k_s": round(projected, 1),
-                "goal_s": GOALS_S[name],
-                "meets_goal": projected < GOALS_S[name],
-            })
+            rows.append(
+                {
+                    "controller": name,
+                    "episodes": episodes,
+                    "success_rate": round(float(success), 3),
+                    "control_steps": result.control_steps,
+                    "wall_s": round(wall, 2),
+                    "control_steps_per_s": round(result.control_steps / wall),
+                    "projected_10k_s": round(projected, 1),
+                    "goal_s": GOALS_S[name],
+                    "meets_goal": projected < GOALS_S[name],
+                }
+            )
     return {"table": rows, "n": args.n, "scenario": args.scenario, "batch_size": args.batch_size, "core": core}

@@ -22,9 +22,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> dict:
     import torch
 
+    from softarm.budgets import TrainBudget
     from softarm.config import EnvConfig, from_mapping
     from softarm.rl.checkpoint import load_checkpoint
-    from softarm.budgets import TrainBudget
     from softarm.rl.hparams import Hyperparams
     from softarm.rl.networks import forward_precision
     from softarm.rl.rollout import collect_rollout, gae, gaussian_log_prob
@@ -33,14 +33,27 @@ def run(args: argparse.Namespace) -> dict:
     torch.set_num_threads(1)
     payload = load_checkpoint(args.checkpoint)
     config = payload["config"]
-    spec = RunSpec(config["arch"], config["n"], config["seed"], config["budget_name"],
-                   from_mapping(TrainBudget, config["budget"], prefix="budget"),
-                   from_mapping(Hyperparams, config["train"], prefix="train"),
-                   from_mapping(EnvConfig, config["env"], prefix="env"))
+    spec = RunSpec(
+        config["arch"],
+        config["n"],
+        config["seed"],
+        config["budget_name"],
+        from_mapping(TrainBudget, config["budget"], prefix="budget"),
+        from_mapping(Hyperparams, config["train"], prefix="train"),
+        from_mapping(EnvConfig, config["env"], prefix="env"),
+    )
     learner = Learner(spec)
     learner.load(payload)
-    rollout, _, _ = collect_rollout(learner.env, learner.agent, learner.norm, learner.generator, learner.state,
-                                    learner.episode, spec.budget.steps_per_arm, team_reward=spec.arch == "ppo")
+    rollout, _, _ = collect_rollout(
+        learner.env,
+        learner.agent,
+        learner.norm,
+        learner.generator,
+        learner.state,
+        learner.episode,
+        spec.budget.steps_per_arm,
+        team_reward=spec.arch == "ppo",
+    )
     hp, agent = spec.hparams, learner.agent
     tensors = {}
     with torch.no_grad():
@@ -49,20 +62,40 @@ def run(args: argparse.Namespace) -> dict:
                 value = agent.value(rollout.obs).float()
                 next_value = agent.value(rollout.final_obs).float()
                 mean = agent.mean(rollout.obs).float()
-            advantage, _ = gae(rollout.reward, value, next_value, rollout.terminated, rollout.done,
-                               hp.gamma, hp.gae_lambda)
-            tensors[precision] = {"value": value, "advantage": advantage, "mean": mean,
-                                  "log_prob": gaussian_log_prob(rollout.u, mean, agent.log_std)}
-    scales = {"value": ("sd of V", tensors["fp32"]["value"].std()),
-              "advantage": ("sd of advantages", tensors["fp32"]["advantage"].std()),
-              "mean": ("policy sigma", torch.exp(agent.log_std.detach()).mean()),
-              "log_prob": ("PPO clip (ratio)", torch.tensor(hp.clip))}
+            advantage, _ = gae(
+                rollout.reward, value, next_value, rollout.terminated, rollout.done, hp.gamma, hp.gae_lambda
+            )
+            tensors[precision] = {
+                "value": value,
+                "advantage": advantage,
+                "mean": mean,
+                "log_prob": gaussian_log_prob(rollout.u, mean, agent.log_std),
+            }
+    scales = {
+        "value": ("sd of V", tensors["fp32"]["value"].std()),
+        "advantage": ("sd of advantages", tensors["fp32"]["advantage"].std()),
+        "mean": ("policy sigma", torch.exp(agent.log_std.detach()).mean()),
+        "log_prob": ("PPO clip (ratio)", torch.tensor(hp.clip)),
+    }
     rows = []
     for name, (scale_name, scale) in scales.items():
         diff = (tensors["bf16"][name] - tensors["fp32"][name]).abs()
-        rows.append({"tensor": name, "mean_abs_diff": f"{float(diff.mean()):.2e}",
-                     "max_abs_diff": f"{float(diff.max()):.2e}", "compare_with": scale_name,
-                     "scale": f"{float(scale):.3g}", "mean_diff_over_scale": f"{float(diff.mean() / scale):.3f}"})
+        rows.append(
+            {
+                "tensor": name,
+                "mean_abs_diff": f"{float(diff.mean()):.2e}",
+                "max_abs_diff": f"{float(diff.max()):.2e}",
+                "compare_with": scale_name,
+                "scale": f"{float(scale):.3g}",
+                "mean_diff_over_scale": f"{float(diff.mean() / scale):.3f}",
+            }
+        )
     a32, a16 = (tensors[p]["advantage"].flatten().numpy() for p in ("fp32", "bf16"))
-    return {"table": rows, "checkpoint": str(args.checkpoint), "arch": spec.arch, "n": spec.n,
-            "update": int(payload["update"]), "advantage_correlation": round(float(np.corrcoef(a32, a16)[0, 1]), 5)}
+    return {
+        "table": rows,
+        "checkpoint": str(args.checkpoint),
+        "arch": spec.arch,
+        "n": spec.n,
+        "update": int(payload["update"]),
+        "advantage_correlation": round(float(np.corrcoef(a32, a16)[0, 1]), 5),
+    }

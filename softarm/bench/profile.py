@@ -35,19 +35,45 @@ def run(args: argparse.Namespace) -> dict:
     spec = resolve_spec(args.arch, args.n, 0, "paper")
     spec = dataclasses.replace(spec, hparams=dataclasses.replace(spec.hparams, precision=args.precision))
     learner = Learner(spec)
-    rollout, _, _ = collect_rollout(learner.env, learner.agent, learner.norm, learner.generator, learner.state,
-                                    learner.episode, spec.budget.steps_per_arm, team_reward=args.arch == "ppo")
+    rollout, _, _ = collect_rollout(
+        learner.env,
+        learner.agent,
+        learner.norm,
+        learner.generator,
+        learner.state,
+        learner.episode,
+        spec.budget.steps_per_arm,
+        team_reward=args.arch == "ppo",
+    )
 
     def update() -> None:
-        ppo_update(learner.agent, learner.optimizer, make_batch(learner.agent, rollout, spec.hparams),
-                   spec.hparams, learner.generator)
+        ppo_update(
+            learner.agent,
+            learner.optimizer,
+            make_batch(learner.agent, rollout, spec.hparams),
+            spec.hparams,
+            learner.generator,
+        )
 
     update()
     with profile(activities=[ProfilerActivity.CPU]) as prof:
         update()
     events = sorted(prof.key_averages(), key=lambda e: e.self_cpu_time_total, reverse=True)
     total = sum(e.self_cpu_time_total for e in events)
-    rows = [{"op": e.key, "calls": e.count, "self_ms": round(e.self_cpu_time_total / 1e3, 1),
-             "share_%": round(100 * e.self_cpu_time_total / total, 1)} for e in events[: args.top]]
-    return {"table": rows, "arch": args.arch, "n": args.n, "precision": args.precision,
-            "update_self_ms": round(total / 1e3, 1), "samples": rollout.obs.shape[0] * rollout.obs.shape[1]}
+    rows = [
+        {
+            "op": e.key,
+            "calls": e.count,
+            "self_ms": round(e.self_cpu_time_total / 1e3, 1),
+            "share_%": round(100 * e.self_cpu_time_total / total, 1),
+        }
+        for e in events[: args.top]
+    ]
+    return {
+        "table": rows,
+        "arch": args.arch,
+        "n": args.n,
+        "precision": args.precision,
+        "update_self_ms": round(total / 1e3, 1),
+        "samples": rollout.obs.shape[0] * rollout.obs.shape[1],
+    }

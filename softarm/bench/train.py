@@ -21,9 +21,9 @@ import time
 import numpy as np
 
 from softarm.bench import pinned_core
-from softarm.configfile import load_config
 from softarm.budgets import resolve_preset
 from softarm.config import ARCHS
+from softarm.configfile import load_config
 from softarm.rl.hparams import PRECISIONS
 
 GRID_N = (2, 3, 4, 6, 8, 12)
@@ -46,8 +46,10 @@ def measure(arch: str, n: int, updates: int, config: dict, precision: str) -> di
         raise ValueError(f"--updates must be >= 1, got {updates}")
     spec = resolve_spec(arch, n, 0, "paper")
     spec = dataclasses.replace(spec, budget=resolve_preset(config, "paper").train)
-    learners = {p: Learner(dataclasses.replace(spec, hparams=dataclasses.replace(spec.hparams, precision=p)))
-                for p in dict.fromkeys((OLD_PATH, precision))}
+    learners = {
+        p: Learner(dataclasses.replace(spec, hparams=dataclasses.replace(spec.hparams, precision=p)))
+        for p in dict.fromkeys((OLD_PATH, precision))
+    }
     for learner in learners.values():
         learner.step()
     metrics: dict[str, list[dict]] = {p: [] for p in learners}
@@ -57,8 +59,10 @@ def measure(arch: str, n: int, updates: int, config: dict, precision: str) -> di
             start = time.perf_counter()
             metrics[p].append(learner.step())
             seconds[p].append(time.perf_counter() - start)
-    median = {p: {k: float(np.median([m[k] for m in ms])) for k in ("env_steps_per_s", "samples_per_s")}
-              for p, ms in metrics.items()}
+    median = {
+        p: {k: float(np.median([m[k] for m in ms])) for k in ("env_steps_per_s", "samples_per_s")}
+        for p, ms in metrics.items()
+    }
     new = median[precision]
     s_new = float(np.median(seconds[precision]))
     return {
@@ -91,9 +95,13 @@ def run(args: argparse.Namespace) -> dict:
     config = load_config(args.config)
     paper = resolve_preset(config, "paper").train
     table = [measure(arch, n, args.updates, config, args.precision) for arch in ARCHS for n in sorted(args.n)]
-    hours = {path: {f"{a}-n{n}": s * paper.updates / 3600 for (a, n), s in
-                    per_update_seconds(table, f"s_per_update_{path}").items()}
-             for path in dict.fromkeys((OLD_PATH, args.precision))}
+    hours = {
+        path: {
+            f"{a}-n{n}": s * paper.updates / 3600
+            for (a, n), s in per_update_seconds(table, f"s_per_update_{path}").items()
+        }
+        for path in dict.fromkeys((OLD_PATH, args.precision))
+    }
     projection = hours[args.precision]
     return {
         "table": table,

@@ -31,9 +31,9 @@ import numpy as np
 
 from softarm.bench import pinned_core
 from softarm.bench import train as bench_train
-from softarm.config import ARCHS, BASELINES, SCENARIOS, EnvConfig
-from softarm.configfile import load_config
 from softarm.budgets import resolve_preset
+from softarm.config import ARCHS, SCENARIOS, EnvConfig
+from softarm.configfile import load_config
 from softarm.rl.hparams import PRECISIONS
 
 AGGREGATE_JOBS = 16
@@ -41,13 +41,20 @@ AGGREGATE_JOBS = 16
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--n", type=int, nargs="+", default=[2, 8, 12], help="sections to measure (others interpolated)")
+    parser.add_argument(
+        "--n", type=int, nargs="+", default=[2, 8, 12], help="sections to measure (others interpolated)"
+    )
     parser.add_argument("--updates", type=int, default=3, help="timed training updates per (arch, n, path)")
     parser.add_argument("--precision", default="bf16", choices=PRECISIONS, help="the new path's train.precision")
-    parser.add_argument("--learned-episode-steps", type=int, default=None,
-                        help="control steps charged per learned episode (default: the horizon, an upper bound)")
-    parser.add_argument("--config", default=None,
-                        help="the workflow's config file (budgets.paper); default: ./config.yaml if present")
+    parser.add_argument(
+        "--learned-episode-steps",
+        type=int,
+        default=None,
+        help="control steps charged per learned episode (default: the horizon, an upper bound)",
+    )
+    parser.add_argument(
+        "--config", default=None, help="the workflow's config file (budgets.paper); default: ./config.yaml if present"
+    )
     parser.add_argument("--cores", type=int, default=os.cpu_count() or 1, help="cores the jobs share")
 
 
@@ -130,9 +137,14 @@ def interp(values: dict[int, float], n: int) -> float:
     return float(np.interp(n, ns, [values[k] for k in ns]))
 
 
-def workflow_jobs(train_s: dict[tuple[str, int], float], eval_s: dict[str, dict[int, float]],
-                  scripted: dict[int, tuple[float, float]], startup: float, config: dict,
-                  learned_steps: int) -> list[Job]:
+def workflow_jobs(
+    train_s: dict[tuple[str, int], float],
+    eval_s: dict[str, dict[int, float]],
+    scripted: dict[int, tuple[float, float]],
+    startup: float,
+    config: dict,
+    learned_steps: int,
+) -> list[Job]:
     """Every job of the paper-budget workflow (grid: both archs, all n, seed 0, three scenarios, both baselines)."""
     paper = resolve_preset(config, "paper")
     budget, episodes = paper.train, paper.evaluate.episodes
@@ -146,10 +158,13 @@ def workflow_jobs(train_s: dict[tuple[str, int], float], eval_s: dict[str, dict[
             per_step = interp(eval_s[arch], n)
             jobs.append(Job(run, startup + train_s[arch, n] * budget.updates))
             jobs.append(Job(f"ingest/{arch}/n{n}", startup, after=run))
-            jobs.append(Job(f"curve/{arch}/n{n}", startup + checkpoints * curve_episodes * learned_steps * per_step,
-                            after=run))
-            jobs += [Job(f"evaluate/{arch}/n{n}/{sc}", startup + episodes * learned_steps * per_step, after=run)
-                     for sc in SCENARIOS]
+            jobs.append(
+                Job(f"curve/{arch}/n{n}", startup + checkpoints * curve_episodes * learned_steps * per_step, after=run)
+            )
+            jobs += [
+                Job(f"evaluate/{arch}/n{n}/{sc}", startup + episodes * learned_steps * per_step, after=run)
+                for sc in SCENARIOS
+            ]
     for n in bench_train.GRID_N:
         random_s = interp(eval_s["random"], n) * horizon
         scripted_s = interp({k: v[0] * v[1] for k, v in scripted.items()}, n)
@@ -180,8 +195,10 @@ def run(args: argparse.Namespace) -> dict:
         jobs = workflow_jobs(train_s, eval_s, scripted, startup, config, learned_steps)
         hours[path] = schedule(jobs, args.cores) / 3600
         if path == args.precision:
-            core_hours = {kind: sum(j.seconds for j in jobs if j.name.startswith(kind)) / 3600
-                          for kind in ("train", "evaluate", "curve", "baseline", "ingest", "aggregate")}
+            core_hours = {
+                kind: sum(j.seconds for j in jobs if j.name.startswith(kind)) / 3600
+                for kind in ("train", "evaluate", "curve", "baseline", "ingest", "aggregate")
+            }
     rows = [{"jobs": kind, "core_hours": round(h, 2)} for kind, h in core_hours.items()]
     return {
         "table": rows,

@@ -17,7 +17,9 @@ TARGETS = {
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("bench", help="speed benchmarks (env, train, evaluate, workflow), the learner profile, bf16 vs fp32 per tensor")
+    parser = subparsers.add_parser(
+        "bench", help="speed benchmarks (env, train, evaluate, workflow), the learner profile, bf16 vs fp32 per tensor"
+    )
     targets = parser.add_subparsers(dest="target", required=True, metavar="TARGET")
     for target, module_name in TARGETS.items():
         sub = targets.add_parser(target, help=f"benchmark {target}")

@@ -43,20 +43,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _common(p: argparse.ArgumentParser, curve: bool = False) -> None:
     p.add_argument("--scenario", required=True, help="nominal, disturbance or actuator_failure")
-    p.add_argument("--episodes", type=int, help="episodes E (default: the budget's "
-                   f"{'curve_episodes' if curve else 'episodes'}, softarm.budgets with the config's overrides)")
+    p.add_argument(
+        "--episodes",
+        type=int,
+        help="episodes E (default: the budget's "
+        f"{'curve_episodes' if curve else 'episodes'}, softarm.budgets with the config's overrides)",
+    )
     p.add_argument("--seed", type=int, required=True, help="evaluation seed (the action noise streams)")
     p.add_argument("--out", type=Path, default=Path(DEFAULT_LAKE), help=f"lake root (default {DEFAULT_LAKE})")
     p.add_argument("--config", type=Path, help="config.yaml (env overrides and budgets)")
     p.add_argument("--budget", help="budget preset for the defaults (default: the config's 'budget', else default)")
     p.add_argument("--deterministic", action="store_true", help="use the mean action instead of sampling")
-    p.add_argument("--step-episodes", type=int, help="record per-step rows of episodes 0..K-1 "
-                   f"(default: {'0' if curve else 'the budget step_episodes'})")
+    p.add_argument(
+        "--step-episodes",
+        type=int,
+        help=f"record per-step rows of episodes 0..K-1 (default: {'0' if curve else 'the budget step_episodes'})",
+    )
     p.add_argument("--batch-size", type=int, default=1000, help="arms simulated at once (default 1000)")
-    p.add_argument("--arch-label", "--expect-arch", dest="arch_label",
-                   help="arch partition label; for a checkpoint, the arch it must have")
-    p.add_argument("--seed-label", type=int, help="training-seed partition label (default: the checkpoint's "
-                   "training seed; --seed for a baseline)")
+    p.add_argument(
+        "--arch-label",
+        "--expect-arch",
+        dest="arch_label",
+        help="arch partition label; for a checkpoint, the arch it must have",
+    )
+    p.add_argument(
+        "--seed-label",
+        type=int,
+        help="training-seed partition label (default: the checkpoint's training seed; --seed for a baseline)",
+    )
     p.add_argument("--expect-n", type=int, help="n the checkpoint must have (same as --n)")
     p.add_argument("--no-mlflow", action="store_true", help="do not log to MLflow (or set SOFTARM_NO_MLFLOW=1)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -100,8 +114,11 @@ def _settings(args: argparse.Namespace, curve: bool) -> tuple[dict, int, int]:
 
     _check_arguments(args, curve)
     cfg = load_config(args.config)
-    episodes = args.episodes if args.episodes is not None else _budget_default(
-        args, cfg, "curve_episodes" if curve else "episodes")
+    episodes = (
+        args.episodes
+        if args.episodes is not None
+        else _budget_default(args, cfg, "curve_episodes" if curve else "episodes")
+    )
     steps = args.step_episodes
     if steps is None:
         steps = 0 if curve else _budget_default(args, cfg, "step_episodes")
@@ -122,14 +139,21 @@ def _policy(args: argparse.Namespace, cfg: dict, checkpoint: Path | None, baseli
     from softarm.configfile import env_config
     from softarm.evaluation.policies import PolicySpec, make_policy
 
-    return make_policy(PolicySpec(
-        checkpoint=checkpoint, policy=baseline, n=_expected_n(args), arch=args.arch_label,
-        deterministic=args.deterministic, env_config=env_config(cfg) if args.config else None,
-    ))
+    return make_policy(
+        PolicySpec(
+            checkpoint=checkpoint,
+            policy=baseline,
+            n=_expected_n(args),
+            arch=args.arch_label,
+            deterministic=args.deterministic,
+            env_config=env_config(cfg) if args.config else None,
+        )
+    )
 
 
-def _evaluate_one(args, policy, cell: dict, episodes: int, episode_start: int, step_episodes: int,
-                  parent: str | None, source: str) -> dict:
+def _evaluate_one(
+    args, policy, cell: dict, episodes: int, episode_start: int, step_episodes: int, parent: str | None, source: str
+) -> dict:
     import polars as pl
     from tqdm import tqdm
 
@@ -140,9 +164,18 @@ def _evaluate_one(args, policy, cell: dict, episodes: int, episode_start: int, s
 
     label = f"{cell['arch']} n={cell['n']} seed={cell['seed']} {cell['scenario']} update={cell['update']}"
     with tqdm(total=episodes, desc=label, unit="ep", disable=True if args.quiet else None, file=sys.stderr) as bar:
-        result = run_episodes(policy, int(cell["n"]), cell["scenario"], episodes, args.seed,
-                              episode_start=episode_start, config=policy.env_config, step_episodes=step_episodes,
-                              batch_size=args.batch_size, progress=bar.update)
+        result = run_episodes(
+            policy,
+            int(cell["n"]),
+            cell["scenario"],
+            episodes,
+            args.seed,
+            episode_start=episode_start,
+            config=policy.env_config,
+            step_episodes=step_episodes,
+            batch_size=args.batch_size,
+            progress=bar.update,
+        )
     paths = write_evaluation(args.out, result.episodes, result.steps, cell, episode_start, episodes, args.seed)
     summary = summarize(pl.from_arrow(result.episodes).with_columns(**{k: pl.lit(v) for k, v in cell.items()}))
     print(format_frame(summary))
@@ -150,9 +183,18 @@ def _evaluate_one(args, policy, cell: dict, episodes: int, episode_start: int, s
         print(f"{table}: {path}")
     if not (args.no_mlflow or os.environ.get(MLFLOW_DISABLE_ENV) == "1"):
         log_cell_summary(
-            summary.row(0, named=True), cell, Path(paths["episodes"]).parent, parent,
-            params={"episodes": episodes, "episode_start": episode_start, "eval_seed": args.seed,
-                    "deterministic": policy.noise is None, "source": source, "batch_size": args.batch_size},
+            summary.row(0, named=True),
+            cell,
+            Path(paths["episodes"]).parent,
+            parent,
+            params={
+                "episodes": episodes,
+                "episode_start": episode_start,
+                "eval_seed": args.seed,
+                "deterministic": policy.noise is None,
+                "source": source,
+                "batch_size": args.batch_size,
+            },
         )
     return paths
 
@@ -171,8 +213,13 @@ def run_evaluate(args: argparse.Namespace) -> int:
         seed_label = args.seed_label
         cell = {"arch": loaded.arch, "n": loaded.n_sections, "update": args.update or 0}
         parent, source = None, args.policy
-    cell = {"arch": cell["arch"], "n": cell["n"], "seed": args.seed if seed_label is None else seed_label,
-            "scenario": args.scenario, "update": cell["update"]}
+    cell = {
+        "arch": cell["arch"],
+        "n": cell["n"],
+        "seed": args.seed if seed_label is None else seed_label,
+        "scenario": args.scenario,
+        "update": cell["update"],
+    }
     _evaluate_one(args, loaded, cell, episodes, args.episode_start, step_episodes, parent, source)
     return 0
 
@@ -193,7 +240,12 @@ def run_curve(args: argparse.Namespace) -> int:
     parent = run.mlflow_run_id()
     seed_label = args.seed_label if args.seed_label is not None else loaded[0].seed
     for (_, path), policy in zip(files, loaded):
-        cell = {"arch": policy.arch, "n": policy.n_sections, "seed": args.seed if seed_label is None else seed_label,
-                "scenario": args.scenario, "update": int(policy.update)}
+        cell = {
+            "arch": policy.arch,
+            "n": policy.n_sections,
+            "seed": args.seed if seed_label is None else seed_label,
+            "scenario": args.scenario,
+            "update": int(policy.update),
+        }
         _evaluate_one(args, policy, cell, episodes, 0, step_episodes, parent, str(path.resolve()))
     return 0

@@ -20,8 +20,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     s.add_argument("--format", choices=("table", "csv", "json"), default="table")
     s.set_defaults(func=run_summary)
 
-    q = sub.add_parser("sql", help="run DuckDB SQL over the tables episodes, steps, training (read only: "
-                       "no other file, database or extension is reachable)")
+    q = sub.add_parser(
+        "sql",
+        help="run DuckDB SQL over the tables episodes, steps, training (read only: "
+        "no other file, database or extension is reachable)",
+    )
     q.add_argument("query")
     q.add_argument("--lake", type=Path, default=Path(DEFAULT_LAKE), help=f"lake root (default {DEFAULT_LAKE})")
     q.add_argument("--format", choices=("table", "csv", "json"), default="table")
@@ -37,8 +40,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     m = sub.add_parser("log-mlflow", help="log every evaluated cell of the lakes to MLflow, nested under its training")
     m.add_argument("--lake", type=Path, action="append", required=True, help="lake root (repeatable)")
-    m.add_argument("--runs", default=WORKFLOW_RUNS,
-                   help=f"training run directory of a cell, a pattern of arch, n, seed (default {WORKFLOW_RUNS})")
+    m.add_argument(
+        "--runs",
+        default=WORKFLOW_RUNS,
+        help=f"training run directory of a cell, a pattern of arch, n, seed (default {WORKFLOW_RUNS})",
+    )
     m.add_argument("--out", type=Path, required=True, help="JSON list of the logged runs (written last)")
     m.set_defaults(func=run_log_mlflow)
 
@@ -110,10 +116,12 @@ def run_log_mlflow(args: argparse.Namespace) -> int:
             if not baseline and run_dir not in parents:
                 parents[run_dir] = ensure_training_run(run_dir)
             parent = None if baseline else parents[run_dir]
-            run_id = log_cell_summary(row, cell, partition, parent,
-                                      params={"episodes": row["episodes"], "eval_seed": row["eval_seed"]})
-            logged.append({"partition": str(partition), "eval_seed": row["eval_seed"], "run_id": run_id,
-                           "parent_run_id": parent})
+            run_id = log_cell_summary(
+                row, cell, partition, parent, params={"episodes": row["episodes"], "eval_seed": row["eval_seed"]}
+            )
+            logged.append(
+                {"partition": str(partition), "eval_seed": row["eval_seed"], "run_id": run_id, "parent_run_id": parent}
+            )
     write_text(args.out, json.dumps(logged, indent=1) + "\n")
     print(f"{len(logged)} evaluation runs logged -> {args.out}")
     return 0

@@ -30,10 +30,15 @@ def _policy(args: argparse.Namespace):
     from softarm.configfile import env_config, load_config
     from softarm.evaluation.policies import PolicySpec, make_policy
 
-    return make_policy(PolicySpec(
-        checkpoint=args.checkpoint, policy=args.policy, n=args.n, deterministic=args.deterministic,
-        env_config=env_config(load_config(args.config)) if args.config else None,
-    ))
+    return make_policy(
+        PolicySpec(
+            checkpoint=args.checkpoint,
+            policy=args.policy,
+            n=args.n,
+            deterministic=args.deterministic,
+            env_config=env_config(load_config(args.config)) if args.config else None,
+        )
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,8 +58,9 @@ def run(args: argparse.Namespace) -> int:
     policy = _policy(args)
     n, cfg = policy.n_sections, policy.env_config
     label = f"{policy.arch} update {policy.update}" if args.checkpoint is not None else policy.arch
-    result = run_episodes(policy, n, args.scenario, 1, args.seed, episode_start=args.episode, config=cfg,
-                          step_episodes=args.episode + 1)
+    result = run_episodes(
+        policy, n, args.scenario, 1, args.seed, episode_start=args.episode, config=cfg, step_episodes=args.episode + 1
+    )
     steps = result.steps.to_pydict()
     nodes = np.asarray(steps["nodes"]).reshape(len(steps["step"]), -1, 3)
     tip = nodes[:, -1]
@@ -71,12 +77,18 @@ def run(args: argparse.Namespace) -> int:
         ax.plot(*tip[: i + 1].T, "k--", lw=1)
         ax.scatter(*target, marker="*", s=150, color="red")
         ax.set(xlim=(-0.1, reach), ylim=(-reach / 2, reach / 2), zlim=(-reach / 2, reach / 2))
-        ax.set_title(f"{label}, n={n}, {args.scenario}\nt = {steps['time_s'][i]:.3f} s, "
-                     f"d = {steps['distance'][i]:.3f} m", fontsize=9)
+        ax.set_title(
+            f"{label}, n={n}, {args.scenario}\nt = {steps['time_s'][i]:.3f} s, d = {steps['distance'][i]:.3f} m",
+            fontsize=9,
+        )
         fig.canvas.draw()
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
     plt.close(fig)
-    atomic_write(args.out, lambda handle: imageio.mimsave(handle, frames, format="GIF", duration=1.0 / args.fps, loop=0))
-    print(f"{args.out}: {len(frames)} frames, success={episode['success']}, "
-          f"final distance {episode['final_distance']:.4f} m, {episode['episode_length']} steps")
+    atomic_write(
+        args.out, lambda handle: imageio.mimsave(handle, frames, format="GIF", duration=1.0 / args.fps, loop=0)
+    )
+    print(
+        f"{args.out}: {len(frames)} frames, success={episode['success']}, "
+        f"final distance {episode['final_distance']:.4f} m, {episode['episode_length']} steps"
+    )
     return 0

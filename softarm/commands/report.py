@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-
 FIGURES = ("metric-vs-n", "paper-comparison", "settling-time", "training-curves", "snapshots")
 
 
@@ -135,9 +134,9 @@ def _seeds(args) -> int:
 def _figure(args) -> int:
     import polars as pl
 
+    from softarm.config import ARCHS
     from softarm.configfile import env_config, load_config
     from softarm.report import figures
-    from softarm.config import ARCHS
     from softarm.report.data import read_table
     from softarm.report.tables import summarise
 

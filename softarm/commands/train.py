@@ -19,9 +19,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--budget", default="default", help="smoke, default or paper (default: default)")
     parser.add_argument("--out", required=True, help="run folder: checkpoints/, metrics.parquet, train_summary.json")
     parser.add_argument("--config", default=None, help="config.yaml with env, train and budgets sections")
-    parser.add_argument("--checkpoint-minutes", type=float, default=10.0,
-                        help="also checkpoint (into DIR/resume) every M minutes of wall time, 0 = never "
-                             "(default 10); SIGTERM/SIGINT always checkpoint, then exit 143/130")
+    parser.add_argument(
+        "--checkpoint-minutes",
+        type=float,
+        default=10.0,
+        help="also checkpoint (into DIR/resume) every M minutes of wall time, 0 = never "
+        "(default 10); SIGTERM/SIGINT always checkpoint, then exit 143/130",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)
 
@@ -40,6 +44,8 @@ def run(args: argparse.Namespace) -> int:
     except TrainingInterrupted as stopped:
         print(f"softarm train: {stopped}", file=sys.stderr)
         return 128 + stopped.signum
-    print(f"trained {summary['arch']} n={summary['n']} seed={summary['seed']}: {summary['updates']} updates, "
-          f"{summary['env_steps']} env steps in {summary['wall_time_s']:.1f} s -> {args.out}")
+    print(
+        f"trained {summary['arch']} n={summary['n']} seed={summary['seed']}: {summary['updates']} updates, "
+        f"{summary['env_steps']} env steps in {summary['wall_time_s']:.1f} s -> {args.out}"
+    )
     return 0

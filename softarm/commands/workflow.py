@@ -18,8 +18,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     write.add_argument("--out", required=True, help="YAML path")
     write.set_defaults(func=_write_config)
 
-    init = sub.add_parser("init-tracking", help="create the MLflow store and experiment once, before any training "
-                          "(never fails: a bad store is one warning)")
+    init = sub.add_parser(
+        "init-tracking",
+        help="create the MLflow store and experiment once, before any training "
+        "(never fails: a bad store is one warning)",
+    )
     init.add_argument("--uri", help="tracking URI (default: MLFLOW_TRACKING_URI or sqlite:///mlflow.db here)")
     init.add_argument("--out", required=True, help="JSON file recording the URI and experiment id")
     init.set_defaults(func=_init_tracking)
@@ -42,9 +45,14 @@ def _init_tracking(args: argparse.Namespace) -> int:
     """Never fails: a store that is unusable now costs one warning, and the workflow goes on."""
     from softarm.tracking import EXPERIMENT, Tracker
 
-    tracker = Tracker(args.uri or None, fallback="the workflow goes on; every metric is in the results lake "
-                      "(`softarm lake log-mlflow` logs it once the store works)")
+    tracker = Tracker(
+        args.uri or None,
+        fallback="the workflow goes on; every metric is in the results lake "
+        "(`softarm lake log-mlflow` logs it once the store works)",
+    )
     experiment_id = tracker.open_experiment()
-    write_text(args.out, json.dumps({"tracking_uri": tracker.uri, "experiment": EXPERIMENT,
-                                     "experiment_id": experiment_id}) + "\n")
+    write_text(
+        args.out,
+        json.dumps({"tracking_uri": tracker.uri, "experiment": EXPERIMENT, "experiment_id": experiment_id}) + "\n",
+    )
     return 0

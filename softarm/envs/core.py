@@ -27,8 +27,10 @@ def forcing_nodes(n_sections: int) -> np.ndarray:
 
 
 def check_n_sections(n_sections: Any) -> int:
-    if isinstance(n_sections, bool) or not isinstance(n_sections, (int, np.integer)) or not (
-        1 <= n_sections <= MAX_SECTIONS
+    if (
+        isinstance(n_sections, bool)
+        or not isinstance(n_sections, (int, np.integer))
+        or not (1 <= n_sections <= MAX_SECTIONS)
     ):
         raise ValueError(f"n_sections must be an integer in 1..{MAX_SECTIONS}, got {n_sections!r}")
     return int(n_sections)

@@ -8,7 +8,7 @@ Both use the global state s [6n+3] as observation and the joint force [3n] (N) a
 from __future__ import annotations
 
 import functools
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -56,7 +56,7 @@ def _info(batch: ArmBatch, result: StepResult | None) -> dict[str, np.ndarray]:
 class SoftArmEnv(gym.Env):
     """One soft arm reaching a fixed target (the paper's environment)."""
 
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(
         self,
@@ -95,7 +95,7 @@ class SoftArmVectorEnv(VectorEnv):
     reset observation comes at once; ``info["final_obs"]``/``info["final_info"]`` hold the end).
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata: ClassVar[dict] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(
         self,

@@ -8,8 +8,7 @@ for a centralised critic. The batched form for learners is :meth:`ArmBatch.agent
 
 from __future__ import annotations
 
-import functools
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -20,7 +19,7 @@ from softarm.envs.core import ArmBatch
 
 
 class SoftArmParallelEnv(ParallelEnv):
-    metadata = {"name": "softarm_v0", "render_modes": []}
+    metadata: ClassVar[dict] = {"name": "softarm_v0", "render_modes": []}
 
     def __init__(self, n_sections: int = 8, scenario: str = "nominal", config: EnvConfig | None = None) -> None:
         self.batch = ArmBatch(n_sections, 1, scenario, config, autoreset=False)
@@ -32,11 +31,9 @@ class SoftArmParallelEnv(ParallelEnv):
         self._action_space = gym.spaces.Box(-f_max, f_max, (3,), np.float64)
         self.state_space = gym.spaces.Box(-np.inf, np.inf, (self.batch.state_dim,), np.float64)
 
-    @functools.lru_cache(maxsize=None)
     def observation_space(self, agent: str) -> gym.spaces.Box:
         return self._observation_space
 
-    @functools.lru_cache(maxsize=None)
     def action_space(self, agent: str) -> gym.spaces.Box:
         return self._action_space
 

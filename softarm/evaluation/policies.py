@@ -106,8 +106,9 @@ def make_policy(spec: PolicySpec) -> Controller:
     if spec.checkpoint is not None:
         from softarm.evaluation.trained import load_policy
 
-        return load_policy(spec.checkpoint, spec.deterministic, arch=spec.arch, n_sections=spec.n,
-                           env_config=spec.env_config)
+        return load_policy(
+            spec.checkpoint, spec.deterministic, arch=spec.arch, n_sections=spec.n, env_config=spec.env_config
+        )
     if spec.policy not in BASELINES:
         raise ValueError(f"--policy must be one of {', '.join(BASELINES)}; got {spec.policy!r}")
     if spec.n is None:

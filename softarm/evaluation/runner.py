@@ -104,8 +104,12 @@ def run_episodes(
     """
     n = check_n_sections(n_sections)
     check_scenario(scenario)
-    for name, value, low in (("episodes", episodes, 1), ("episode_start", episode_start, 0),
-                             ("batch_size", batch_size, 1), ("step_episodes", step_episodes, 0)):
+    for name, value, low in (
+        ("episodes", episodes, 1),
+        ("episode_start", episode_start, 0),
+        ("batch_size", batch_size, 1),
+        ("step_episodes", step_episodes, 0),
+    ):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
             raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
     config = config or EnvConfig()
@@ -123,13 +127,28 @@ def run_episodes(
     step_rows: list[StepRows] = []
     rest_nodes = env.rest_positions.reshape(-1)
 
-    def record(slots: np.ndarray, step: np.ndarray, reward: np.ndarray, action: np.ndarray,
-               state: np.ndarray, distance: np.ndarray, nodes: np.ndarray) -> None:
+    def record(
+        slots: np.ndarray,
+        step: np.ndarray,
+        reward: np.ndarray,
+        action: np.ndarray,
+        state: np.ndarray,
+        distance: np.ndarray,
+        nodes: np.ndarray,
+    ) -> None:
         p, f, _ = split_state(state, n)
-        step_rows.append(StepRows(
-            episode=slot_episode[slots].copy(), step=step.astype(np.int64), tip=p[:, -1], distance=distance,
-            reward=reward, action_magnitude=action, forces=f.reshape(len(slots), -1), nodes=nodes,
-        ))
+        step_rows.append(
+            StepRows(
+                episode=slot_episode[slots].copy(),
+                step=step.astype(np.int64),
+                tip=p[:, -1],
+                distance=distance,
+                reward=reward,
+                action_magnitude=action,
+                forces=f.reshape(len(slots), -1),
+                nodes=nodes,
+            )
+        )
 
     def assign(slots: np.ndarray) -> None:
         nonlocal next_episode
@@ -145,8 +164,15 @@ def run_episodes(
             rec = take[new < step_episodes]
             if rec.size:  # the rest state the episode starts from
                 zeros = np.zeros(rec.size)
-                record(rec, zeros, np.full(rec.size, np.nan), zeros, env.state()[rec],
-                       np.full(rec.size, env.rest_tip_distance), np.tile(rest_nodes, (rec.size, 1)))
+                record(
+                    rec,
+                    zeros,
+                    np.full(rec.size, np.nan),
+                    zeros,
+                    env.state()[rec],
+                    np.full(rec.size, env.rest_tip_distance),
+                    np.tile(rest_nodes, (rec.size, 1)),
+                )
 
     assign(np.arange(slots_n))
     control_steps = 0
@@ -162,8 +188,15 @@ def run_episodes(
         acc.observe(result, active)
         rec = np.flatnonzero(active & (slot_episode < step_episodes))
         if rec.size:
-            record(rec, result.episode_step[rec], result.reward[rec], result.action_norm[rec], result.state[rec],
-                   result.tip_distance[rec], result.positions[rec].reshape(rec.size, -1))
+            record(
+                rec,
+                result.episode_step[rec],
+                result.reward[rec],
+                result.action_norm[rec],
+                result.state[rec],
+                result.tip_distance[rec],
+                result.positions[rec].reshape(rec.size, -1),
+            )
         done = np.flatnonzero(active & (result.terminated | result.truncated))
         if done.size:
             finished.append(acc.finish(result, done, slot_episode[done].copy()))
@@ -177,9 +210,11 @@ def run_episodes(
     order = np.argsort(rows.episode, kind="stable")
     rows = EpisodeRows(*(None if column is None else column[order] for column in rows))
     return EvalResult(
-        episodes=episodes_table(rows, seed, deterministic, env.disturbance_step, env.failed_actuator,
-                                config.failure.step),
-        steps=steps_table(_concatenate(step_rows, StepRows) if step_rows else None, seed, deterministic,
-                          config.task.control_dt),
+        episodes=episodes_table(
+            rows, seed, deterministic, env.disturbance_step, env.failed_actuator, config.failure.step
+        ),
+        steps=steps_table(
+            _concatenate(step_rows, StepRows) if step_rows else None, seed, deterministic, config.task.control_dt
+        ),
         control_steps=control_steps,
     )

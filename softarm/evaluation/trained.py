@@ -40,7 +40,9 @@ class TrainedPolicy:
 
     CHUNK = 64
 
-    def __init__(self, payload: dict[str, Any], deterministic: bool = False, env_config: EnvConfig | None = None) -> None:
+    def __init__(
+        self, payload: dict[str, Any], deterministic: bool = False, env_config: EnvConfig | None = None
+    ) -> None:
         torch.set_num_threads(1)
         config = payload["config"]
         self.arch: str = payload["arch"]
@@ -65,8 +67,10 @@ class TrainedPolicy:
         padded = np.zeros((batch + (-batch) % self.CHUNK, state.shape[1]))
         padded[:batch] = state
         with torch.no_grad():
-            chunks = [self.agent.mean(self.norm(chunk)).reshape(self.CHUNK, -1)
-                      for chunk in np.split(padded, padded.shape[0] // self.CHUNK)]
+            chunks = [
+                self.agent.mean(self.norm(chunk)).reshape(self.CHUNK, -1)
+                for chunk in np.split(padded, padded.shape[0] // self.CHUNK)
+            ]
         return torch.cat(chunks).double().numpy()[:batch]
 
     def act(self, state: np.ndarray, noise: np.ndarray | None) -> np.ndarray:
@@ -82,8 +86,13 @@ class TrainedPolicy:
         return squash(u, self.f_max)
 
 
-def load_policy(path: str | Path, deterministic: bool = False, arch: str | None = None,
-                n_sections: int | None = None, env_config: EnvConfig | None = None) -> TrainedPolicy:
+def load_policy(
+    path: str | Path,
+    deterministic: bool = False,
+    arch: str | None = None,
+    n_sections: int | None = None,
+    env_config: EnvConfig | None = None,
+) -> TrainedPolicy:
     """The policy (actor only) of the checkpoint at ``path``; ValueError if it is not of ``arch`` / ``n_sections``."""
     policy = TrainedPolicy(load_checkpoint(Path(path)), deterministic=deterministic, env_config=env_config)
     if arch is not None and policy.arch != arch:

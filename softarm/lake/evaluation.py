@@ -33,7 +33,8 @@ class EpisodeRows(NamedTuple):
     episode_return: np.ndarray
     """Undiscounted team-reward return (the lake's ``return`` column)."""
     settling_time: np.ndarray | None
-    """Control steps from the disturbance onset to success, -1 where undefined; None outside the disturbance scenario."""
+    """Control steps from the disturbance onset to success, -1 where undefined; None outside the
+    disturbance scenario."""
 
 
 class StepRows(NamedTuple):
@@ -56,33 +57,48 @@ class StepRows(NamedTuple):
     """[R, 39] node positions [m]."""
 
 
-def episodes_table(rows: EpisodeRows, eval_seed: int, deterministic: bool, onset_step: int | None,
-                   failed_actuator: int | None, failure_step: int) -> pa.Table:
-    """The ``episodes`` table of ``rows``; ``onset_step`` / ``failed_actuator`` are None (null) outside their scenario."""
+def episodes_table(
+    rows: EpisodeRows,
+    eval_seed: int,
+    deterministic: bool,
+    onset_step: int | None,
+    failed_actuator: int | None,
+    failure_step: int,
+) -> pa.Table:
+    """The ``episodes`` table of ``rows``; ``onset_step`` / ``failed_actuator`` are None (null)
+    outside their scenario."""
     count = rows.episode.size
 
     def constant(value: int | None) -> pa.Array:
         return pa.array(np.full(count, value or 0), pa.int64(), mask=np.full(count, value is None))
 
     settling = rows.settling_time
-    return check_table(EPISODES, pa.table({
-        "episode": pa.array(rows.episode, pa.int64()),
-        "eval_seed": pa.array(np.full(count, eval_seed), pa.int64()),
-        "deterministic": pa.array(np.full(count, deterministic), pa.bool_()),
-        "success": pa.array(rows.success),
-        "unstable": pa.array(rows.unstable),
-        "truncated": pa.array(rows.truncated),
-        "episode_length": pa.array(rows.episode_length),
-        "final_distance": pa.array(rows.final_distance),
-        "min_distance": pa.array(rows.min_distance),
-        "mean_action_magnitude": pa.array(rows.mean_action_magnitude),
-        "return": pa.array(rows.episode_return),
-        "onset_step": constant(onset_step),
-        "settling_time": (pa.nulls(count, pa.int64()) if settling is None
-                          else pa.array(settling, type=pa.int64(), mask=settling < 0)),
-        "failed_actuator": constant(failed_actuator),
-        "failure_step": constant(None if failed_actuator is None else failure_step),
-    }))
+    return check_table(
+        EPISODES,
+        pa.table(
+            {
+                "episode": pa.array(rows.episode, pa.int64()),
+                "eval_seed": pa.array(np.full(count, eval_seed), pa.int64()),
+                "deterministic": pa.array(np.full(count, deterministic), pa.bool_()),
+                "success": pa.array(rows.success),
+                "unstable": pa.array(rows.unstable),
+                "truncated": pa.array(rows.truncated),
+                "episode_length": pa.array(rows.episode_length),
+                "final_distance": pa.array(rows.final_distance),
+                "min_distance": pa.array(rows.min_distance),
+                "mean_action_magnitude": pa.array(rows.mean_action_magnitude),
+                "return": pa.array(rows.episode_return),
+                "onset_step": constant(onset_step),
+                "settling_time": (
+                    pa.nulls(count, pa.int64())
+                    if settling is None
+                    else pa.array(settling, type=pa.int64(), mask=settling < 0)
+                ),
+                "failed_actuator": constant(failed_actuator),
+                "failure_step": constant(None if failed_actuator is None else failure_step),
+            }
+        ),
+    )
 
 
 def steps_table(rows: StepRows | None, eval_seed: int, deterministic: bool, control_dt: float) -> pa.Table:
@@ -94,26 +110,32 @@ def steps_table(rows: StepRows | None, eval_seed: int, deterministic: bool, cont
 
     def lists(values: np.ndarray) -> pa.Array:
         values = values[order]
-        return pa.ListArray.from_arrays(np.arange(0, values.size + 1, values.shape[1], dtype=np.int32),
-                                        pa.array(values.ravel(), pa.float64()))
+        return pa.ListArray.from_arrays(
+            np.arange(0, values.size + 1, values.shape[1], dtype=np.int32), pa.array(values.ravel(), pa.float64())
+        )
 
     step = rows.step[order]
     reward = rows.reward[order]
-    return check_table(STEPS, pa.table({
-        "episode": pa.array(rows.episode[order], pa.int64()),
-        "eval_seed": pa.array(np.full(count, eval_seed), pa.int64()),
-        "deterministic": pa.array(np.full(count, deterministic), pa.bool_()),
-        "step": pa.array(step, pa.int64()),
-        "time_s": pa.array(step * control_dt, pa.float64()),
-        "tip_x": pa.array(rows.tip[order, 0]),
-        "tip_y": pa.array(rows.tip[order, 1]),
-        "tip_z": pa.array(rows.tip[order, 2]),
-        "distance": pa.array(rows.distance[order]),
-        "reward": pa.array(reward, pa.float64(), mask=np.isnan(reward)),
-        "action_magnitude": pa.array(rows.action_magnitude[order].astype(np.float64)),
-        "forces": lists(rows.forces),
-        "nodes": lists(rows.nodes),
-    }))
+    return check_table(
+        STEPS,
+        pa.table(
+            {
+                "episode": pa.array(rows.episode[order], pa.int64()),
+                "eval_seed": pa.array(np.full(count, eval_seed), pa.int64()),
+                "deterministic": pa.array(np.full(count, deterministic), pa.bool_()),
+                "step": pa.array(step, pa.int64()),
+                "time_s": pa.array(step * control_dt, pa.float64()),
+                "tip_x": pa.array(rows.tip[order, 0]),
+                "tip_y": pa.array(rows.tip[order, 1]),
+                "tip_z": pa.array(rows.tip[order, 2]),
+                "distance": pa.array(rows.distance[order]),
+                "reward": pa.array(reward, pa.float64(), mask=np.isnan(reward)),
+                "action_magnitude": pa.array(rows.action_magnitude[order].astype(np.float64)),
+                "forces": lists(rows.forces),
+                "nodes": lists(rows.nodes),
+            }
+        ),
+    )
 
 
 def part_name(episode_start: int, episodes: int, eval_seed: int, deterministic: bool) -> str:
@@ -122,8 +144,15 @@ def part_name(episode_start: int, episodes: int, eval_seed: int, deterministic: 
     return f"part-{episode_start:06d}-{episode_start + episodes - 1:06d}-seed{eval_seed}{mode}.parquet"
 
 
-def write_evaluation(root: str | Path, episodes: pa.Table, steps: pa.Table, cell: dict[str, object],
-                     episode_start: int, count: int, eval_seed: int) -> dict[str, str]:
+def write_evaluation(
+    root: str | Path,
+    episodes: pa.Table,
+    steps: pa.Table,
+    cell: dict[str, object],
+    episode_start: int,
+    count: int,
+    eval_seed: int,
+) -> dict[str, str]:
     """Write one shard (``count`` episodes from ``episode_start``) under partition ``cell``; returns the paths by table.
 
     The steps file goes first: an episodes file in the lake implies its steps are there.

@@ -27,7 +27,9 @@ def partition_path(root: str | Path, spec: TableSpec, **partition: object) -> Pa
     return Path(root) / spec.partition_dir(**partition)
 
 
-def write_table(root: str | Path, spec: TableSpec, partition: dict[str, object], filename: str, table: pa.Table) -> Path:
+def write_table(
+    root: str | Path, spec: TableSpec, partition: dict[str, object], filename: str, table: pa.Table
+) -> Path:
     """Check ``table`` against ``spec`` and write it atomically as ``<partition>/<filename>``.
 
     An existing file of that name is replaced (re-running a shard overwrites it whole).

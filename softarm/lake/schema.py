@@ -25,7 +25,9 @@ class TableSpec:
         missing = [k for k in self.partition_keys if k not in values]
         extra = sorted(set(values) - set(self.partition_keys))
         if missing or extra:
-            raise ValueError(f"{self.name} partition needs exactly {self.partition_keys}; missing {missing}, extra {extra}")
+            raise ValueError(
+                f"{self.name} partition needs exactly {self.partition_keys}; missing {missing}, extra {extra}"
+            )
         parts = [self.name]
         for key in self.partition_keys:
             value = str(values[key])
@@ -116,7 +118,13 @@ has exactly these columns, in this order; :mod:`softarm.rl.train` takes its metr
 
 TABLES = {spec.name: spec for spec in (EPISODES, STEPS, TRAINING)}
 
-PARTITION_TYPES = {"arch": pa.string(), "n": pa.int64(), "seed": pa.int64(), "scenario": pa.string(), "update": pa.int64()}
+PARTITION_TYPES = {
+    "arch": pa.string(),
+    "n": pa.int64(),
+    "seed": pa.int64(),
+    "scenario": pa.string(),
+    "update": pa.int64(),
+}
 """Type of each partition key as a column (readers are told, so a lake of one arch reads like any other)."""
 
 

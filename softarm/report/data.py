@@ -38,6 +38,5 @@ def final_episodes(root: str | Path) -> pl.DataFrame:
 def seed_groups(frame: pl.DataFrame, column: str) -> list[np.ndarray]:
     """Per-seed arrays of ``column`` (the input of the two-level bootstrap)."""
     return [
-        part[column].cast(pl.Float64).to_numpy()
-        for _, part in sorted(frame.group_by("seed"), key=lambda kv: kv[0][0])
+        part[column].cast(pl.Float64).to_numpy() for _, part in sorted(frame.group_by("seed"), key=lambda kv: kv[0][0])
     ]

@@ -7,14 +7,14 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import polars as pl  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import polars as pl
 
-from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_OF_ARCH, paper_tables  # noqa: E402
-from softarm.atomic import atomic_write  # noqa: E402
-from softarm.config import ARCHS, BASELINES  # noqa: E402
-from softarm.stats import bootstrap_ci, wilson_interval  # noqa: E402
+from softarm.atomic import atomic_write
+from softarm.config import ARCHS, BASELINES
+from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_OF_ARCH, paper_tables
+from softarm.stats import bootstrap_ci, wilson_interval
 
 COLORS = {"ppo": "tab:blue", "mappo": "tab:orange", "random": "tab:gray", "scripted": "tab:green"}
 LABELS = {"ppo": "Centralised PPO", "mappo": "Distributed MAPPO", "random": "Random", "scripted": "Scripted"}
@@ -70,8 +70,9 @@ def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: P
             curve = curve_episodes.filter((pl.col("n") == n) & (pl.col("arch") == arch))
             if curve.is_empty():
                 continue
-            per_update = curve.group_by("update").agg(pl.col("success").sum().alias("k"),
-                                                      pl.len().alias("t")).sort("update")
+            per_update = (
+                curve.group_by("update").agg(pl.col("success").sum().alias("k"), pl.len().alias("t")).sort("update")
+            )
             rate = per_update["k"].to_numpy() / per_update["t"].to_numpy()
             band = np.column_stack(wilson_interval(per_update["k"].to_numpy(), per_update["t"].to_numpy()))
             x = per_update["update"].to_numpy()
@@ -94,14 +95,24 @@ def metric_vs_n(rows: list[dict], out: Path) -> Path:
         for i, metric in enumerate(METRICS):
             ax = axes[i, j]
             for arch in (*ARCHS, *reversed(BASELINES)):
-                cell = sorted((r for r in rows if r["scenario"] == scenario and r["metric"] == metric
-                               and r["arch"] == arch), key=lambda r: r["n"])
+                cell = sorted(
+                    (r for r in rows if r["scenario"] == scenario and r["metric"] == metric and r["arch"] == arch),
+                    key=lambda r: r["n"],
+                )
                 if not cell:
                     continue
                 x = np.array([r["n"] for r in cell])
                 m = np.array([r["mean"] for r in cell])
-                ax.errorbar(x, m, yerr=_row_bars(cell), marker="o", capsize=3, color=COLORS[arch],
-                            label=LABELS[arch], linestyle="-" if arch in ARCHS else "--")
+                ax.errorbar(
+                    x,
+                    m,
+                    yerr=_row_bars(cell),
+                    marker="o",
+                    capsize=3,
+                    color=COLORS[arch],
+                    label=LABELS[arch],
+                    linestyle="-" if arch in ARCHS else "--",
+                )
             ax.set_xticks(sorted({r["n"] for r in rows}))
             if i == 0:
                 ax.set_title(SCENARIO_LABELS[scenario])
@@ -121,20 +132,39 @@ def paper_comparison(rows: list[dict], out: Path) -> Path:
         ax = axes[0, i]
         for arch in ARCHS:
             policy = POLICY_OF_ARCH[arch]
-            ours = sorted((r for r in rows if r["scenario"] == "nominal" and r["metric"] == metric
-                           and r["arch"] == arch), key=lambda r: r["n"])
+            ours = sorted(
+                (r for r in rows if r["scenario"] == "nominal" and r["metric"] == metric and r["arch"] == arch),
+                key=lambda r: r["n"],
+            )
             if ours:
                 x = np.array([r["n"] for r in ours])
                 m = np.array([r["mean"] for r in ours])
-                ax.errorbar(x - 0.12, m, yerr=_row_bars(ours), marker="o", capsize=3, color=COLORS[arch],
-                            label=f"{LABELS[arch]} (ours)")
-            published = sorted((r for r in paper if r["metric"] == metric and r["policy"] == policy),
-                               key=lambda r: r["n"])
+                ax.errorbar(
+                    x - 0.12,
+                    m,
+                    yerr=_row_bars(ours),
+                    marker="o",
+                    capsize=3,
+                    color=COLORS[arch],
+                    label=f"{LABELS[arch]} (ours)",
+                )
+            published = sorted(
+                (r for r in paper if r["metric"] == metric and r["policy"] == policy), key=lambda r: r["n"]
+            )
             x = np.array([r["n"] for r in published])
             m = np.array([r["mean"] for r in published])
             sd = np.array([r["sd"] or 0.0 for r in published])
-            ax.errorbar(x + 0.12, m, yerr=sd, marker="s", mfc="none", capsize=3, linestyle=":",
-                        color=COLORS[arch], label=f"{LABELS[arch]} (paper)")
+            ax.errorbar(
+                x + 0.12,
+                m,
+                yerr=sd,
+                marker="s",
+                mfc="none",
+                capsize=3,
+                linestyle=":",
+                color=COLORS[arch],
+                label=f"{LABELS[arch]} (paper)",
+            )
         ax.set_title(METRIC_LABELS[metric])
         ax.set_xlabel("sections n")
         ax.set_xticks([2, 3, 4, 6, 8, 12])
@@ -149,15 +179,22 @@ def snapshots(steps: pl.DataFrame, target: tuple[float, float, float], out: Path
     keys = [(r["arch"], r["n"], r["seed"], r["episode"]) for r in episodes.iter_rows(named=True)]
     fig = plt.figure(figsize=(5 * len(keys), 4.5))
     for k, (arch, n, seed, episode) in enumerate(keys):
-        ep = steps.filter((pl.col("arch") == arch) & (pl.col("n") == n) & (pl.col("seed") == seed)
-                          & (pl.col("episode") == episode)).sort("step")
+        ep = steps.filter(
+            (pl.col("arch") == arch) & (pl.col("n") == n) & (pl.col("seed") == seed) & (pl.col("episode") == episode)
+        ).sort("step")
         ax = fig.add_subplot(1, len(keys), k + 1, projection="3d")
         picks = np.unique(np.linspace(0, ep.height - 1, frames).round().astype(int))
         cmap = plt.get_cmap("Blues")
         for idx, row in enumerate(ep[picks.tolist()].iter_rows(named=True)):
             nodes = np.asarray(row["nodes"]).reshape(-1, 3)
-            ax.plot(nodes[:, 0], nodes[:, 1], nodes[:, 2], color=cmap(0.35 + 0.65 * idx / max(1, len(picks) - 1)),
-                    lw=2, label=f"t = {row['time_s']:.2f} s")
+            ax.plot(
+                nodes[:, 0],
+                nodes[:, 1],
+                nodes[:, 2],
+                color=cmap(0.35 + 0.65 * idx / max(1, len(picks) - 1)),
+                lw=2,
+                label=f"t = {row['time_s']:.2f} s",
+            )
         ax.plot(ep["tip_x"], ep["tip_y"], ep["tip_z"], "k--", lw=1, label="tip path")
         ax.scatter(*target, marker="*", s=150, color="red", label="target")
         ax.set_title(f"{LABELS.get(arch, arch)}, n = {n}")
@@ -183,17 +220,31 @@ def settling_time(episodes: pl.DataFrame, control_dt: float, out: Path) -> Path:
             if settled.is_empty():
                 ms.append(np.nan), lows.append(np.nan), highs.append(np.nan)
                 continue
-            groups = [g["settling_time"].cast(pl.Float64).to_numpy() * control_dt
-                      for _, g in settled.group_by("seed")]
+            groups = [g["settling_time"].cast(pl.Float64).to_numpy() * control_dt for _, g in settled.group_by("seed")]
             m, lo, hi = bootstrap_ci(groups, n_boot=500)
             ms.append(m), lows.append(lo), highs.append(hi)
         if not xs:
             continue
         style = "-" if arch in ARCHS else "--"
-        ax.errorbar(xs, ms, yerr=error_bars(ms, lows, highs), marker="o", capsize=3, color=COLORS[arch],
-                    label=LABELS[arch], linestyle=style)
-        ax2.errorbar(xs, shares, yerr=error_bars(shares, share_lows, share_highs), marker="o", capsize=3,
-                     color=COLORS[arch], linestyle=style)
+        ax.errorbar(
+            xs,
+            ms,
+            yerr=error_bars(ms, lows, highs),
+            marker="o",
+            capsize=3,
+            color=COLORS[arch],
+            label=LABELS[arch],
+            linestyle=style,
+        )
+        ax2.errorbar(
+            xs,
+            shares,
+            yerr=error_bars(shares, share_lows, share_highs),
+            marker="o",
+            capsize=3,
+            color=COLORS[arch],
+            linestyle=style,
+        )
     ax.set_xlabel("sections n"), ax.set_ylabel("settling time after impulse [s]")
     ax2.set_xlabel("sections n"), ax2.set_ylabel("episodes that settle (%)")
     ax.legend(fontsize=8)
@@ -208,7 +259,9 @@ def mappo_vs_ppo(rows: list[dict], out: Path) -> Path:
     for i, metric in enumerate(metrics):
         ax = axes[0, i]
         for scenario in SCENARIO_LABELS:
-            cell = sorted((r for r in rows if r["scenario"] == scenario and r["metric"] == metric), key=lambda r: r["n"])
+            cell = sorted(
+                (r for r in rows if r["scenario"] == scenario and r["metric"] == metric), key=lambda r: r["n"]
+            )
             if not cell:
                 continue
             x = np.array([r["n"] for r in cell])
@@ -232,9 +285,20 @@ def per_seed(rows: list[dict], out: Path) -> Path:
     hue_order = [LABELS[a] for a in ARCHS if a in set(frame["arch"])]
     fig, axes = plt.subplots(1, len(scenarios), figsize=(4.2 * len(scenarios), 3.6), squeeze=False, sharey=True)
     for ax, scenario in zip(axes[0], scenarios):
-        sns.stripplot(data=frame[frame["scenario"] == scenario], x="n", y="success_rate", hue="policy",
-                      hue_order=hue_order, palette=[COLORS[a] for a in ARCHS if LABELS[a] in hue_order],
-                      order=sorted(set(frame["n"])), dodge=True, jitter=0.15, size=6, alpha=0.8, ax=ax)
+        sns.stripplot(
+            data=frame[frame["scenario"] == scenario],
+            x="n",
+            y="success_rate",
+            hue="policy",
+            hue_order=hue_order,
+            palette=[COLORS[a] for a in ARCHS if LABELS[a] in hue_order],
+            order=sorted(set(frame["n"])),
+            dodge=True,
+            jitter=0.15,
+            size=6,
+            alpha=0.8,
+            ax=ax,
+        )
         ax.set_title(SCENARIO_LABELS[scenario])
         ax.set_xlabel("sections n")
         ax.set_ylabel("success per seed (%)")
@@ -254,10 +318,14 @@ def training_cost(rows: list[dict], out: Path) -> Path:
     for k, arch in enumerate(ARCHS):
         cell = {r["n"]: r for r in rows if r["arch"] == arch}
         pos = np.arange(len(ns)) + (k - 0.5) * width
-        for ax, key, label in zip(axes, ("wall_time_s", "env_steps_per_s", "samples_per_s"),
-                                  ("training wall time [s]", "env steps / s", "learner samples / s")):
-            ax.bar(pos, [cell[n][key] if n in cell else np.nan for n in ns], width, color=COLORS[arch],
-                   label=LABELS[arch])
+        for ax, key, label in zip(
+            axes,
+            ("wall_time_s", "env_steps_per_s", "samples_per_s"),
+            ("training wall time [s]", "env steps / s", "learner samples / s"),
+        ):
+            ax.bar(
+                pos, [cell[n][key] if n in cell else np.nan for n in ns], width, color=COLORS[arch], label=LABELS[arch]
+            )
             ax.set_ylabel(label)
     for ax in axes:
         ax.set_xticks(np.arange(len(ns)), [str(n) for n in ns])

@@ -31,8 +31,20 @@ COLUMN_OF_METRIC = {
 }
 DECIMALS = {"action_magnitude": 2, "final_distance": 4, "episode_length": 1, "success_rate": 2}
 """Digits the paper prints for each metric."""
-SUMMARY_FIELDS = ("scenario", "metric", "arch", "policy", "n", "mean", "sd", "ci_low", "ci_high",
-                  "ci_method", "episodes", "seeds")
+SUMMARY_FIELDS = (
+    "scenario",
+    "metric",
+    "arch",
+    "policy",
+    "n",
+    "mean",
+    "sd",
+    "ci_low",
+    "ci_high",
+    "ci_method",
+    "episodes",
+    "seeds",
+)
 
 
 def summarise(episodes: pl.DataFrame, n_boot: int = 1000) -> list[dict]:
@@ -57,12 +69,22 @@ def summarise(episodes: pl.DataFrame, n_boot: int = 1000) -> list[dict]:
                 column = COLUMN_OF_METRIC[metric]
                 _, low, high = bootstrap_ci(seed_groups(cell, column), n_boot=n_boot)
                 mean, sd, method = summary[f"{metric}_mean"], summary[f"{metric}_sd"], "bootstrap"
-            rows.append({
-                "scenario": scenario, "metric": metric, "arch": arch,
-                "policy": POLICY_OF_ARCH.get(arch, arch), "n": int(n), "mean": float(mean), "sd": sd,
-                "ci_low": float(low), "ci_high": float(high), "ci_method": method,
-                "episodes": summary["episodes"], "seeds": summary["seeds"],
-            })
+            rows.append(
+                {
+                    "scenario": scenario,
+                    "metric": metric,
+                    "arch": arch,
+                    "policy": POLICY_OF_ARCH.get(arch, arch),
+                    "n": int(n),
+                    "mean": float(mean),
+                    "sd": sd,
+                    "ci_low": float(low),
+                    "ci_high": float(high),
+                    "ci_method": method,
+                    "episodes": summary["episodes"],
+                    "seeds": summary["seeds"],
+                }
+            )
     return rows
 
 
@@ -88,8 +110,10 @@ def table_layout(rows: list[dict], columns: list[tuple[str, int]]) -> list[list[
     body = []
     for metric in METRICS:
         for arch in ARCHS:
-            body.append([METRIC_LABELS[metric], POLICY_LABELS[POLICY_OF_ARCH[arch]]]
-                        + [_cell_text(index.get((s, metric, arch, n)), metric) for s, n in columns])
+            body.append(
+                [METRIC_LABELS[metric], POLICY_LABELS[POLICY_OF_ARCH[arch]]]
+                + [_cell_text(index.get((s, metric, arch, n)), metric) for s, n in columns]
+            )
     return body
 
 
@@ -98,9 +122,13 @@ SCENARIO_TITLES = {"nominal": "Scenario 1", "disturbance": "Scenario 2", "actuat
 
 def write_markdown(path: Path, title: str, columns: list[tuple[str, int]], body: list[list[str]]) -> None:
     header = ["Metric", "Policy"] + [f"{SCENARIO_TITLES[s]} n={n}" for s, n in columns]
-    lines = [f"**{title}** Mean ± sd over episodes, [95 % CI] (bootstrap over seeds and episodes; "
-             "Wilson for success rates).", "",
-             "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines = [
+        f"**{title}** Mean ± sd over episodes, [95 % CI] (bootstrap over seeds and episodes; "
+        "Wilson for success rates).",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+    ]
     lines += ["| " + " | ".join(r) + " |" for r in body]
     write_text(path, "\n".join(lines) + "\n")
 
@@ -112,16 +140,28 @@ def _tex_escape(text: str) -> str:
 def write_latex(path: Path, caption: str, columns: list[tuple[str, int]], body: list[list[str]]) -> None:
     scenarios = list(dict.fromkeys(s for s, _ in columns))
     spec = "|c|c|" + "|".join("c" * sum(1 for s, _ in columns if s == sc) for sc in scenarios) + "|"
-    lines = [r"\begin{table*}[ht]", r"\centering", rf"\caption{{{caption}}}", r"\resizebox{\textwidth}{!}{",
-             rf"\begin{{tabular}}{{{spec}}}", r"\hline",
-             r"\multirow{2}{*}{\textbf{Metric}} & \multirow{2}{*}{\textbf{Policy}} & "
-             + " & ".join(rf"\multicolumn{{{sum(1 for s, _ in columns if s == sc)}}}{{c|}}{{\textbf{{{SCENARIO_TITLES[sc]} ($n$)}}}}"
-                          for sc in scenarios) + r" \\",
-             " & & " + " & ".join(rf"\textbf{{{n}}}" for _, n in columns) + r" \\ \hline"]
+    lines = [
+        r"\begin{table*}[ht]",
+        r"\centering",
+        rf"\caption{{{caption}}}",
+        r"\resizebox{\textwidth}{!}{",
+        rf"\begin{{tabular}}{{{spec}}}",
+        r"\hline",
+        r"\multirow{2}{*}{\textbf{Metric}} & \multirow{2}{*}{\textbf{Policy}} & "
+        + " & ".join(
+            rf"\multicolumn{{{sum(1 for s, _ in columns if s == sc)}}}{{c|}}{{\textbf{{{SCENARIO_TITLES[sc]} ($n$)}}}}"
+            for sc in scenarios
+        )
+        + r" \\",
+        " & & " + " & ".join(rf"\textbf{{{n}}}" for _, n in columns) + r" \\ \hline",
+    ]
     for i in range(0, len(body), 2):
         first, second = body[i], body[i + 1]
-        lines.append(rf"\multirow{{2}}{{*}}{{\textbf{{{_tex_escape(first[0])}}}}} & "
-                     + " & ".join(_tex_escape(c) for c in first[1:]) + r" \\")
+        lines.append(
+            rf"\multirow{{2}}{{*}}{{\textbf{{{_tex_escape(first[0])}}}}} & "
+            + " & ".join(_tex_escape(c) for c in first[1:])
+            + r" \\"
+        )
         lines.append(" & " + " & ".join(_tex_escape(c) for c in second[1:]) + r" \\ \hline")
     lines += [r"\end{tabular}", "}", r"\end{table*}"]
     write_text(path, "\n".join(lines) + "\n")
@@ -140,8 +180,10 @@ def scenario_table(rows: list[dict], which: str, ns: list[int]) -> tuple[list[tu
     if which == "scenario1":
         return [("nominal", n) for n in ns], "Scenario 1 (nominal reaching), final checkpoints."
     if which == "scenario2_3":
-        return ([("disturbance", n) for n in ns] + [("actuator_failure", n) for n in ns],
-                "Scenario 2 (recovery from disturbance) and Scenario 3 (actuator failure, every n).")
+        return (
+            [("disturbance", n) for n in ns] + [("actuator_failure", n) for n in ns],
+            "Scenario 2 (recovery from disturbance) and Scenario 3 (actuator failure, every n).",
+        )
     raise ValueError(f"unknown table {which!r}; expected scenario1 or scenario2_3")
 
 
@@ -159,8 +201,16 @@ def write_scenario_table(rows: list[dict], which: str, out_stem: Path) -> list[P
     return paths
 
 
-IMPROVEMENT_FIELDS = ("scenario", "metric", "n", "p_mappo_better", "ci_low", "ci_high", "episodes_ppo",
-                      "episodes_mappo")
+IMPROVEMENT_FIELDS = (
+    "scenario",
+    "metric",
+    "n",
+    "p_mappo_better",
+    "ci_low",
+    "ci_high",
+    "episodes_ppo",
+    "episodes_mappo",
+)
 
 
 def mappo_vs_ppo(episodes: pl.DataFrame, n_boot: int = 1000) -> tuple[list[dict], list[dict]]:
@@ -180,14 +230,29 @@ def mappo_vs_ppo(episodes: pl.DataFrame, n_boot: int = 1000) -> tuple[list[dict]
                     continue
                 x, y = seed_groups(mappo, column), seed_groups(ppo, column)
                 p, low, high = probability_of_improvement(x, y, lower_is_better=lower, n_boot=n_boot)
-                rows.append({"scenario": scenario, "metric": metric, "n": int(n), "p_mappo_better": p,
-                             "ci_low": low, "ci_high": high, "episodes_ppo": ppo.height,
-                             "episodes_mappo": mappo.height})
+                rows.append(
+                    {
+                        "scenario": scenario,
+                        "metric": metric,
+                        "n": int(n),
+                        "p_mappo_better": p,
+                        "ci_low": low,
+                        "ci_high": high,
+                        "episodes_ppo": ppo.height,
+                        "episodes_mappo": mappo.height,
+                    }
+                )
                 ns.append(int(n)), xs.append(x), ys.append(y)
             if ns:
                 point, dist = crossover_distribution(ns, xs, ys, lower_is_better=lower, n_boot=max(100, n_boot // 2))
-                crossings.append({"scenario": scenario, "metric": metric, "crossover_n": point,
-                                  "bootstrap": {("none" if k is None else str(k)): v for k, v in dist.items()}})
+                crossings.append(
+                    {
+                        "scenario": scenario,
+                        "metric": metric,
+                        "crossover_n": point,
+                        "bootstrap": {("none" if k is None else str(k)): v for k, v in dist.items()},
+                    }
+                )
     return rows, crossings
 
 
@@ -195,14 +260,26 @@ def write_mappo_vs_ppo(rows: list[dict], crossings: list[dict], out_stem: Path) 
     out_stem.parent.mkdir(parents=True, exist_ok=True)
     md, csv_path = out_stem.with_suffix(".md"), out_stem.with_suffix(".csv")
     write_csv(csv_path, rows, IMPROVEMENT_FIELDS)
-    lines = ["**Probability that distributed MAPPO improves on centralised PPO** (rliable-style "
-             "P(X > Y) over episodes, [95 % CI] by the two-level bootstrap; final distance: lower is better).", "",
-             "| Scenario | Metric | n | P(MAPPO better) | 95 % CI |", "|---|---|---|---|---|"]
-    lines += [f"| {r['scenario']} | {r['metric']} | {r['n']} | {r['p_mappo_better']:.3f} | "
-              f"[{r['ci_low']:.3f}, {r['ci_high']:.3f}] |" for r in rows]
-    lines += ["", "**Crossover n** (smallest n from which MAPPO wins, P > 1/2, at every larger n; "
-              "share of bootstrap draws per value).", "",
-              "| Scenario | Metric | Crossover n | Bootstrap distribution |", "|---|---|---|---|"]
+    lines = [
+        "**Probability that distributed MAPPO improves on centralised PPO** (rliable-style "
+        "P(X > Y) over episodes, [95 % CI] by the two-level bootstrap; final distance: lower is better).",
+        "",
+        "| Scenario | Metric | n | P(MAPPO better) | 95 % CI |",
+        "|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r['scenario']} | {r['metric']} | {r['n']} | {r['p_mappo_better']:.3f} | "
+        f"[{r['ci_low']:.3f}, {r['ci_high']:.3f}] |"
+        for r in rows
+    ]
+    lines += [
+        "",
+        "**Crossover n** (smallest n from which MAPPO wins, P > 1/2, at every larger n; "
+        "share of bootstrap draws per value).",
+        "",
+        "| Scenario | Metric | Crossover n | Bootstrap distribution |",
+        "|---|---|---|---|",
+    ]
     for c in crossings:
         dist = ", ".join(f"{k}: {v:.2f}" for k, v in sorted(c["bootstrap"].items(), key=lambda kv: -kv[1]))
         point = "none" if c["crossover_n"] is None else c["crossover_n"]
@@ -213,15 +290,27 @@ def write_mappo_vs_ppo(rows: list[dict], crossings: list[dict], out_stem: Path) 
     return [md, csv_path, json_path]
 
 
-SEED_FIELDS = ("scenario", "arch", "n", "seed", "episodes", "success_rate", "success_low", "success_high",
-               "final_distance_mean", "final_distance_sd")
+SEED_FIELDS = (
+    "scenario",
+    "arch",
+    "n",
+    "seed",
+    "episodes",
+    "success_rate",
+    "success_low",
+    "success_high",
+    "final_distance_mean",
+    "final_distance_sd",
+)
 
 
 def per_seed(episodes: pl.DataFrame) -> list[dict]:
     """One row per (scenario, arch, n, seed) of the final-checkpoint episodes: each training's
     success (%, Wilson 95 %) and mean final distance [m], so a cell's spread over seeds shows."""
     cells = summarize(episodes.filter(pl.col("arch").is_in(ARCHS)), by=("scenario", "arch", "n", "seed"))
-    rows = cells.select(SEED_FIELDS).with_columns(pl.col(c) * 100 for c in ("success_rate", "success_low", "success_high"))
+    rows = cells.select(SEED_FIELDS).with_columns(
+        pl.col(c) * 100 for c in ("success_rate", "success_low", "success_high")
+    )
     return rows.to_dicts()
 
 
@@ -229,23 +318,38 @@ def write_per_seed(rows: list[dict], out_stem: Path) -> list[Path]:
     """STEM.csv (every field) and STEM.md: per (scenario, arch, n), each seed's success and the range."""
     md, csv_path = out_stem.with_suffix(".md"), out_stem.with_suffix(".csv")
     write_csv(csv_path, rows, SEED_FIELDS)
-    lines = ["**Success per training seed** (final checkpoint, % of episodes; [min, max] over seeds). "
-             "A wide range marks a cell whose mean hides seeds that failed.", "",
-             "| Scenario | Arch | n | seeds | success per seed (%) | range (%) |", "|---|---|---|---|---|---|"]
+    lines = [
+        "**Success per training seed** (final checkpoint, % of episodes; [min, max] over seeds). "
+        "A wide range marks a cell whose mean hides seeds that failed.",
+        "",
+        "| Scenario | Arch | n | seeds | success per seed (%) | range (%) |",
+        "|---|---|---|---|---|---|",
+    ]
     cells: dict[tuple, list[dict]] = {}
     for row in rows:
         cells.setdefault((row["scenario"], row["arch"], row["n"]), []).append(row)
     for (scenario, arch, n), cell in sorted(cells.items(), key=lambda kv: (kv[0][0], ARCHS.index(kv[0][1]), kv[0][2])):
         rates = [r["success_rate"] for r in sorted(cell, key=lambda r: r["seed"])]
         shown = ", ".join(f"{r['seed']}: {r['success_rate']:.1f}" for r in sorted(cell, key=lambda r: r["seed"]))
-        lines.append(f"| {scenario} | {arch} | {n} | {len(cell)} | "
-                     f"{shown} | [{min(rates):.1f}, {max(rates):.1f}] |")
+        lines.append(f"| {scenario} | {arch} | {n} | {len(cell)} | {shown} | [{min(rates):.1f}, {max(rates):.1f}] |")
     write_text(md, "\n".join(lines) + "\n")
     return [md, csv_path]
 
 
-COST_FIELDS = ("arch", "n", "seeds", "updates", "env_steps", "wall_time_s", "wall_time_s_sd", "env_steps_per_s",
-               "samples_per_s", "job_wall_s", "job_max_rss_mb", "job_cpu_time_s")
+COST_FIELDS = (
+    "arch",
+    "n",
+    "seeds",
+    "updates",
+    "env_steps",
+    "wall_time_s",
+    "wall_time_s_sd",
+    "env_steps_per_s",
+    "samples_per_s",
+    "job_wall_s",
+    "job_max_rss_mb",
+    "job_cpu_time_s",
+)
 
 
 def read_benchmark(path: Path) -> dict[str, float]:
@@ -277,17 +381,22 @@ def training_cost(summaries: list[Path], benchmarks: list[Path]) -> list[dict]:
     rows = []
     for (arch, n), runs in sorted(cells.items(), key=lambda kv: (kv[0][1], kv[0][0])):
         wall = np.array([s["wall_time_s"] for s, _ in runs], dtype=float)
-        rows.append({
-            "arch": arch, "n": n, "seeds": len(runs),
-            "updates": int(np.mean([s["updates"] for s, _ in runs])),
-            "env_steps": int(np.mean([s["env_steps"] for s, _ in runs])),
-            "wall_time_s": float(wall.mean()), "wall_time_s_sd": float(wall.std()),
-            "env_steps_per_s": float(np.mean([s["env_steps_per_s"] for s, _ in runs])),
-            "samples_per_s": float(np.mean([s["samples_per_s"] for s, _ in runs])),
-            "job_wall_s": float(np.mean([b.get("s", math.nan) for _, b in runs])),
-            "job_max_rss_mb": float(np.mean([b.get("max_rss", math.nan) for _, b in runs])),
-            "job_cpu_time_s": float(np.mean([b.get("cpu_time", math.nan) for _, b in runs])),
-        })
+        rows.append(
+            {
+                "arch": arch,
+                "n": n,
+                "seeds": len(runs),
+                "updates": int(np.mean([s["updates"] for s, _ in runs])),
+                "env_steps": int(np.mean([s["env_steps"] for s, _ in runs])),
+                "wall_time_s": float(wall.mean()),
+                "wall_time_s_sd": float(wall.std()),
+                "env_steps_per_s": float(np.mean([s["env_steps_per_s"] for s, _ in runs])),
+                "samples_per_s": float(np.mean([s["samples_per_s"] for s, _ in runs])),
+                "job_wall_s": float(np.mean([b.get("s", math.nan) for _, b in runs])),
+                "job_max_rss_mb": float(np.mean([b.get("max_rss", math.nan) for _, b in runs])),
+                "job_cpu_time_s": float(np.mean([b.get("cpu_time", math.nan) for _, b in runs])),
+            }
+        )
     return rows
 
 
@@ -295,12 +404,19 @@ def write_training_cost(rows: list[dict], out_stem: Path) -> list[Path]:
     out_stem.parent.mkdir(parents=True, exist_ok=True)
     md, csv_path = out_stem.with_suffix(".md"), out_stem.with_suffix(".csv")
     write_csv(csv_path, rows, COST_FIELDS)
-    lines = ["**Training cost** per (arch, n), mean over seeds: the training's own timings "
-             "(train_summary.json) and the Snakemake benchmark of the job (start-up included).", "",
-             "| Arch | n | Seeds | Updates | Env steps | Train wall [s] | Env steps/s | Samples/s | Job wall [s] | Max RSS [MB] |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    lines += [f"| {r['arch']} | {r['n']} | {r['seeds']} | {r['updates']} | {r['env_steps']} | "
-              f"{r['wall_time_s']:.1f} ± {r['wall_time_s_sd']:.1f} | {r['env_steps_per_s']:.0f} | "
-              f"{r['samples_per_s']:.0f} | {r['job_wall_s']:.1f} | {r['job_max_rss_mb']:.0f} |" for r in rows]
+    lines = [
+        "**Training cost** per (arch, n), mean over seeds: the training's own timings "
+        "(train_summary.json) and the Snakemake benchmark of the job (start-up included).",
+        "",
+        "| Arch | n | Seeds | Updates | Env steps | Train wall [s] | Env steps/s | Samples/s | Job wall [s] "
+        "| Max RSS [MB] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r['arch']} | {r['n']} | {r['seeds']} | {r['updates']} | {r['env_steps']} | "
+        f"{r['wall_time_s']:.1f} ± {r['wall_time_s_sd']:.1f} | {r['env_steps_per_s']:.0f} | "
+        f"{r['samples_per_s']:.0f} | {r['job_wall_s']:.1f} | {r['job_max_rss_mb']:.0f} |"
+        for r in rows
+    ]
     write_text(md, "\n".join(lines) + "\n")
     return [md, csv_path]

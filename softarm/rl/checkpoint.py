@@ -68,9 +68,10 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
         raise FileNotFoundError(f"checkpoint {path} does not exist")
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # noqa: BLE001 - any unpickling failure: a damaged or unsafe file
-        raise CheckpointError(f"checkpoint {path} is corrupted, truncated or holds more than tensors "
-                              f"({load_failure(err)})") from None
+    except Exception as err:
+        raise CheckpointError(
+            f"checkpoint {path} is corrupted, truncated or holds more than tensors ({load_failure(err)})"
+        ) from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {path} is not a softarm checkpoint ({FORMAT})")
     return payload
@@ -80,11 +81,13 @@ def load_failure(err: Exception) -> str:
     """PyTorch's reason for refusing a file, without its advice to retry with ``weights_only=False``
     (which would run the code a malicious file carries) or to allow-list globals."""
     lines = [line.strip() for line in str(err).splitlines() if line.strip()]
-    reasons = [line for line in lines if "weights_only" not in line
-               and not line.startswith(("Please", "Check the documentation", "Weights only load failed"))]
+    reasons = [
+        line
+        for line in lines
+        if "weights_only" not in line
+        and not line.startswith(("Please", "Check the documentation", "Weights only load failed"))
+    ]
     if not reasons:
         return type(err).__name__
     first = reasons[0].split(". ")[0].rstrip(".")
     return first if len(first) <= 240 else first[:240] + "..."
-
-

@@ -74,8 +74,15 @@ class Hyperparams:
         for name in ("ent_coef", "vf_coef"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"train.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
-        for name in ("epochs", "minibatch_size", "actor_hidden", "critic_hidden", "msg_dim", "encoder_hidden",
-                     "aggregator_hidden"):
+        for name in (
+            "epochs",
+            "minibatch_size",
+            "actor_hidden",
+            "critic_hidden",
+            "msg_dim",
+            "encoder_hidden",
+            "aggregator_hidden",
+        ):
             if getattr(self, name) < 1:
                 raise ValueError(f"train.{name} must be an integer >= 1, got {getattr(self, name)!r}")
         if self.precision not in PRECISIONS:

@@ -14,6 +14,7 @@ env's layout), and the force is ``f_max * tanh(u)`` (:func:`squash`).
 from __future__ import annotations
 
 import contextlib
+import itertools
 import math
 
 import numpy as np
@@ -59,7 +60,7 @@ def mlp(in_dim: int, hidden: int, out_dim: int, out_gain: float, stack: int = 1,
     """``layers`` hidden Tanh layers of width ``hidden`` (orthogonal init, as in cleanrl)."""
     dims = [in_dim] + [hidden] * layers
     modules: list[nn.Module] = []
-    for a, b in zip(dims[:-1], dims[1:]):
+    for a, b in itertools.pairwise(dims):
         modules += [StackedLinear(stack, a, b, math.sqrt(2)), nn.Tanh()]
     modules.append(StackedLinear(stack, dims[-1], out_dim, out_gain))
     return nn.Sequential(*modules)
@@ -119,8 +120,9 @@ class DistributedMAPPO(nn.Module):
         self.heads = n
         obs_dim = agent_obs_dim(n)
         self.register_buffer("obs_index", observation_index(n), persistent=False)
-        self.register_buffer("ids", (torch.arange(n, dtype=torch.float32) / max(n - 1, 1)).unsqueeze(-1),
-                             persistent=False)
+        self.register_buffer(
+            "ids", (torch.arange(n, dtype=torch.float32) / max(n - 1, 1)).unsqueeze(-1), persistent=False
+        )
         self.encoder = mlp(9, hp.encoder_hidden, hp.msg_dim, math.sqrt(2), layers=1)
         self.aggregator = mlp(hp.msg_dim, hp.aggregator_hidden, hp.msg_dim, math.sqrt(2), layers=1)
         self.actor = mlp(obs_dim + hp.msg_dim, hp.actor_hidden, 3, 0.01, stack=1 if hp.shared_actors else n)
@@ -146,8 +148,14 @@ class DistributedMAPPO(nn.Module):
         flat = s.reshape(-1, s.shape[-1])
         batch = flat.shape[0]
         # Agent-major [n, N, 6n+4+msg_dim]: each actor's input is one contiguous slab.
-        x = torch.cat([self.ids.unsqueeze(1).expand(self.n, batch, 1), flat[:, self.obs_index].transpose(0, 1),
-                       self.messages(flat).transpose(0, 1)], dim=-1)
+        x = torch.cat(
+            [
+                self.ids.unsqueeze(1).expand(self.n, batch, 1),
+                flat[:, self.obs_index].transpose(0, 1),
+                self.messages(flat).transpose(0, 1),
+            ],
+            dim=-1,
+        )
         return self.actor(x).transpose(0, 1).reshape(*s.shape[:-1], self.n, 3)
 
     def value(self, s: torch.Tensor) -> torch.Tensor:

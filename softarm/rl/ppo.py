@@ -66,8 +66,10 @@ def make_batch(agent: nn.Module, rollout: Rollout, hp: Hyperparams) -> Batch:
 def make_optimizer(agent: nn.Module, hp: Hyperparams) -> torch.optim.Adam:
     """One Adam with two parameter groups: actor side (actor_lr) and critic (critic_lr)."""
     return torch.optim.Adam(
-        [{"params": agent.actor_parameters(), "lr": hp.actor_lr},
-         {"params": list(agent.critic.parameters()), "lr": hp.critic_lr}],
+        [
+            {"params": agent.actor_parameters(), "lr": hp.actor_lr},
+            {"params": list(agent.critic.parameters()), "lr": hp.critic_lr},
+        ],
         eps=1e-5,
     )
 

@@ -42,8 +42,11 @@ class RunningNorm:
         return torch.from_numpy(x.astype(np.float32))
 
     def state_dict(self) -> dict[str, torch.Tensor]:
-        return {"mean": torch.from_numpy(self.mean.copy()), "var": torch.from_numpy(self.var.copy()),
-                "count": torch.tensor(self.count, dtype=torch.float64)}
+        return {
+            "mean": torch.from_numpy(self.mean.copy()),
+            "var": torch.from_numpy(self.var.copy()),
+            "count": torch.tensor(self.count, dtype=torch.float64),
+        }
 
     def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
         self.mean = state["mean"].numpy().astype(np.float64)

@@ -210,7 +210,7 @@ class RunDir:
 
         try:
             frame = pl.read_parquet(self.progress_metrics, columns=["update", *TRAINING_TIMING_COLUMNS])
-        except Exception:  # noqa: BLE001 - a damaged file only loses timings
+        except Exception:
             return {}
         return {row["update"]: row for row in frame.iter_rows(named=True)}
 

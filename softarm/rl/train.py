@@ -56,8 +56,13 @@ class RunSpec:
     def resolved(self) -> dict[str, Any]:
         """Plain nested dict of everything that determines the run (params, checkpoints)."""
         return {
-            "arch": self.arch, "n": self.n, "seed": self.seed, "budget_name": self.budget_name,
-            "budget": to_dict(self.budget), "train": to_dict(self.hparams), "env": to_dict(self.env),
+            "arch": self.arch,
+            "n": self.n,
+            "seed": self.seed,
+            "budget_name": self.budget_name,
+            "budget": to_dict(self.budget),
+            "train": to_dict(self.hparams),
+            "env": to_dict(self.env),
         }
 
     def config_hash(self) -> str:
@@ -76,8 +81,9 @@ def resolve_spec(arch: str, n: int, seed: int, budget: str, config_path: str | P
     if budget not in PRESETS:
         raise ValueError(f"budget must be one of {', '.join(PRESETS)}; got {budget!r}")
     config = load_config(config_path)
-    return RunSpec(arch, n, seed, budget, resolve_preset(config, budget).train, resolve_hparams(config),
-                   env_config(config))
+    return RunSpec(
+        arch, n, seed, budget, resolve_preset(config, budget).train, resolve_hparams(config), env_config(config)
+    )
 
 
 class Learner:
@@ -104,8 +110,14 @@ class Learner:
         spec = self.spec
         t0 = time.perf_counter()
         rollout, self.state, episodes = collect_rollout(
-            self.env, self.agent, self.norm, self.generator, self.state, self.episode,
-            spec.budget.steps_per_arm, team_reward=spec.arch == "ppo",
+            self.env,
+            self.agent,
+            self.norm,
+            self.generator,
+            self.state,
+            self.episode,
+            spec.budget.steps_per_arm,
+            team_reward=spec.arch == "ppo",
         )
         t1 = time.perf_counter()
         batch = make_batch(self.agent, rollout, spec.hparams)
@@ -118,18 +130,28 @@ class Learner:
         for key in DETERMINISTIC_COLUMNS:
             self.history[key].append(float(metrics[key]))
         return {key: float(metrics[key]) for key in DETERMINISTIC_COLUMNS} | {
-            "env_steps_per_s": samples / (t1 - t0), "samples_per_s": samples / (t2 - t1)}
+            "env_steps_per_s": samples / (t1 - t0),
+            "samples_per_s": samples / (t2 - t1),
+        }
 
     def payload(self) -> dict[str, Any]:
         """The checkpoint: tensors and primitive containers only (``torch.load(weights_only=True)``)."""
         legacy = np.random.get_state()
         return {
-            "arch": self.spec.arch, "n_sections": self.spec.n, "seed": self.spec.seed,
-            "update": self.update, "env_steps": self.env_steps, "config": self.spec.resolved(),
-            "model": self.agent.state_dict(), "optimizer": self.optimizer.state_dict(),
+            "arch": self.spec.arch,
+            "n_sections": self.spec.n,
+            "seed": self.spec.seed,
+            "update": self.update,
+            "env_steps": self.env_steps,
+            "config": self.spec.resolved(),
+            "model": self.agent.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
             "normalizer": self.norm.state_dict(),
-            "rng": {"torch": self.generator.get_state(), "torch_global": torch.get_rng_state(),
-                    "numpy": [legacy[0], torch.from_numpy(legacy[1].astype(np.int64)), *legacy[2:]]},
+            "rng": {
+                "torch": self.generator.get_state(),
+                "torch_global": torch.get_rng_state(),
+                "numpy": [legacy[0], torch.from_numpy(legacy[1].astype(np.int64)), *legacy[2:]],
+            },
             "env": {k: torch.from_numpy(v.copy(order="C")) for k, v in self.env.get_state().items()},
             "episode": {k: torch.from_numpy(v.copy()) for k, v in self.episode.items()},
             "history": {k: torch.tensor(v, dtype=torch.float64) for k, v in self.history.items()},
@@ -153,8 +175,13 @@ class Learner:
 
 def git_commit() -> str | None:
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10,
-                             cwd=Path(__file__).resolve().parent)
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            cwd=Path(__file__).resolve().parent,
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     return out.stdout.strip() or None
@@ -166,8 +193,9 @@ class TrainingInterrupted(Exception):
     def __init__(self, signum: int, update: int, checkpoint: Path | None) -> None:
         self.signum, self.update, self.checkpoint = signum, update, checkpoint
         where = f"checkpoint {checkpoint}" if checkpoint else "nothing to checkpoint"
-        super().__init__(f"stopped by {signal.Signals(signum).name} after update {update} ({where}); "
-                         "the same command resumes it")
+        super().__init__(
+            f"stopped by {signal.Signals(signum).name} after update {update} ({where}); the same command resumes it"
+        )
 
 
 class StopSignals:
@@ -206,8 +234,11 @@ def set_aside_stale_run(run: RunDir, found: dict[str, Any], wanted: dict[str, An
     changed = sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
     stale = run.set_aside()
     shown = ", ".join(changed[:5]) + (f" and {len(changed) - 5} more" if len(changed) > 5 else "")
-    print(f"softarm train: {run} held checkpoints of another configuration (differs in {shown}); "
-          f"moved them to {stale}, starting from update 0", file=sys.stderr)
+    print(
+        f"softarm train: {run} held checkpoints of another configuration (differs in {shown}); "
+        f"moved them to {stale}, starting from update 0",
+        file=sys.stderr,
+    )
 
 
 def restored_rows(run: RunDir, learner: Learner) -> list[dict[str, float]]:
@@ -218,9 +249,11 @@ def restored_rows(run: RunDir, learner: Learner) -> list[dict[str, float]]:
     rows = []
     for i in range(learner.update):
         timing = timings.get(i + 1, {})
-        rows.append({"update": i + 1, "env_steps": (i + 1) * steps_per_update}
-                    | {k: learner.history[k][i] for k in DETERMINISTIC_COLUMNS}
-                    | {k: timing.get(k, math.nan) for k in TRAINING_TIMING_COLUMNS})
+        rows.append(
+            {"update": i + 1, "env_steps": (i + 1) * steps_per_update}
+            | {k: learner.history[k][i] for k in DETERMINISTIC_COLUMNS}
+            | {k: timing.get(k, math.nan) for k in TRAINING_TIMING_COLUMNS}
+        )
     return rows
 
 
@@ -231,16 +264,27 @@ def open_tracking(run: RunDir, spec: RunSpec, tracker: Tracker, commit: str | No
     run_id = tracker.start(
         run_name=f"{spec.arch}-n{spec.n}-s{spec.seed}",
         params=spec.resolved(),
-        tags={"git_commit": commit or "unknown", "config_hash": spec.config_hash(), "arch": spec.arch,
-              "n": str(spec.n), "seed": str(spec.seed), "budget": spec.budget_name},
+        tags={
+            "git_commit": commit or "unknown",
+            "config_hash": spec.config_hash(),
+            "arch": spec.arch,
+            "n": str(spec.n),
+            "seed": str(spec.seed),
+            "budget": spec.budget_name,
+        },
         run_id=previous_run,
     )
     run.write_tracking(run_id, tracker.uri)
     return run_id
 
 
-def train(spec: RunSpec, out: str | Path, progress: bool = True, tracker: Tracker | None = None,
-          checkpoint_minutes: float = 0.0) -> dict[str, Any]:
+def train(
+    spec: RunSpec,
+    out: str | Path,
+    progress: bool = True,
+    tracker: Tracker | None = None,
+    checkpoint_minutes: float = 0.0,
+) -> dict[str, Any]:
     """Train (or resume) the run ``spec`` into the run folder ``out`` (:class:`RunDir`); returns the
     summary written to train_summary.json.
 
@@ -295,13 +339,20 @@ def train(spec: RunSpec, out: str | Path, progress: bool = True, tracker: Tracke
         try:
             while learner.update < budget.updates and stop.signum is None:
                 metrics = learner.step()
-                row = {"update": learner.update, "env_steps": learner.env_steps,
-                       "wall_time_s": wall_base + time.perf_counter() - start} | metrics
+                row = {
+                    "update": learner.update,
+                    "env_steps": learner.env_steps,
+                    "wall_time_s": wall_base + time.perf_counter() - start,
+                } | metrics
                 rows.append(row)
                 tracker.log_metrics({k: row[k] for k in METRIC_COLUMNS if k != "update"}, step=learner.update)
                 bar.update(1)
-                bar.set_postfix(steps_s=f"{metrics['env_steps_per_s']:.0f}", ret=f"{metrics['mean_return']:.2f}",
-                                succ=f"{metrics['success_rate']:.2f}", refresh=False)
+                bar.set_postfix(
+                    steps_s=f"{metrics['env_steps_per_s']:.0f}",
+                    ret=f"{metrics['mean_return']:.2f}",
+                    succ=f"{metrics['success_rate']:.2f}",
+                    refresh=False,
+                )
                 scheduled = learner.update % budget.checkpoint_every == 0 or learner.update == budget.updates
                 due = checkpoint_minutes > 0 and time.monotonic() - last_save >= 60 * checkpoint_minutes
                 if scheduled or due:
@@ -324,11 +375,18 @@ def train(spec: RunSpec, out: str | Path, progress: bool = True, tracker: Tracke
         tracker.finish()
 
     summary = {
-        "arch": spec.arch, "n": spec.n, "seed": spec.seed, "budget": spec.budget_name,
-        "updates": learner.update, "env_steps": learner.env_steps, "wall_time_s": rows[-1]["wall_time_s"] if rows else 0.0,
+        "arch": spec.arch,
+        "n": spec.n,
+        "seed": spec.seed,
+        "budget": spec.budget_name,
+        "updates": learner.update,
+        "env_steps": learner.env_steps,
+        "wall_time_s": rows[-1]["wall_time_s"] if rows else 0.0,
         "env_steps_per_s": float(np.nanmean([r["env_steps_per_s"] for r in rows])) if rows else math.nan,
         "samples_per_s": float(np.nanmean([r["samples_per_s"] for r in rows])) if rows else math.nan,
-        "mlflow_run_id": run_id, "git_commit": commit, "config_hash": spec.config_hash(),
+        "mlflow_run_id": run_id,
+        "git_commit": commit,
+        "config_hash": spec.config_hash(),
     }
     run.write_summary(summary)
     return summary

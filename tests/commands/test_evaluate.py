@@ -24,24 +24,101 @@ def _no_stray_mlflow(tmp_path, monkeypatch):
 
 def _config(tmp_path: Path) -> Path:
     path = tmp_path / "config.yaml"
-    path.write_text(yaml.safe_dump({"budget": "smoke", "env": {"task": {"horizon": 150}},
-                                    "budgets": {"smoke": {"evaluate": {"episodes": 6, "curve_episodes": 3,
-                                                                       "step_episodes": 1}}}}))
+    path.write_text(
+        yaml.safe_dump(
+            {
+                "budget": "smoke",
+                "env": {"task": {"horizon": 150}},
+                "budgets": {"smoke": {"evaluate": {"episodes": 6, "curve_episodes": 3, "step_episodes": 1}}},
+            }
+        )
+    )
     return path
 
 
 def test_cli_smoke_lake_summary_and_sql(tmp_path, trained_run, capsys):
     lake, config = tmp_path / "lake", _config(tmp_path)
-    assert softarm("evaluate", "--policy", "scripted", "--n", "4", "--scenario", "nominal", "--seed", "0",
-                   "--config", str(config), "--out", str(lake), "--quiet") == 0
+    assert (
+        softarm(
+            "evaluate",
+            "--policy",
+            "scripted",
+            "--n",
+            "4",
+            "--scenario",
+            "nominal",
+            "--seed",
+            "0",
+            "--config",
+            str(config),
+            "--out",
+            str(lake),
+            "--quiet",
+        )
+        == 0
+    )
     for start in ("0", "4"):
-        assert softarm("evaluate", "--policy", "random", "--n", "2", "--scenario", "disturbance", "--seed", "1",
-                       "--episodes", "4", "--episode-start", start, "--batch-size", "3", "--config", str(config),
-                       "--out", str(lake), "--quiet") == 0
-    assert softarm("evaluate-curve", "--run", str(trained_run), "--scenario", "nominal", "--seed", "0",
-                   "--config", str(config), "--out", str(lake), "--quiet", "--expect-arch", "mappo") == 0
-    assert softarm("lake", "ingest-training", "--run", str(trained_run), "--arch", "mappo", "--n", "3",
-                   "--seed", "1", "--out", str(lake)) == 0
+        assert (
+            softarm(
+                "evaluate",
+                "--policy",
+                "random",
+                "--n",
+                "2",
+                "--scenario",
+                "disturbance",
+                "--seed",
+                "1",
+                "--episodes",
+                "4",
+                "--episode-start",
+                start,
+                "--batch-size",
+                "3",
+                "--config",
+                str(config),
+                "--out",
+                str(lake),
+                "--quiet",
+            )
+            == 0
+        )
+    assert (
+        softarm(
+            "evaluate-curve",
+            "--run",
+            str(trained_run),
+            "--scenario",
+            "nominal",
+            "--seed",
+            "0",
+            "--config",
+            str(config),
+            "--out",
+            str(lake),
+            "--quiet",
+            "--expect-arch",
+            "mappo",
+        )
+        == 0
+    )
+    assert (
+        softarm(
+            "lake",
+            "ingest-training",
+            "--run",
+            str(trained_run),
+            "--arch",
+            "mappo",
+            "--n",
+            "3",
+            "--seed",
+            "1",
+            "--out",
+            str(lake),
+        )
+        == 0
+    )
     capsys.readouterr()
 
     files = sorted(p.relative_to(lake).as_posix() for p in lake.rglob("*.parquet"))
@@ -56,15 +133,29 @@ def test_cli_smoke_lake_summary_and_sql(tmp_path, trained_run, capsys):
     assert cells == {("scripted", 4, 0): 6, ("random", 2, 0): 8, ("mappo", 3, 2): 3, ("mappo", 3, 3): 3}
     assert summary.filter(pl.col("arch") == "scripted")["success_rate"].item() == 1.0
 
-    assert softarm("lake", "summary", "--lake", str(lake), "--where", "arch = 'random' AND n = 2",
-                   "--format", "csv") == 0
+    assert (
+        softarm("lake", "summary", "--lake", str(lake), "--where", "arch = 'random' AND n = 2", "--format", "csv") == 0
+    )
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("arch,n,seed,scenario,update,deterministic,episodes,success_rate")
     assert len(out) == 2 and out[1].startswith("random,2,1,disturbance,0,false,8,0.0")
 
-    assert softarm("lake", "sql", "SELECT scenario, count(*) AS c FROM episodes GROUP BY ALL ORDER BY ALL",
-                   "--lake", str(lake), "--format", "json") == 0
-    assert json.loads(capsys.readouterr().out) == [{"scenario": "disturbance", "c": 8}, {"scenario": "nominal", "c": 12}]
+    assert (
+        softarm(
+            "lake",
+            "sql",
+            "SELECT scenario, count(*) AS c FROM episodes GROUP BY ALL ORDER BY ALL",
+            "--lake",
+            str(lake),
+            "--format",
+            "json",
+        )
+        == 0
+    )
+    assert json.loads(capsys.readouterr().out) == [
+        {"scenario": "disturbance", "c": 8},
+        {"scenario": "nominal", "c": 12},
+    ]
     got = sql(lake, "SELECT count(*) AS c, max(step) AS s FROM steps WHERE arch = 'random'")
     assert got.row(0) == (151, 150)  # episode 0 only (step_episodes 1): 150 steps + the rest state
     assert sql(lake, "SELECT max(update) AS u FROM training").item() == 3
@@ -83,10 +174,19 @@ BAD = [
     (["--policy", "random", "--n", "13", "--scenario", "nominal"], "--n must be in 1..12, got 13"),
     (["--policy", "random", "--n", "2", "--scenario", "nominal", "--seed-label", "-1"], "--seed-label must be >= 0"),
     (["--policy", "random", "--n", "2", "--scenario", "nominal", "--update", "-5"], "--update must be >= 0, got -5"),
-    (["--policy", "random", "--n", "2", "--scenario", "nominal", "--episode-start", "-1"], "--episode-start must be >= 0"),
+    (
+        ["--policy", "random", "--n", "2", "--scenario", "nominal", "--episode-start", "-1"],
+        "--episode-start must be >= 0",
+    ),
     (["--policy", "random", "--n", "2", "--scenario", "nominal", "--batch-size", "0"], "--batch-size must be >= 1"),
-    (["--policy", "random", "--n", "2", "--scenario", "nominal", "--step-episodes", "-1"], "--step-episodes must be >= 0"),
-    (["--policy", "random", "--n", "2", "--scenario", "nominal", "--budget", "huge"], "--budget must be one of smoke, default, paper; got 'huge'"),
+    (
+        ["--policy", "random", "--n", "2", "--scenario", "nominal", "--step-episodes", "-1"],
+        "--step-episodes must be >= 0",
+    ),
+    (
+        ["--policy", "random", "--n", "2", "--scenario", "nominal", "--budget", "huge"],
+        "--budget must be one of smoke, default, paper; got 'huge'",
+    ),
 ]
 
 
@@ -114,8 +214,9 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, trained_run, capsys,
 def test_bad_curve_arguments_are_one_line_naming_the_flag(tmp_path, trained_run, capsys, argv, message):
     argv = [str(trained_run) if a == "RUN" else a for a in argv]
     lake = tmp_path / "lake"
-    assert softarm("evaluate-curve", *argv, "--scenario", "nominal", "--episodes", "2", "--out", str(lake),
-                   "--quiet") == 2
+    assert (
+        softarm("evaluate-curve", *argv, "--scenario", "nominal", "--episodes", "2", "--out", str(lake), "--quiet") == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and err[0].startswith("softarm evaluate-curve: error:")
     assert not lake.exists()
@@ -129,16 +230,33 @@ def test_mlflow_run_nested_under_training_run(tmp_path, trained_run, monkeypatch
     monkeypatch.delenv("SOFTARM_NO_MLFLOW")
     lake = tmp_path / "lake"
     ckpt = trained_run / "checkpoints" / "update_00003.pt"
-    assert softarm("evaluate", "--checkpoint", str(ckpt), "--scenario", "nominal", "--episodes", "2", "--seed", "0",
-                   "--config", str(_config(tmp_path)), "--out", str(lake), "--quiet") == 0
+    assert (
+        softarm(
+            "evaluate",
+            "--checkpoint",
+            str(ckpt),
+            "--scenario",
+            "nominal",
+            "--episodes",
+            "2",
+            "--seed",
+            "0",
+            "--config",
+            str(_config(tmp_path)),
+            "--out",
+            str(lake),
+            "--quiet",
+        )
+        == 0
+    )
     parent = json.loads((trained_run / "train_summary.json").read_text())["mlflow_run_id"]
     client = MlflowClient(uri)
-    runs = client.search_runs([client.get_run(parent).info.experiment_id],
-                              f"tags.`mlflow.parentRunId` = '{parent}'")
+    runs = client.search_runs([client.get_run(parent).info.experiment_id], f"tags.`mlflow.parentRunId` = '{parent}'")
     assert len(runs) == 1
     run = runs[0]
     assert run.data.tags["softarm.lake_partition"] == str(
-        (lake / "episodes/arch=mappo/n=3/seed=1/scenario=nominal/update=3").resolve())
+        (lake / "episodes/arch=mappo/n=3/seed=1/scenario=nominal/update=3").resolve()
+    )
     assert run.data.metrics["episodes"] == 2 and "success_rate" in run.data.metrics
     assert run.data.params["arch"] == "mappo" and run.data.params["eval_seed"] == "0"
 
@@ -155,15 +273,62 @@ def test_lake_log_mlflow_logs_each_evaluation_once_nested_under_its_training(tmp
     lake, config = tmp_path / "lake", str(_config(tmp_path))
     ckpt = str(trained_run / "checkpoints" / "update_00003.pt")
     for scenario in ("nominal", "disturbance"):
-        assert softarm("evaluate", "--checkpoint", ckpt, "--scenario", scenario, "--episodes", "2", "--seed", "0",
-                       "--config", config, "--out", str(lake), "--quiet") == 0
-    assert softarm("evaluate", "--policy", "random", "--n", "3", "--scenario", "nominal", "--episodes", "2",
-                   "--seed", "0", "--config", config, "--out", str(lake), "--quiet") == 0
+        assert (
+            softarm(
+                "evaluate",
+                "--checkpoint",
+                ckpt,
+                "--scenario",
+                scenario,
+                "--episodes",
+                "2",
+                "--seed",
+                "0",
+                "--config",
+                config,
+                "--out",
+                str(lake),
+                "--quiet",
+            )
+            == 0
+        )
+    assert (
+        softarm(
+            "evaluate",
+            "--policy",
+            "random",
+            "--n",
+            "3",
+            "--scenario",
+            "nominal",
+            "--episodes",
+            "2",
+            "--seed",
+            "0",
+            "--config",
+            config,
+            "--out",
+            str(lake),
+            "--quiet",
+        )
+        == 0
+    )
     monkeypatch.delenv("SOFTARM_NO_MLFLOW")
     out = tmp_path / "logged.json"
     for _ in range(2):  # logging again replaces the runs instead of doubling them
-        assert softarm("lake", "log-mlflow", "--lake", str(lake), "--runs", str(trained_run.parent / "{arch}"),
-                       "--out", str(out)) == 0
+        assert (
+            softarm(
+                "lake",
+                "log-mlflow",
+                "--lake",
+                str(lake),
+                "--runs",
+                str(trained_run.parent / "{arch}"),
+                "--out",
+                str(out),
+            )
+            == 0
+        )
     assert len(json.loads(out.read_text())) == 3
     parent = json.loads((trained_run / "train_summary.json").read_text())["mlflow_run_id"]
     client = MlflowClient(uri)
@@ -181,8 +346,27 @@ def test_unreachable_mlflow_store_only_warns(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("MLFLOW_HTTP_REQUEST_TIMEOUT", "2")
     monkeypatch.delenv("SOFTARM_NO_MLFLOW")
     lake = tmp_path / "lake"
-    assert softarm("evaluate", "--policy", "scripted", "--n", "2", "--scenario", "nominal", "--episodes", "2",
-                   "--seed", "0", "--config", str(_config(tmp_path)), "--out", str(lake), "--quiet") == 0
+    assert (
+        softarm(
+            "evaluate",
+            "--policy",
+            "scripted",
+            "--n",
+            "2",
+            "--scenario",
+            "nominal",
+            "--episodes",
+            "2",
+            "--seed",
+            "0",
+            "--config",
+            str(_config(tmp_path)),
+            "--out",
+            str(lake),
+            "--quiet",
+        )
+        == 0
+    )
     warnings = [line for line in capsys.readouterr().err.splitlines() if "MLflow store" in line]
     assert len(warnings) == 1 and "the evaluation goes on" in warnings[0]
     assert len(list((lake / "episodes").rglob("*.parquet"))) == 1
@@ -214,13 +398,31 @@ def test_sigkill_during_an_evaluation_leaves_no_partial_file_and_a_rerun_complet
 
     from softarm.lake.query import table_files
 
-    argv = ["evaluate", "--policy", "random", "--n", "2", "--scenario", "nominal", "--seed", "3", "--episodes", "4",
-            "--step-episodes", "2", "--config", str(_config(tmp_path)), "--quiet", "--no-mlflow"]
+    argv = [
+        "evaluate",
+        "--policy",
+        "random",
+        "--n",
+        "2",
+        "--scenario",
+        "nominal",
+        "--seed",
+        "3",
+        "--episodes",
+        "4",
+        "--step-episodes",
+        "2",
+        "--config",
+        str(_config(tmp_path)),
+        "--quiet",
+        "--no-mlflow",
+    ]
     lake = tmp_path / "lake"
     script = tmp_path / "stalled.py"
     script.write_text(STALLED_EVALUATION)
-    proc = subprocess.Popen([sys.executable, str(script), str(stall), *argv, "--out", str(lake)],
-                            stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, str(script), str(stall), *argv, "--out", str(lake)], stdout=subprocess.PIPE, text=True
+    )
     assert proc.stdout.readline().strip() == "writing"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)

@@ -13,7 +13,14 @@ CONFIG = EnvConfig()
 
 @pytest.mark.parametrize(
     "n, nodes",
-    [(1, [12]), (2, [6, 12]), (3, [4, 8, 12]), (4, [3, 6, 9, 12]), (8, [2, 3, 5, 6, 8, 9, 11, 12]), (12, list(range(1, 13)))],
+    [
+        (1, [12]),
+        (2, [6, 12]),
+        (3, [4, 8, 12]),
+        (4, [3, 6, 9, 12]),
+        (8, [2, 3, 5, 6, 8, 9, 11, 12]),
+        (12, list(range(1, 13))),
+    ],
 )
 def test_forcing_nodes_are_spread_evenly_and_end_at_the_tip(n, nodes):
     assert forcing_nodes(n).tolist() == nodes
@@ -70,7 +77,7 @@ def test_termination_on_success_and_truncation_at_horizon_are_kept_apart():
     config = dataclasses.replace(CONFIG, task=dataclasses.replace(CONFIG.task, horizon=5))
     far = ArmBatch(2, 1, config=config, autoreset=False)
     far.reset()
-    for step in range(5):
+    for _ in range(5):
         result = far.step(np.zeros((1, 6)))
     assert result.truncated[0] and not result.terminated[0] and result.episode_step[0] == 5
     near = dataclasses.replace(config, task=dataclasses.replace(config.task, target=(1.0, 0.0, 0.0)))

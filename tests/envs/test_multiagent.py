@@ -19,7 +19,7 @@ def test_agents_see_o_i_and_get_r_i_of_the_shared_arm():
     assert env.agents == ["section_0", "section_1", "section_2"]
     assert obs["section_1"].shape == (6 * n + 4,)
     actions = {agent: np.full(3, 2.0 * (i + 1)) for i, agent in enumerate(env.agents)}
-    obs, rewards, term, trunc, _ = env.step(actions)
+    obs, rewards, _term, _trunc, _ = env.step(actions)
 
     batch = ArmBatch(n, 1, autoreset=False)
     batch.reset()

@@ -45,22 +45,30 @@ def test_make_policy_builds_every_kind(trained):
     assert isinstance(scripted, ScriptedPolicy) and scripted.env_config is config and scripted.arch == "scripted"
     random = make_policy(PolicySpec(policy="random", n=2, arch="random"))
     assert isinstance(random, RandomPolicy) and random.n_sections == 2 and random.env_config == EnvConfig()
-    trained_policy = make_policy(PolicySpec(checkpoint=trained["mappo"], n=3, arch="mappo", deterministic=True,
-                                            env_config=config))
+    trained_policy = make_policy(
+        PolicySpec(checkpoint=trained["mappo"], n=3, arch="mappo", deterministic=True, env_config=config)
+    )
     assert isinstance(trained_policy, TrainedPolicy) and trained_policy.noise is None
     assert trained_policy.env_config is config
     assert make_policy(PolicySpec(checkpoint=trained["ppo"])).env_config.task.horizon != 40
 
 
-@pytest.mark.parametrize("spec, error, message", [
-    (PolicySpec(), ValueError, "exactly one of --checkpoint and --policy"),
-    (PolicySpec(checkpoint=Path("a.pt"), policy="random"), ValueError, "exactly one of --checkpoint and --policy"),
-    (PolicySpec(policy="greedy", n=2), ValueError, "--policy must be one of random, scripted"),
-    (PolicySpec(policy="random"), ValueError, "--policy needs --n"),
-    (PolicySpec(policy="random", n=2, arch="ppo"), ValueError, "--arch-label 'ppo' does not match --policy 'random'"),
-    (PolicySpec(policy="random", n=2, deterministic=True), ValueError, "--deterministic has no meaning"),
-    (PolicySpec(checkpoint=Path("nope.pt")), FileNotFoundError, "checkpoint nope.pt does not exist"),
-])
+@pytest.mark.parametrize(
+    "spec, error, message",
+    [
+        (PolicySpec(), ValueError, "exactly one of --checkpoint and --policy"),
+        (PolicySpec(checkpoint=Path("a.pt"), policy="random"), ValueError, "exactly one of --checkpoint and --policy"),
+        (PolicySpec(policy="greedy", n=2), ValueError, "--policy must be one of random, scripted"),
+        (PolicySpec(policy="random"), ValueError, "--policy needs --n"),
+        (
+            PolicySpec(policy="random", n=2, arch="ppo"),
+            ValueError,
+            "--arch-label 'ppo' does not match --policy 'random'",
+        ),
+        (PolicySpec(policy="random", n=2, deterministic=True), ValueError, "--deterministic has no meaning"),
+        (PolicySpec(checkpoint=Path("nope.pt")), FileNotFoundError, "checkpoint nope.pt does not exist"),
+    ],
+)
 def test_make_policy_names_the_flag_of_a_bad_spec(spec, error, message):
     with pytest.raises(error, match=message):
         make_policy(spec)

@@ -1,5 +1,7 @@
 """The episode runner: metrics, shard and batch-size independence, scenario columns, the steps sample."""
 
+import itertools
+
 import numpy as np
 import polars as pl
 import pyarrow as pa
@@ -17,10 +19,18 @@ SHORT = EnvConfig(task=TaskParams(horizon=40), disturbance=DisturbanceParams(ste
 def _step(reward, distance, norm, step, success=False, truncated=False):
     one = lambda v, dtype=float: np.array([v], dtype=dtype)  # noqa: E731
     return StepResult(
-        state=np.zeros((1, 9)), final_state=np.zeros((1, 9)), reward=one(reward), agent_rewards=np.zeros((1, 1)),
-        terminated=one(success, bool), truncated=one(truncated, bool), success=one(success, bool),
-        unstable=one(False, bool), tip_distance=one(distance), episode_step=one(step, np.int64),
-        action_norm=one(norm), positions=np.zeros((1, 13, 3)),
+        state=np.zeros((1, 9)),
+        final_state=np.zeros((1, 9)),
+        reward=one(reward),
+        agent_rewards=np.zeros((1, 1)),
+        terminated=one(success, bool),
+        truncated=one(truncated, bool),
+        success=one(success, bool),
+        unstable=one(False, bool),
+        tip_distance=one(distance),
+        episode_step=one(step, np.int64),
+        action_norm=one(norm),
+        positions=np.zeros((1, 13, 3)),
     )
 
 
@@ -62,9 +72,10 @@ def test_metrics_of_a_hand_made_episode():
 
 def _shards(policy, n, scenario, config, seed, cuts, batch_sizes, step_episodes=3):
     parts = [
-        run_episodes(policy, n, scenario, b - a, seed, episode_start=a, config=config, batch_size=bs,
-                     step_episodes=step_episodes)
-        for (a, b), bs in zip(zip(cuts[:-1], cuts[1:]), batch_sizes)
+        run_episodes(
+            policy, n, scenario, b - a, seed, episode_start=a, config=config, batch_size=bs, step_episodes=step_episodes
+        )
+        for (a, b), bs in zip(itertools.pairwise(cuts), batch_sizes)
     ]
     return pa.concat_tables([p.episodes for p in parts]), pa.concat_tables([p.steps for p in parts])
 

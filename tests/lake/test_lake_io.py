@@ -46,8 +46,14 @@ def test_partition_directory_and_file(tmp_path):
         (lambda t: t.set_column(0, "episode", t.column("episode").cast(pa.int32())), "episodes.episode must be int64"),
         (lambda t: t.drop_columns(["success"]), "missing columns ['success']"),
         (lambda t: t.append_column("extra", pa.array([1.0] * t.num_rows)), "unexpected columns ['extra']"),
-        (lambda t: t.set_column(t.schema.get_field_index("final_distance"), "final_distance",
-                                pa.array([None] * t.num_rows, pa.float64())), "must not hold nulls"),
+        (
+            lambda t: t.set_column(
+                t.schema.get_field_index("final_distance"),
+                "final_distance",
+                pa.array([None] * t.num_rows, pa.float64()),
+            ),
+            "must not hold nulls",
+        ),
     ],
 )
 def test_schema_rejects_wrong_tables_and_writes_nothing(tmp_path, mutate, message):
@@ -59,8 +65,9 @@ def test_schema_rejects_wrong_tables_and_writes_nothing(tmp_path, mutate, messag
 
 def test_partition_keys_and_names_are_checked(tmp_path):
     with pytest.raises(ValueError, match="missing \\['update'\\]"):
-        write_table(tmp_path, EPISODES, {k: v for k, v in CELL.items() if k != "update"}, "p.parquet",
-                    episodes_table(1))
+        write_table(
+            tmp_path, EPISODES, {k: v for k, v in CELL.items() if k != "update"}, "p.parquet", episodes_table(1)
+        )
     with pytest.raises(ValueError, match="not a valid directory name"):
         write_table(tmp_path, EPISODES, {**CELL, "arch": "a/b"}, "p.parquet", episodes_table(1))
     with pytest.raises(ValueError, match="ending in .parquet"):

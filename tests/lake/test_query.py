@@ -50,8 +50,11 @@ def softarm(capsys, *argv: str) -> tuple[int, str, str]:
 
 def snapshot(root) -> dict[str, str]:
     """Every file under ``root`` (hidden ones included) -> the hash of its bytes."""
-    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 def test_sql_reads_the_three_tables_with_typed_partition_keys(lake):
@@ -144,13 +147,26 @@ def test_summary_rejects_an_unknown_by_key(lake, capsys):
 
 
 FOREIGN = [
-    ("episodes/arch=ppo/n=4/seed=0/scenario=nominal/update=200/part-9.parquet", "schema",
-     "missing columns ['episode',"),
-    ("episodes/arch=ppo/n=4/seed=0/scenario=nominal/update=200/part-9.parquet", "garbage",
-     "not a readable Parquet file"),
-    ("episodes/arch=ppo/n=4/part-9.parquet", "valid", "not in a partition arch=.../n=.../seed=.../scenario=.../update=..."),
-    ("episodes/arch=ppo/n=four/seed=0/scenario=nominal/update=200/part-9.parquet", "valid",
-     "partition n=four is not an integer"),
+    (
+        "episodes/arch=ppo/n=4/seed=0/scenario=nominal/update=200/part-9.parquet",
+        "schema",
+        "missing columns ['episode',",
+    ),
+    (
+        "episodes/arch=ppo/n=4/seed=0/scenario=nominal/update=200/part-9.parquet",
+        "garbage",
+        "not a readable Parquet file",
+    ),
+    (
+        "episodes/arch=ppo/n=4/part-9.parquet",
+        "valid",
+        "not in a partition arch=.../n=.../seed=.../scenario=.../update=...",
+    ),
+    (
+        "episodes/arch=ppo/n=four/seed=0/scenario=nominal/update=200/part-9.parquet",
+        "valid",
+        "partition n=four is not an integer",
+    ),
 ]
 
 
@@ -174,12 +190,20 @@ def test_wilson_interval_and_summary():
     low, high = wilson_interval(np.array([0, 5, 10]), np.array([10, 10, 10]))
     assert low[0] == 0.0 and high[2] == 1.0
     assert low[1] == pytest.approx(0.2366, abs=1e-4) and high[1] == pytest.approx(0.7634, abs=1e-4)
-    frame = pl.DataFrame({
-        "arch": ["a"] * 4, "episode": [0, 1, 2, 1], "eval_seed": [0] * 4, "success": [True, False, True, False],
-        "final_distance": [0.01, 0.5, 0.02, 0.5], "episode_length": [100, 1000, 200, 1000],
-        "mean_action_magnitude": [10.0, 20.0, 30.0, 20.0], "settling_time": [70, None, 170, None],
-        "unstable": [False] * 4, "return": [1.0, -1.0, 2.0, -1.0],
-    })
+    frame = pl.DataFrame(
+        {
+            "arch": ["a"] * 4,
+            "episode": [0, 1, 2, 1],
+            "eval_seed": [0] * 4,
+            "success": [True, False, True, False],
+            "final_distance": [0.01, 0.5, 0.02, 0.5],
+            "episode_length": [100, 1000, 200, 1000],
+            "mean_action_magnitude": [10.0, 20.0, 30.0, 20.0],
+            "settling_time": [70, None, 170, None],
+            "unstable": [False] * 4,
+            "return": [1.0, -1.0, 2.0, -1.0],
+        }
+    )
     row = summarize(frame).row(0, named=True)
     assert row["episodes"] == 3  # episode 1 twice counts once
     assert row["success_rate"] == pytest.approx(2 / 3)

@@ -20,51 +20,72 @@ def episodes_table(rng, count, p_success, distance, scenario):
     length = np.where(success, rng.integers(60, 400, count), 1000)
     settling = np.where(success & (length > 30), length - 30, -1) if scenario == "disturbance" else None
     mask = None if settling is None else settling < 0
-    return pa.table({
-        "episode": pa.array(np.arange(count), pa.int64()),
-        "eval_seed": pa.array(np.zeros(count, dtype=np.int64)),
-        "deterministic": pa.array(np.zeros(count, dtype=bool)),
-        "success": pa.array(success),
-        "unstable": pa.array(np.zeros(count, dtype=bool)),
-        "truncated": pa.array(~success),
-        "episode_length": pa.array(length.astype(np.int64)),
-        "final_distance": pa.array(np.where(success, 0.029, distance + 0.05 * rng.random(count))),
-        "min_distance": pa.array(np.full(count, 0.02)),
-        "mean_action_magnitude": pa.array(30 + 3 * rng.random(count)),
-        "return": pa.array(rng.normal(size=count)),
-        "onset_step": pa.array(np.full(count, 30 if settling is not None else 0), pa.int64(),
-                               mask=np.full(count, settling is None)),
-        "settling_time": pa.array(np.zeros(count, dtype=np.int64) if settling is None else settling, pa.int64(),
-                                  mask=np.ones(count, dtype=bool) if mask is None else mask),
-        "failed_actuator": pa.array(np.zeros(count, dtype=np.int64), pa.int64(), mask=np.ones(count, dtype=bool)),
-        "failure_step": pa.array(np.zeros(count, dtype=np.int64), pa.int64(), mask=np.ones(count, dtype=bool)),
-    })
+    return pa.table(
+        {
+            "episode": pa.array(np.arange(count), pa.int64()),
+            "eval_seed": pa.array(np.zeros(count, dtype=np.int64)),
+            "deterministic": pa.array(np.zeros(count, dtype=bool)),
+            "success": pa.array(success),
+            "unstable": pa.array(np.zeros(count, dtype=bool)),
+            "truncated": pa.array(~success),
+            "episode_length": pa.array(length.astype(np.int64)),
+            "final_distance": pa.array(np.where(success, 0.029, distance + 0.05 * rng.random(count))),
+            "min_distance": pa.array(np.full(count, 0.02)),
+            "mean_action_magnitude": pa.array(30 + 3 * rng.random(count)),
+            "return": pa.array(rng.normal(size=count)),
+            "onset_step": pa.array(
+                np.full(count, 30 if settling is not None else 0), pa.int64(), mask=np.full(count, settling is None)
+            ),
+            "settling_time": pa.array(
+                np.zeros(count, dtype=np.int64) if settling is None else settling,
+                pa.int64(),
+                mask=np.ones(count, dtype=bool) if mask is None else mask,
+            ),
+            "failed_actuator": pa.array(np.zeros(count, dtype=np.int64), pa.int64(), mask=np.ones(count, dtype=bool)),
+            "failure_step": pa.array(np.zeros(count, dtype=np.int64), pa.int64(), mask=np.ones(count, dtype=bool)),
+        }
+    )
 
 
 def steps_table(steps=20):
     t = np.arange(steps)
-    nodes = [list(np.column_stack([np.linspace(0, 1, 13), np.full(13, 0.01 * s), np.zeros(13)]).ravel())
-             for s in t]
-    return pa.table({
-        "episode": pa.array(np.zeros(steps, dtype=np.int64)),
-        "eval_seed": pa.array(np.zeros(steps, dtype=np.int64)),
-        "deterministic": pa.array(np.zeros(steps, dtype=bool)),
-        "step": pa.array(t.astype(np.int64)),
-        "time_s": pa.array(t * 2e-3),
-        "tip_x": pa.array(np.ones(steps)), "tip_y": pa.array(0.01 * t), "tip_z": pa.array(np.zeros(steps)),
-        "distance": pa.array(np.linspace(0.5, 0.1, steps)),
-        "reward": pa.array(np.zeros(steps)),
-        "action_magnitude": pa.array(np.ones(steps)),
-        "forces": pa.array([[0.0, 1.0]] * steps, pa.list_(pa.float64())),
-        "nodes": pa.array(nodes, pa.list_(pa.float64())),
-    })
+    nodes = [list(np.column_stack([np.linspace(0, 1, 13), np.full(13, 0.01 * s), np.zeros(13)]).ravel()) for s in t]
+    return pa.table(
+        {
+            "episode": pa.array(np.zeros(steps, dtype=np.int64)),
+            "eval_seed": pa.array(np.zeros(steps, dtype=np.int64)),
+            "deterministic": pa.array(np.zeros(steps, dtype=bool)),
+            "step": pa.array(t.astype(np.int64)),
+            "time_s": pa.array(t * 2e-3),
+            "tip_x": pa.array(np.ones(steps)),
+            "tip_y": pa.array(0.01 * t),
+            "tip_z": pa.array(np.zeros(steps)),
+            "distance": pa.array(np.linspace(0.5, 0.1, steps)),
+            "reward": pa.array(np.zeros(steps)),
+            "action_magnitude": pa.array(np.ones(steps)),
+            "forces": pa.array([[0.0, 1.0]] * steps, pa.list_(pa.float64())),
+            "nodes": pa.array(nodes, pa.list_(pa.float64())),
+        }
+    )
 
 
 def training_table(rng, updates):
     u = np.arange(1, updates + 1)
     cols = {"update": pa.array(u.astype(np.int64)), "env_steps": pa.array((u * 1000).astype(np.int64))}
-    for name in ("wall_time_s", "mean_return", "success_rate", "episode_length", "entropy", "policy_loss",
-                 "value_loss", "approx_kl", "clip_fraction", "explained_variance", "env_steps_per_s", "samples_per_s"):
+    for name in (
+        "wall_time_s",
+        "mean_return",
+        "success_rate",
+        "episode_length",
+        "entropy",
+        "policy_loss",
+        "value_loss",
+        "approx_kl",
+        "clip_fraction",
+        "explained_variance",
+        "env_steps_per_s",
+        "samples_per_s",
+    ):
         cols[name] = pa.array(rng.normal(size=updates))
     return pa.table(cols)
 
@@ -81,33 +102,62 @@ def synthetic_lake(tmp_path_factory):
             for seed in (0, 1):
                 for scenario in SCENARIOS:
                     cell = {"arch": arch, "n": n, "seed": seed, "scenario": scenario, "update": 4}
-                    write_table(lake, EPISODES, cell, "part-0.parquet",
-                                episodes_table(rng, 200, p, 0.3 if arch == "ppo" else 0.4, scenario))
+                    write_table(
+                        lake,
+                        EPISODES,
+                        cell,
+                        "part-0.parquet",
+                        episodes_table(rng, 200, p, 0.3 if arch == "ppo" else 0.4, scenario),
+                    )
                     write_table(lake, STEPS, cell, "part-0.parquet", steps_table())
-                write_table(lake, TRAINING, {"arch": arch, "n": n, "seed": seed}, "part-0.parquet",
-                            training_table(rng, 4))
+                write_table(
+                    lake, TRAINING, {"arch": arch, "n": n, "seed": seed}, "part-0.parquet", training_table(rng, 4)
+                )
                 for update in (2, 4):
                     cell = {"arch": arch, "n": n, "seed": seed, "scenario": "nominal", "update": update}
-                    write_table(curves, EPISODES, cell, "part-0.parquet",
-                                episodes_table(rng, 20, p * update / 4, 0.3, "nominal"))
+                    write_table(
+                        curves,
+                        EPISODES,
+                        cell,
+                        "part-0.parquet",
+                        episodes_table(rng, 20, p * update / 4, 0.3, "nominal"),
+                    )
     for policy in ("random", "scripted"):
         for n in NS:
             for scenario in SCENARIOS:
                 cell = {"arch": policy, "n": n, "seed": 0, "scenario": scenario, "update": 0}
-                write_table(lake, EPISODES, cell, "part-0.parquet",
-                            episodes_table(rng, 100, 0.0 if policy == "random" else 0.5, 0.6, scenario))
+                write_table(
+                    lake,
+                    EPISODES,
+                    cell,
+                    "part-0.parquet",
+                    episodes_table(rng, 100, 0.0 if policy == "random" else 0.5, 0.6, scenario),
+                )
     runs = root / "runs"
     summaries, benchmarks = [], []
     for arch in ("ppo", "mappo"):
         for n in NS:
             run = runs / f"{arch}_{n}"
             run.mkdir(parents=True)
-            (run / "train_summary.json").write_text(json.dumps({
-                "arch": arch, "n": n, "seed": 0, "budget": "smoke", "updates": 4, "env_steps": 4000,
-                "wall_time_s": 10.0 + n, "env_steps_per_s": 400.0, "samples_per_s": 400.0 * (n if arch == "mappo" else 1),
-            }))
-            (run / "bench.tsv").write_text("s\th:m:s\tmax_rss\tmax_vms\tmax_uss\tmax_pss\tio_in\tio_out\tmean_load\tcpu_time\n"
-                                           f"{12.5 + n}\t0:00:12\t512.0\t900\t400\t420\t0\t1\t90\t11.0\n")
+            (run / "train_summary.json").write_text(
+                json.dumps(
+                    {
+                        "arch": arch,
+                        "n": n,
+                        "seed": 0,
+                        "budget": "smoke",
+                        "updates": 4,
+                        "env_steps": 4000,
+                        "wall_time_s": 10.0 + n,
+                        "env_steps_per_s": 400.0,
+                        "samples_per_s": 400.0 * (n if arch == "mappo" else 1),
+                    }
+                )
+            )
+            (run / "bench.tsv").write_text(
+                "s\th:m:s\tmax_rss\tmax_vms\tmax_uss\tmax_pss\tio_in\tio_out\tmean_load\tcpu_time\n"
+                f"{12.5 + n}\t0:00:12\t512.0\t900\t400\t420\t0\t1\t90\t11.0\n"
+            )
             summaries.append(run / "train_summary.json")
             benchmarks.append(run / "bench.tsv")
     return {"lake": lake, "curves": curves, "summaries": summaries, "benchmarks": benchmarks}

@@ -32,8 +32,13 @@ def extreme_lake(request, tmp_path_factory):
         for n in (2, 4):
             for scenario in ("nominal", "disturbance"):
                 cell = {"arch": arch, "n": n, "seed": 0, "scenario": scenario, "update": update}
-                write_table(lake, EPISODES, cell, "part-0.parquet",
-                            episodes_table(rng, EPISODES_PER_CELL, request.param, 0.3, scenario))
+                write_table(
+                    lake,
+                    EPISODES,
+                    cell,
+                    "part-0.parquet",
+                    episodes_table(rng, EPISODES_PER_CELL, request.param, 0.3, scenario),
+                )
     return lake, request.param
 
 
@@ -56,8 +61,23 @@ def test_figures_render_at_the_extremes(extreme_lake, tmp_path, which):
 def test_improvement_figure_renders_at_the_extremes(extreme_lake, tmp_path):
     lake, _ = extreme_lake
     figure = tmp_path / "improvement.png"
-    assert main(["report", "improvement", "--lake", str(lake), "--out", str(tmp_path / "imp"),
-                 "--figure", str(figure), "--n-boot", "20"]) == 0
+    assert (
+        main(
+            [
+                "report",
+                "improvement",
+                "--lake",
+                str(lake),
+                "--out",
+                str(tmp_path / "imp"),
+                "--figure",
+                str(figure),
+                "--n-boot",
+                "20",
+            ]
+        )
+        == 0
+    )
     assert figure.stat().st_size > 10_000
 
 
@@ -76,8 +96,9 @@ def _series(ax):
     """label -> (x, y) of every labelled line and error-bar series of an axes."""
     lines = [(line.get_label(), line) for line in ax.get_lines()]
     lines += [(bars.get_label(), bars.lines[0]) for bars in ax.containers]  # errorbar's data line
-    return {label: (list(line.get_xdata()), list(line.get_ydata())) for label, line in lines
-            if not label.startswith("_")}
+    return {
+        label: (list(line.get_xdata()), list(line.get_ydata())) for label, line in lines if not label.startswith("_")
+    }
 
 
 def test_metric_vs_n_draws_each_cell_where_the_table_puts_it(synthetic_lake, drawn, tmp_path):
@@ -91,8 +112,11 @@ def test_metric_vs_n_draws_each_cell_where_the_table_puts_it(synthetic_lake, dra
     assert [ax.get_ylabel() for ax in axes[:, 0]] == [METRIC_LABELS[m] for m in METRICS]
     success = _series(axes[METRICS.index("success_rate"), 0])  # nominal
     assert set(success) == {"Centralised PPO", "Distributed MAPPO", "Random", "Scripted"}
-    expected = {r["n"]: r["mean"] for r in rows
-                if (r["scenario"], r["metric"], r["arch"]) == ("nominal", "success_rate", "mappo")}
+    expected = {
+        r["n"]: r["mean"]
+        for r in rows
+        if (r["scenario"], r["metric"], r["arch"]) == ("nominal", "success_rate", "mappo")
+    }
     x, y = success["Distributed MAPPO"]
     assert dict(zip(x, y)) == expected and sorted(expected) == [2, 4, 8]
 
@@ -107,10 +131,14 @@ def test_paper_comparison_shows_ours_beside_the_published_numbers(synthetic_lake
     ax = fig.axes[METRICS.index("final_distance")]
     assert ax.get_title() == METRIC_LABELS["final_distance"] and ax.get_xlabel() == "sections n"
     series = _series(ax)
-    assert set(series) == {f"{who} ({src})" for who in ("Centralised PPO", "Distributed MAPPO")
-                           for src in ("ours", "paper")}
-    paper = {r["n"]: r["mean"] for r in paper_tables()
-             if (r["scenario"], r["metric"], r["policy"]) == ("nominal", "final_distance", "centralised")}
+    assert set(series) == {
+        f"{who} ({src})" for who in ("Centralised PPO", "Distributed MAPPO") for src in ("ours", "paper")
+    }
+    paper = {
+        r["n"]: r["mean"]
+        for r in paper_tables()
+        if (r["scenario"], r["metric"], r["policy"]) == ("nominal", "final_distance", "centralised")
+    }
     x, y = series["Centralised PPO (paper)"]
     assert dict(zip(np.round(np.array(x) - 0.12, 6), y)) == paper  # drawn 0.12 right of n
 
@@ -130,8 +158,12 @@ def test_training_curves_plot_every_learner_per_n(synthetic_lake, drawn, tmp_pat
         assert set(_series(ax)) == {"Centralised PPO", "Distributed MAPPO"}
     # The return panel's curve is the seed mean of the training table, update by update.
     x, y = _series(axes[0, 0])["Distributed MAPPO"]
-    mine = training.filter((training["arch"] == "mappo") & (training["n"] == 2)).group_by("update").agg(
-        figures.pl.col("mean_return").mean()).sort("update")
+    mine = (
+        training.filter((training["arch"] == "mappo") & (training["n"] == 2))
+        .group_by("update")
+        .agg(figures.pl.col("mean_return").mean())
+        .sort("update")
+    )
     assert x == mine["update"].to_list()
     np.testing.assert_allclose(y, mine["mean_return"].to_numpy(), rtol=1e-12)
 

@@ -7,7 +7,6 @@ from softarm.cli import main
 from softarm.lake.io import write_table
 from softarm.lake.schema import EPISODES
 from softarm.report.precision import compare
-
 from tests.report.conftest import episodes_table
 
 
@@ -27,8 +26,14 @@ def test_identical_lakes_are_equal_within_noise_and_a_worse_cell_is_flagged(synt
 
     same = final_episodes(synthetic_lake["lake"]).filter(pl.col("scenario") == "nominal")
     rows = compare({"fp32": same, "bf16": same}, n_boot=200)
-    assert [(r["arch"], r["n"]) for r in rows] == [("ppo", 2), ("ppo", 4), ("ppo", 8),
-                                                   ("mappo", 2), ("mappo", 4), ("mappo", 8)]
+    assert [(r["arch"], r["n"]) for r in rows] == [
+        ("ppo", 2),
+        ("ppo", 4),
+        ("ppo", 8),
+        ("mappo", 2),
+        ("mappo", 4),
+        ("mappo", 8),
+    ]
     for r in rows:
         assert r["p_bf16_better_success"] == 0.5 and r["p_bf16_better_distance"] == 0.5
         assert r["success_fp32"] == r["success_bf16"] and not r["worse_beyond_noise"]
@@ -42,8 +47,27 @@ def test_identical_lakes_are_equal_within_noise_and_a_worse_cell_is_flagged(synt
 def test_report_precision_writes_table_csv_and_figure(synthetic_lake, tmp_path, capsys):
     out, fig = tmp_path / "precision", tmp_path / "precision.png"
     bf16 = _worse_copy(synthetic_lake, tmp_path)
-    assert main(["report", "precision", "--fp32", str(synthetic_lake["lake"]), "--bf16", str(bf16),
-                 "--out", str(out), "--figure", str(fig), "--n-boot", "100", "--note", "run: test"]) == 0
+    assert (
+        main(
+            [
+                "report",
+                "precision",
+                "--fp32",
+                str(synthetic_lake["lake"]),
+                "--bf16",
+                str(bf16),
+                "--out",
+                str(out),
+                "--figure",
+                str(fig),
+                "--n-boot",
+                "100",
+                "--note",
+                "run: test",
+            ]
+        )
+        == 0
+    )
     table = out.with_suffix(".md").read_text()
     assert "| mappo | 8 | 2 |" in table and table.rstrip().endswith("run: test")
     assert table.count("| yes |") == 1
@@ -52,8 +76,20 @@ def test_report_precision_writes_table_csv_and_figure(synthetic_lake, tmp_path, 
 
 
 def test_report_precision_names_a_missing_lake(synthetic_lake, tmp_path, capsys):
-    code = main(["report", "precision", "--fp32", str(synthetic_lake["lake"]), "--bf16", str(tmp_path / "nope"),
-                 "--out", str(tmp_path / "p"), "--figure", str(tmp_path / "p.png")])
+    code = main(
+        [
+            "report",
+            "precision",
+            "--fp32",
+            str(synthetic_lake["lake"]),
+            "--bf16",
+            str(tmp_path / "nope"),
+            "--out",
+            str(tmp_path / "p"),
+            "--figure",
+            str(tmp_path / "p.png"),
+        ]
+    )
     assert code != 0
     assert "--bf16 lake" in capsys.readouterr().err
 
@@ -63,8 +99,9 @@ def test_only_seeds_of_both_precisions_are_compared_and_one_seed_is_not_judged(s
 
     same = final_episodes(synthetic_lake["lake"]).filter(pl.col("scenario") == "nominal")
     worse = final_episodes(_worse_copy(synthetic_lake, tmp_path)).filter(pl.col("scenario") == "nominal")
-    rows = {(r["arch"], r["n"]): r for r in compare({"fp32": same.filter(pl.col("seed") == 0), "bf16": worse},
-                                                   n_boot=100)}
+    rows = {
+        (r["arch"], r["n"]): r for r in compare({"fp32": same.filter(pl.col("seed") == 0), "bf16": worse}, n_boot=100)
+    }
     cell = rows["mappo", 8]
     assert cell["seeds"] == 1 and cell["episodes_bf16"] == cell["episodes_fp32"] == 200
     assert cell["p_bf16_better_success_high"] < 0.5 and cell["worse_beyond_noise"] is None

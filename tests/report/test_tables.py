@@ -35,12 +35,28 @@ def test_summary_and_layout(synthetic_lake):
 
 def test_table_cli_writes_the_paper_layout(synthetic_lake, tmp_path):
     stem = tmp_path / "scenario2_3"
-    assert main(["report", "table", "--which", "scenario2_3", "--lake", str(synthetic_lake["lake"]),
-                 "--out", str(stem), "--n-boot", "50"]) == 0
+    assert (
+        main(
+            [
+                "report",
+                "table",
+                "--which",
+                "scenario2_3",
+                "--lake",
+                str(synthetic_lake["lake"]),
+                "--out",
+                str(stem),
+                "--n-boot",
+                "50",
+            ]
+        )
+        == 0
+    )
     md = (tmp_path / "scenario2_3.md").read_text().splitlines()
     header = [c.strip() for c in md[2].strip("|").split("|")]
     assert header == ["Metric", "Policy"] + [f"Scenario 2 n={n}" for n in (2, 4, 8)] + [
-        f"Scenario 3 n={n}" for n in (2, 4, 8)]
+        f"Scenario 3 n={n}" for n in (2, 4, 8)
+    ]
     body = [[c.strip() for c in line.strip("|").split("|")] for line in md[4:]]
     assert [tuple(r[:2]) for r in body] == PAPER_ROWS
     assert "±" in body[2][2] and "[" in body[2][2]
@@ -54,8 +70,25 @@ def test_table_cli_writes_the_paper_layout(synthetic_lake, tmp_path):
 
 def test_filters_restrict_to_the_grid(synthetic_lake, tmp_path):
     stem = tmp_path / "scenario1"
-    main(["report", "table", "--which", "scenario1", "--lake", str(synthetic_lake["lake"]), "--out", str(stem),
-          "--n", "2", "8", "--seeds", "0", "--n-boot", "20"])
+    main(
+        [
+            "report",
+            "table",
+            "--which",
+            "scenario1",
+            "--lake",
+            str(synthetic_lake["lake"]),
+            "--out",
+            str(stem),
+            "--n",
+            "2",
+            "8",
+            "--seeds",
+            "0",
+            "--n-boot",
+            "20",
+        ]
+    )
     with open(tmp_path / "scenario1.csv") as handle:
         rows = list(csv.DictReader(handle))
     assert {int(r["n"]) for r in rows} == {2, 8}
@@ -63,8 +96,23 @@ def test_filters_restrict_to_the_grid(synthetic_lake, tmp_path):
 
 
 def test_improvement_and_crossover(synthetic_lake, tmp_path):
-    assert main(["report", "improvement", "--lake", str(synthetic_lake["lake"]), "--out", str(tmp_path / "imp"),
-                 "--figure", str(tmp_path / "imp.png"), "--n-boot", "100"]) == 0
+    assert (
+        main(
+            [
+                "report",
+                "improvement",
+                "--lake",
+                str(synthetic_lake["lake"]),
+                "--out",
+                str(tmp_path / "imp"),
+                "--figure",
+                str(tmp_path / "imp.png"),
+                "--n-boot",
+                "100",
+            ]
+        )
+        == 0
+    )
     with open(tmp_path / "imp.csv") as handle:
         rows = {(r["scenario"], r["metric"], int(r["n"])): float(r["p_mappo_better"]) for r in csv.DictReader(handle)}
     assert rows[("nominal", "success_rate", 2)] < 0.5 < rows[("nominal", "success_rate", 8)]
@@ -75,15 +123,41 @@ def test_improvement_and_crossover(synthetic_lake, tmp_path):
 @pytest.mark.parametrize("which", ["metric-vs-n", "paper-comparison", "settling-time", "training-curves", "snapshots"])
 def test_figures(synthetic_lake, tmp_path, which):
     out = tmp_path / f"{which}.png"
-    assert main(["report", "figure", "--which", which, "--lake", str(synthetic_lake["lake"]),
-                 "--curves", str(synthetic_lake["curves"]), "--out", str(out), "--n-boot", "20"]) == 0
+    assert (
+        main(
+            [
+                "report",
+                "figure",
+                "--which",
+                which,
+                "--lake",
+                str(synthetic_lake["lake"]),
+                "--curves",
+                str(synthetic_lake["curves"]),
+                "--out",
+                str(out),
+                "--n-boot",
+                "20",
+            ]
+        )
+        == 0
+    )
     assert out.stat().st_size > 10_000
 
 
 def test_training_cost(synthetic_lake, tmp_path):
-    args = ["report", "training-cost", "--summaries", *map(str, synthetic_lake["summaries"]),
-            "--benchmarks", *map(str, synthetic_lake["benchmarks"]), "--out", str(tmp_path / "cost"),
-            "--figure", str(tmp_path / "cost.png")]
+    args = [
+        "report",
+        "training-cost",
+        "--summaries",
+        *map(str, synthetic_lake["summaries"]),
+        "--benchmarks",
+        *map(str, synthetic_lake["benchmarks"]),
+        "--out",
+        str(tmp_path / "cost"),
+        "--figure",
+        str(tmp_path / "cost.png"),
+    ]
     assert main(args) == 0
     with open(tmp_path / "cost.csv") as handle:
         rows = list(csv.DictReader(handle))
@@ -91,8 +165,18 @@ def test_training_cost(synthetic_lake, tmp_path):
 
 
 def test_training_cost_mismatch_is_a_usage_error(synthetic_lake, tmp_path, capsys):
-    args = ["report", "training-cost", "--summaries", str(synthetic_lake["summaries"][0]), "--benchmarks",
-            *map(str, synthetic_lake["benchmarks"][:2]), "--out", str(tmp_path / "c"), "--figure", str(tmp_path / "c.png")]
+    args = [
+        "report",
+        "training-cost",
+        "--summaries",
+        str(synthetic_lake["summaries"][0]),
+        "--benchmarks",
+        *map(str, synthetic_lake["benchmarks"][:2]),
+        "--out",
+        str(tmp_path / "c"),
+        "--figure",
+        str(tmp_path / "c.png"),
+    ]
     assert main(args) == 2
     assert "1 train summaries but 2 benchmark files" in capsys.readouterr().err
 
@@ -100,8 +184,11 @@ def test_training_cost_mismatch_is_a_usage_error(synthetic_lake, tmp_path, capsy
 def test_tables_and_lake_summary_are_one_summary(synthetic_lake):
     """Table cells carry `softarm lake summary`'s numbers, and repeated episode rows count once."""
     episodes = final_episodes(synthetic_lake["lake"])
-    lake = summarize(episodes, by=("scenario", "arch", "n")).filter(
-        (pl.col("scenario") == "nominal") & (pl.col("arch") == "mappo") & (pl.col("n") == 8)).row(0, named=True)
+    lake = (
+        summarize(episodes, by=("scenario", "arch", "n"))
+        .filter((pl.col("scenario") == "nominal") & (pl.col("arch") == "mappo") & (pl.col("n") == 8))
+        .row(0, named=True)
+    )
     rows = summarise(pl.concat([episodes, episodes.head(50)]), n_boot=20)
     table = {r["metric"]: r for r in rows if (r["scenario"], r["arch"], r["n"]) == ("nominal", "mappo", 8)}
     assert table["success_rate"]["episodes"] == lake["episodes"] == 400
@@ -109,7 +196,8 @@ def test_tables_and_lake_summary_are_one_summary(synthetic_lake):
     assert table["success_rate"]["ci_low"] == 100 * lake["success_low"]
     for metric in ("final_distance", "episode_length", "action_magnitude"):  # summed in another chunk order
         assert (table[metric]["mean"], table[metric]["sd"]) == pytest.approx(
-            (lake[f"{metric}_mean"], lake[f"{metric}_sd"]), rel=1e-12)
+            (lake[f"{metric}_mean"], lake[f"{metric}_sd"]), rel=1e-12
+        )
     distance = episodes.filter((pl.col("scenario") == "nominal") & (pl.col("arch") == "mappo") & (pl.col("n") == 8))
     assert table["final_distance"]["sd"] == pytest.approx(distance["final_distance"].std(ddof=1), rel=1e-12)
 
@@ -121,8 +209,9 @@ def test_per_seed_rows_are_each_trainings_own_summary(synthetic_lake, tmp_path):
     rows = per_seed(episodes)
     assert {r["arch"] for r in rows} == {"ppo", "mappo"}  # baselines have no training seeds
     row = next(r for r in rows if (r["scenario"], r["arch"], r["n"], r["seed"]) == ("nominal", "mappo", 8, 1))
-    mine = episodes.filter((pl.col("scenario") == "nominal") & (pl.col("arch") == "mappo") & (pl.col("n") == 8)
-                           & (pl.col("seed") == 1))
+    mine = episodes.filter(
+        (pl.col("scenario") == "nominal") & (pl.col("arch") == "mappo") & (pl.col("n") == 8) & (pl.col("seed") == 1)
+    )
     assert row["episodes"] == mine.height
     assert row["success_rate"] == pytest.approx(100 * mine["success"].mean())
     assert row["success_low"] <= row["success_rate"] <= row["success_high"]

@@ -19,10 +19,33 @@ def write_config(path: Path, budget: dict | None = None, train: dict | None = No
 def train_command(out: Path, config: Path, arch: str = "ppo", n: int = 2) -> list[str]:
     """``softarm train`` as a user types it, through the CLI entry point."""
     code = "import sys; from softarm.cli import main; sys.exit(main(sys.argv[1:]))"
-    return [sys.executable, "-c", code, "train", "--arch", arch, "--n", str(n), "--seed", "0", "--budget", "smoke",
-            "--out", str(out), "--config", str(config), "--no-progress"]
+    return [
+        sys.executable,
+        "-c",
+        code,
+        "train",
+        "--arch",
+        arch,
+        "--n",
+        str(n),
+        "--seed",
+        "0",
+        "--budget",
+        "smoke",
+        "--out",
+        str(out),
+        "--config",
+        str(config),
+        "--no-progress",
+    ]
 
 
 def run_train(out: Path, config: Path, env: dict | None = None, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run(train_command(out, config, **kw), capture_output=True, text=True, cwd=ROOT,
-                          env={**os.environ, **(env or {})}, timeout=300)
+    return subprocess.run(
+        train_command(out, config, **kw),
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={**os.environ, **(env or {})},
+        timeout=300,
+    )

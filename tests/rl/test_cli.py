@@ -33,10 +33,13 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys, args, fragment):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("section, values, fragment", [
-    ("train", {"clip_range": 0.1}, "unknown key train.clip_range"),
-    ("budget", {"updates": 0}, "budget.updates must be an integer >= 1"),
-])
+@pytest.mark.parametrize(
+    "section, values, fragment",
+    [
+        ("train", {"clip_range": 0.1}, "unknown key train.clip_range"),
+        ("budget", {"updates": 0}, "budget.updates must be an integer >= 1"),
+    ],
+)
 def test_bad_config_key_exits_2(tmp_path, capsys, section, values, fragment):
     config = write_config(tmp_path / "c.yaml", **{section: values})
     out = tmp_path / "run"

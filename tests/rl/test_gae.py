@@ -24,5 +24,7 @@ def test_gae_heads_are_independent():
     done = torch.maximum(terminated, (torch.rand(5, 4) < 0.2).float())
     adv, _ = gae(reward, value, next_value, terminated, done, 0.99, 0.95)
     for h in range(2):
-        single, _ = gae(reward[..., h:h + 1], value[..., h:h + 1], next_value[..., h:h + 1], terminated, done, 0.99, 0.95)
-        torch.testing.assert_close(adv[..., h:h + 1], single)
+        single, _ = gae(
+            reward[..., h : h + 1], value[..., h : h + 1], next_value[..., h : h + 1], terminated, done, 0.99, 0.95
+        )
+        torch.testing.assert_close(adv[..., h : h + 1], single)

@@ -8,7 +8,6 @@ from softarm.envs.core import ArmBatch
 from softarm.evaluation.trained import load_policy
 from softarm.rl.train import resolve_spec, train
 from softarm.tracking import Tracker
-
 from tests.rl.rl_helpers import write_config
 
 # A target 0.2 m from the rest tip, a short horizon: reachable within a few updates.
@@ -26,8 +25,12 @@ def final_tip_distance(policy, n: int, steps: int = 200) -> float:
 @pytest.mark.parametrize("precision", ["fp32", "bf16"])
 @pytest.mark.parametrize("arch", ["ppo", "mappo"])
 def test_tiny_budget_improves_return(tmp_path, arch, precision):
-    config = write_config(tmp_path / "c.yaml", env=EASY, train={"precision": precision},
-                          budget={"updates": 30, "rollout_steps": 1024, "num_arms": 16, "checkpoint_every": 30})
+    config = write_config(
+        tmp_path / "c.yaml",
+        env=EASY,
+        train={"precision": precision},
+        budget={"updates": 30, "rollout_steps": 1024, "num_arms": 16, "checkpoint_every": 30},
+    )
     out = tmp_path / arch
     train(resolve_spec(arch, 2, 0, "smoke", config), out, progress=False, tracker=Tracker(attempts=1))
     returns = pl.read_parquet(out / "metrics.parquet")["mean_return"].drop_nans().to_numpy()

@@ -27,8 +27,14 @@ def _batch(agent, n: int, log_ratio: torch.Tensor, returns: float = 0.0, advanta
         u = mean + torch.exp(agent.log_std) * torch.randn(mean.shape, generator=g)
         log_prob = gaussian_log_prob(u, mean, agent.log_std)
     heads = mean.shape[-2]
-    return Batch(obs=obs, u=u, log_prob=log_prob - log_ratio, advantage=torch.full((SAMPLES, heads), advantage),
-                 returns=torch.full((SAMPLES, heads), returns), value=torch.zeros(SAMPLES, heads))
+    return Batch(
+        obs=obs,
+        u=u,
+        log_prob=log_prob - log_ratio,
+        advantage=torch.full((SAMPLES, heads), advantage),
+        returns=torch.full((SAMPLES, heads), returns),
+        value=torch.zeros(SAMPLES, heads),
+    )
 
 
 def _update(agent, batch, optimizer=None):
@@ -88,8 +94,15 @@ def test_actor_and_critic_gradients_are_clipped_apart():
 
     sgd = torch.optim.SGD(agent.parameters(), lr=1.0)
     _, before, _ = _update(agent, batch, sgd)
-    critic_step = torch.linalg.vector_norm(torch.stack(
-        [torch.linalg.vector_norm(before[k] - v.detach()) for k, v in agent.named_parameters() if k.startswith("critic.")]))
+    critic_step = torch.linalg.vector_norm(
+        torch.stack(
+            [
+                torch.linalg.vector_norm(before[k] - v.detach())
+                for k, v in agent.named_parameters()
+                if k.startswith("critic.")
+            ]
+        )
+    )
     assert critic_step == pytest.approx(HP.max_grad_norm, rel=1e-4)
     name_of = {id(v): k for k, v in agent.named_parameters()}
     for param, grad in zip(agent.actor_parameters(), actor_grads):

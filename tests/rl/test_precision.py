@@ -5,15 +5,14 @@ import pytest
 import torch
 
 from softarm.config import EnvConfig, TaskParams
+from softarm.envs.core import ArmBatch, state_dim
+from softarm.rl.checkpoint import save_checkpoint
 from softarm.rl.hparams import Hyperparams
 from softarm.rl.networks import build_agent, forward_precision
-from softarm.rl.checkpoint import save_checkpoint
 from softarm.rl.ppo import make_batch
 from softarm.rl.rollout import RunningNorm, collect_rollout, gae
 from softarm.rl.rundir import RunDir
 from softarm.rl.train import Learner, resolve_spec, train
-from softarm.envs.core import ArmBatch, state_dim
-
 from tests.rl.rl_helpers import write_config
 
 
@@ -51,8 +50,16 @@ def test_next_values_reused_from_the_following_step_equal_a_direct_evaluation():
     hp = Hyperparams()
     torch.manual_seed(0)
     agent = build_agent("ppo", 2, hp)
-    rollout, _, stats = collect_rollout(arms, agent, RunningNorm(state_dim(2)), torch.Generator().manual_seed(0),
-                                        arms.reset(), {"return": np.zeros(4)}, 20, team_reward=True)
+    rollout, _, stats = collect_rollout(
+        arms,
+        agent,
+        RunningNorm(state_dim(2)),
+        torch.Generator().manual_seed(0),
+        arms.reset(),
+        {"return": np.zeros(4)},
+        20,
+        team_reward=True,
+    )
     assert stats.episodes >= 8
     with torch.no_grad():
         value, next_value = agent.value(rollout.obs), agent.value(rollout.final_obs)

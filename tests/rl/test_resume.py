@@ -13,7 +13,6 @@ import torch
 from softarm.rl.checkpoint import load_checkpoint
 from softarm.rl.train import DETERMINISTIC_COLUMNS, TrainingInterrupted, resolve_spec, train
 from softarm.tracking import Tracker
-
 from tests.rl.rl_helpers import ROOT, run_train, train_command, write_config
 
 TINY = {"updates": 5, "rollout_steps": 64, "num_arms": 4, "checkpoint_every": 2}
@@ -103,6 +102,7 @@ def test_a_second_sigterm_still_checkpoints_a_second_sigint_stops_at_once(tiny, 
             if step == 3:
                 os.kill(os.getpid(), signum)
                 os.kill(os.getpid(), signum)
+
         return hook
 
     with pytest.raises(TrainingInterrupted) as stopped:
@@ -117,12 +117,22 @@ def test_wall_time_checkpoints_are_superseded_by_the_scheduled_ones(tiny, tmp_pa
     spec, reference = tiny
     out = tmp_path / "run"
     seen = {}
-    train(spec, out, progress=False, checkpoint_minutes=1e-9,  # due after every update
-          tracker=Offline(lambda step: seen.setdefault(step, sorted(p.name for p in (out / "resume").glob("*.pt")))))
+    train(
+        spec,
+        out,
+        progress=False,
+        checkpoint_minutes=1e-9,  # due after every update
+        tracker=Offline(lambda step: seen.setdefault(step, sorted(p.name for p in (out / "resume").glob("*.pt")))),
+    )
     assert seen[4] == ["update_00003.pt"]  # an extra checkpoint between the scheduled 2 and 4
-    assert listing(out) == listing(reference) == {
-        "checkpoints": ["update_00002.pt", "update_00004.pt", "update_00005.pt"],
-        "resume": ["metrics.parquet", "update_00005.pt"]}
+    assert (
+        listing(out)
+        == listing(reference)
+        == {
+            "checkpoints": ["update_00002.pt", "update_00004.pt", "update_00005.pt"],
+            "resume": ["metrics.parquet", "update_00005.pt"],
+        }
+    )
     final = "checkpoints/update_00005.pt"
     assert (out / final).read_bytes() == (reference / final).read_bytes()
     assert (out / final).stat().st_ino == (out / "resume" / "update_00005.pt").stat().st_ino  # a link, no copy
@@ -130,8 +140,10 @@ def test_wall_time_checkpoints_are_superseded_by_the_scheduled_ones(tiny, tmp_pa
 
 def test_rerun_of_a_finished_run_whose_outputs_were_removed_redoes_no_update(tiny, monkeypatch, capsys):
     spec, out = tiny
-    before = {name: (out / name).read_bytes()
-              for name in ("checkpoints/update_00005.pt", "metrics.parquet", "train_summary.json")}
+    before = {
+        name: (out / name).read_bytes()
+        for name in ("checkpoints/update_00005.pt", "metrics.parquet", "train_summary.json")
+    }
     for name in before:  # what Snakemake does before it reruns a job
         (out / name).unlink()
 

@@ -19,7 +19,10 @@ def test_paths_and_patterns(tmp_path):
     run = RunDir(tmp_path)
     assert run.checkpoint(7) == tmp_path / "checkpoints" / "update_00007.pt"
     assert run.resume_checkpoint(12345) == tmp_path / "resume" / "update_12345.pt"
-    assert (run.metrics, run.progress_metrics) == (tmp_path / "metrics.parquet", tmp_path / "resume" / "metrics.parquet")
+    assert (run.metrics, run.progress_metrics) == (
+        tmp_path / "metrics.parquet",
+        tmp_path / "resume" / "metrics.parquet",
+    )
     assert (run.summary, run.tracking) == (tmp_path / "train_summary.json", tmp_path / "tracking.json")
     assert RunDir.of_checkpoint(run.checkpoint(3)).root == tmp_path
     pattern = RunDir(WORKFLOW_RUNS)  # how the workflow's rules use it: paths stay wildcard patterns
@@ -61,8 +64,11 @@ def test_remove_stale_temp_files_only_removes_temporaries(tmp_path):
     run = RunDir(tmp_path)
     save_checkpoint(run.checkpoint(2), {"update": 2})
     run.resume_dir.mkdir()
-    temporaries = [run.checkpoint_dir / ".update_00004.pt.abc.tmp", run.resume_dir / ".metrics.parquet.x.tmp",
-                   run.resume_dir / ".update_00005.pt.link.tmp"]
+    temporaries = [
+        run.checkpoint_dir / ".update_00004.pt.abc.tmp",
+        run.resume_dir / ".metrics.parquet.x.tmp",
+        run.resume_dir / ".update_00005.pt.link.tmp",
+    ]
     for tmp in temporaries:
         tmp.write_bytes(b"partial")
     run.remove_stale_temp_files()
@@ -82,7 +88,8 @@ def test_set_aside_moves_every_run_file_and_replaces_an_older_stale(tmp_path):
     (run.stale_dir / "older.txt").write_text("old")
     stale = run.set_aside()
     assert sorted(p.name for p in stale.iterdir()) == sorted(
-        ["checkpoints", "resume", "metrics.parquet", "train_summary.json", "tracking.json"])
+        ["checkpoints", "resume", "metrics.parquet", "train_summary.json", "tracking.json"]
+    )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["stale", "unrelated.txt"]
     assert RunDir(stale).read_tracking() == {"run_id": "abc", "tracking_uri": "sqlite:///x.db"}
 

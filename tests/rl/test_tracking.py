@@ -12,7 +12,6 @@ import pytest
 
 from softarm.rl.train import METRIC_COLUMNS, resolve_spec, train
 from softarm.tracking import EXPERIMENT, Tracker
-
 from tests.rl.rl_helpers import ROOT, train_command, write_config
 
 TINY = {"updates": 3, "rollout_steps": 64, "num_arms": 4, "checkpoint_every": 2}
@@ -38,8 +37,17 @@ def test_two_trainings_share_one_sqlite_store(tmp_path):
     uri = f"sqlite:///{tmp_path / 'shared.db'}"
     config = write_config(tmp_path / "c.yaml", budget=TINY)
     env = {"MLFLOW_TRACKING_URI": uri}
-    procs = [subprocess.Popen(train_command(tmp_path / f"run{i}", config, n=2 + i), cwd=ROOT, env={**os.environ, **env},
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in range(2)]
+    procs = [
+        subprocess.Popen(
+            train_command(tmp_path / f"run{i}", config, n=2 + i),
+            cwd=ROOT,
+            env={**os.environ, **env},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for i in range(2)
+    ]
     for proc in procs:
         _, err = proc.communicate(timeout=300)
         assert proc.returncode == 0, err
@@ -79,8 +87,13 @@ def test_sigterm_marks_the_mlflow_run_killed(tmp_path):
     uri = f"sqlite:///{tmp_path / 'm.db'}"
     config = write_config(tmp_path / "c.yaml", budget={**TINY, "updates": 100000, "checkpoint_every": 1000})
     out = tmp_path / "run"
-    proc = subprocess.Popen(train_command(out, config), cwd=ROOT, env={**os.environ, "MLFLOW_TRACKING_URI": uri},
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        train_command(out, config),
+        cwd=ROOT,
+        env={**os.environ, "MLFLOW_TRACKING_URI": uri},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.monotonic() + 120
     while not (out / "tracking.json").exists():
         assert proc.poll() is None and time.monotonic() < deadline
@@ -95,8 +108,13 @@ def test_sigterm_marks_the_mlflow_run_killed(tmp_path):
 def _init_tracking(tmp_path, uri):
     out = tmp_path / "experiment.json"
     start = time.monotonic()
-    proc = subprocess.run([str(Path(sys.executable).parent / "softarm"), "workflow", "init-tracking", "--uri", uri, "--out", str(out)], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [str(Path(sys.executable).parent / "softarm"), "workflow", "init-tracking", "--uri", uri, "--out", str(out)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     return proc, time.monotonic() - start, out
 
 

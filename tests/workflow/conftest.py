@@ -1,4 +1,5 @@
 import pytest
+
 from tests.workflow.workflow_helpers import copy_workflow
 
 

@@ -13,14 +13,22 @@ from tests.workflow.workflow_helpers import assert_stopped_before_any_job, snake
         ({"grid": {"n": [2, 13]}}, ["13 is greater than the maximum of 12", "['grid']['n']"]),
         ({"budgets": {"smoke": {"train": {"updates": -5}}}}, ["['budgets']['smoke']['train']['updates']"]),
         ({"budgets": {"default": {"evaluate": {"episodes": 0}}}}, ["['budgets']['default']['evaluate']['episodes']"]),
-        ({"budgets": {"paper": {"evaluate": {"baseline_episodes": 0}}}},
-         ["['budgets']['paper']['evaluate']['baseline_episodes']"]),
+        (
+            {"budgets": {"paper": {"evaluate": {"baseline_episodes": 0}}}},
+            ["['budgets']['paper']['evaluate']['baseline_episodes']"],
+        ),
         ({"gird": {"n": [2]}}, ["'gird' was unexpected"]),
-        ({"grid": {"scenarios": ["nominal", "wind"]}}, ["grid.scenarios must hold only nominal, disturbance, actuator_failure; got 'wind'"]),
+        (
+            {"grid": {"scenarios": ["nominal", "wind"]}},
+            ["grid.scenarios must hold only nominal, disturbance, actuator_failure; got 'wind'"],
+        ),
         ({"grid": {"baselines": ["oracle"]}}, ["grid.baselines must hold only random, scripted; got 'oracle'"]),
         ({"grid": {"seeds": "zero"}}, ["'zero' is not of type 'array'", "['grid']['seeds']"]),
         ({"budget": "huge"}, ["budget must be one of smoke, default, paper; got 'huge'"]),
-        ({"budgets": {"huge": {"train": {"updates": 5}}}}, ["budgets.huge is not a budget preset (one of smoke, default, paper)"]),
+        (
+            {"budgets": {"huge": {"train": {"updates": 5}}}},
+            ["budgets.huge is not a budget preset (one of smoke, default, paper)"],
+        ),
         ({"budgets": {"smoke": {"evaluat": {}}}}, ["'evaluat' was unexpected", "['budgets']['smoke']"]),
         ({"train": {"ent_coef": -1}}, ["train.ent_coef"]),
         ({"train": {"entcoef": 0.1}}, ["unknown key train.entcoef"]),
@@ -33,7 +41,9 @@ def test_bad_config_stops_before_any_job(workdir, override, expected):
 
 def test_defaults_fill_missing_sections(workdir):
     config = (workdir / "config.yaml").read_text()
-    (workdir / "config.yaml").write_text(config.split("# How evaluations act")[0] + "budgets:" + config.split("\nbudgets:")[1])
+    (workdir / "config.yaml").write_text(
+        config.split("# How evaluations act")[0] + "budgets:" + config.split("\nbudgets:")[1]
+    )
     result = snakemake(workdir, "-n", "--config", "budget=smoke")
     assert result.returncode == 0, result.stderr
 

@@ -28,8 +28,15 @@ def test_settling_time_figure_needs_only_the_disturbance_scenario(workdir):
 
 def test_training_curves_need_no_scenario_evaluation(workdir):
     counts = dry(workdir, "results/figures/training_curves.png")
-    assert counts == {"mlflow_init": 1, "train_config": 1, "env_config": 1, "train": 12, "evaluate_curve": 12,
-                      "ingest_training": 12, "figure_training_curves": 1}
+    assert counts == {
+        "mlflow_init": 1,
+        "train_config": 1,
+        "env_config": 1,
+        "train": 12,
+        "evaluate_curve": 12,
+        "ingest_training": 12,
+        "figure_training_curves": 1,
+    }
 
 
 def test_full_workflow_dag(workdir):

@@ -27,8 +27,10 @@ from tests.workflow.workflow_helpers import BIN, copy_workflow, snakemake
 RUN = "results/runs/ppo/n2/seed0"
 TARGET = f"{RUN}/train_summary.json"
 UPDATES = 40
-OVERRIDES = {"budget": "smoke", "budgets": {"smoke": {"train": {
-    "updates": UPDATES, "rollout_steps": 64, "num_arms": 4, "checkpoint_every": 2}}}}
+OVERRIDES = {
+    "budget": "smoke",
+    "budgets": {"smoke": {"train": {"updates": UPDATES, "rollout_steps": 64, "num_arms": 4, "checkpoint_every": 2}}},
+}
 COMMAND = [TARGET, "--cores", "1", "--configfile", "config.yaml", "override.yaml"]
 """The user's command (after `snakemake`), typed again after every interruption."""
 
@@ -55,8 +57,15 @@ def trainers(session: int) -> list[int]:
 
 def start(workdir: Path) -> subprocess.Popen:
     env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
-    return subprocess.Popen([str(BIN / "snakemake"), *COMMAND], cwd=workdir, env=env, start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(
+        [str(BIN / "snakemake"), *COMMAND],
+        cwd=workdir,
+        env=env,
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
 
 
 def run_until_progress(workdir: Path, rng: random.Random) -> tuple[subprocess.Popen, int]:

@@ -33,24 +33,40 @@ CLUSTER = REPO / "workflow" / "cluster"
 # room for the signal to land in, where CI once saw one sent 0.5 s after update 10's save arrive
 # in update 20 and coincide with a scheduled checkpoint.
 UPDATES, EVERY = 40, 20
-GRID = {"budget": "smoke", "grid": {"archs": ["ppo", "mappo"], "n": [2], "seeds": [0],
-                                    "scenarios": ["nominal", "disturbance", "actuator_failure"],
-                                    "baselines": ["random", "scripted"]},
-        "budgets": {"smoke": {"train": {"updates": UPDATES, "checkpoint_every": EVERY}}}}
+GRID = {
+    "budget": "smoke",
+    "grid": {
+        "archs": ["ppo", "mappo"],
+        "n": [2],
+        "seeds": [0],
+        "scenarios": ["nominal", "disturbance", "actuator_failure"],
+        "baselines": ["random", "scripted"],
+    },
+    "budgets": {"smoke": {"train": {"updates": UPDATES, "checkpoint_every": EVERY}}},
+}
 INTERRUPTED = "results/runs/ppo/n2/seed0"  # its Slurm job gets SIGTERM mid-run
 # Without an accounting daemon (slurmdbd) sacct knows no jobs: job state comes from squeue.
-NO_ACCOUNTING = ("--slurm-no-account", "--slurm-status-command", "squeue",
-                 "--slurm-init-seconds-before-status-checks", "5")
+NO_ACCOUNTING = (
+    "--slurm-no-account",
+    "--slurm-status-command",
+    "squeue",
+    "--slurm-init-seconds-before-status-checks",
+    "5",
+)
 SLURM = ("--workflow-profile", "workflow/profiles/slurm", *NO_ACCOUNTING, "--slurm-keep-successful-logs")
 DB = "softarm_test"
 TABLES = [f"{stem}.{ext}" for stem in ("scenario1", "scenario2_3") for ext in ("md", "tex", "csv")] + [
-    "mappo_vs_ppo.md", "mappo_vs_ppo.csv", "mappo_vs_ppo.json"]
+    "mappo_vs_ppo.md",
+    "mappo_vs_ppo.csv",
+    "mappo_vs_ppo.json",
+]
 
 
 def _script(name, *args, timeout=900):
     env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
-    proc = subprocess.run(["bash", str(CLUSTER / name), *map(str, args)], env=env, capture_output=True, text=True,
-                          timeout=timeout)
+    proc = subprocess.run(
+        ["bash", str(CLUSTER / name), *map(str, args)], env=env, capture_output=True, text=True, timeout=timeout
+    )
     assert proc.returncode == 0, f"{name}: {proc.stderr[-3000:]}"
     return proc.stdout.strip()
 
@@ -69,10 +85,14 @@ def _free_port():
 
 
 def _pg_online():
-    proc = subprocess.run(["pg_lsclusters", "-h"], capture_output=True, text=True) if shutil.which("pg_lsclusters") \
+    proc = (
+        subprocess.run(["pg_lsclusters", "-h"], capture_output=True, text=True)
+        if shutil.which("pg_lsclusters")
         else None
-    return proc is not None and any(line.split()[1:2] == ["softarm"] and "online" in line
-                                    for line in proc.stdout.splitlines())
+    )
+    return proc is not None and any(
+        line.split()[1:2] == ["softarm"] and "online" in line for line in proc.stdout.splitlines()
+    )
 
 
 @pytest.fixture(scope="module")
@@ -95,8 +115,15 @@ def mlflow_server():
     _script("mlflow-server-down.sh", port)
     _script("postgres-down.sh", *(["--drop", DB] if not pg_was_up else []))
     if pg_was_up:
-        subprocess.run(["su", "postgres", "-c", f"psql -p {os.environ.get('SOFTARM_PG_PORT', '5433')} "
-                        f"-qc 'DROP DATABASE IF EXISTS {DB} WITH (FORCE)'"], capture_output=True)
+        subprocess.run(
+            [
+                "su",
+                "postgres",
+                "-c",
+                f"psql -p {os.environ.get('SOFTARM_PG_PORT', '5433')} -qc 'DROP DATABASE IF EXISTS {DB} WITH (FORCE)'",
+            ],
+            capture_output=True,
+        )
 
 
 def _run(workdir, *args, config):
@@ -117,8 +144,13 @@ def _run_sigterm_mid_training(workdir, config):
     env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
     start = time.monotonic()
     with open(workdir / "snakemake.out", "w") as out:
-        proc = subprocess.Popen([str(BIN / "snakemake"), *SLURM, "--configfile", "config.yaml", "override.yaml"],
-                                cwd=workdir, env=env, stdout=out, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            [str(BIN / "snakemake"), *SLURM, "--configfile", "config.yaml", "override.yaml"],
+            cwd=workdir,
+            env=env,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+        )
         signalled = None
         saved = workdir / INTERRUPTED / f"resume/update_{EVERY:05d}.pt"  # linked last, after the checkpoint
         try:
@@ -164,8 +196,12 @@ def _ends_in_slurmctld():
     """Slurm job id -> how slurmctld logged its end: "WEXITSTATUS 0", "WTERMSIG 15", ..."""
     config = subprocess.run(["scontrol", "show", "config"], capture_output=True, text=True, check=True).stdout
     logfile = re.search(r"^SlurmctldLogFile\s*=\s*(\S+)", config, re.M).group(1)
-    return dict((int(job), end) for job, end in
-                re.findall(r"_job_complete: JobId=(\d+) (W(?:EXITSTATUS|TERMSIG) \d+)", Path(logfile).read_text()))
+    return dict(
+        (int(job), end)
+        for job, end in re.findall(
+            r"_job_complete: JobId=(\d+) (W(?:EXITSTATUS|TERMSIG) \d+)", Path(logfile).read_text()
+        )
+    )
 
 
 def test_every_training_and_evaluation_job_ran_through_sbatch(runs):
@@ -184,14 +220,15 @@ def test_every_training_and_evaluation_job_ran_through_sbatch(runs):
 
 def test_a_training_signalled_mid_run_resumed_in_a_second_slurm_job(runs):
     local, on_slurm, _, signalled = runs
-    first, second = sorted(_slurm_job_ids(on_slurm, "ppo_2_0")["train"])
+    first, _second = sorted(_slurm_job_ids(on_slurm, "ppo_2_0")["train"])
     assert first == signalled
     # The first attempt failed, and the second went on from an update past the scheduled checkpoint
     # EVERY, not a multiple of it: one that only the trainer's SIGTERM checkpoint saves
     # (checkpoint_minutes is 10).
     assert "Error in rule train" in (on_slurm / f".snakemake/slurm_logs/rule_train/ppo_2_0/{first}.log").read_text()
-    resumed = re.search(rf"resuming {INTERRUPTED} from update (\d+)",
-                        (on_slurm / "logs/train/ppo_n2_seed0.log").read_text())
+    resumed = re.search(
+        rf"resuming {INTERRUPTED} from update (\d+)", (on_slurm / "logs/train/ppo_n2_seed0.log").read_text()
+    )
     assert resumed and EVERY < int(resumed.group(1)) < UPDATES and int(resumed.group(1)) % EVERY, resumed
     final = f"{INTERRUPTED}/checkpoints/update_{UPDATES:05d}.pt"
     assert (on_slurm / final).read_bytes() == (local / final).read_bytes()
@@ -232,8 +269,9 @@ def test_trainings_and_nested_evaluations_are_in_the_postgresql_store(runs):
         nested = client.search_runs([experiment.experiment_id], f"tags.`mlflow.parentRunId` = '{run.info.run_id}'")
         partitions = {r.data.tags["softarm.lake_partition"] for r in nested}
         for scenario in GRID["grid"]["scenarios"]:
-            assert any(str(on_slurm / "results/lake/episodes") in p and f"scenario={scenario}" in p
-                       for p in partitions), (arch, scenario, partitions)
+            assert any(
+                str(on_slurm / "results/lake/episodes") in p and f"scenario={scenario}" in p for p in partitions
+            ), (arch, scenario, partitions)
         assert any(str(on_slurm / "results/curves") in p for p in partitions)
 
 
@@ -245,24 +283,59 @@ def test_a_store_down_during_the_run_is_filled_by_log_mlflow(tmp_path, mlflow_se
     url, port = mlflow_server
     _script("mlflow-server-down.sh", port)
     run = tmp_path / "runs" / "ppo" / "n2" / "seed0"
-    config = write_config(tmp_path / "c.yaml", budget={"updates": 3, "rollout_steps": 64, "num_arms": 4,
-                                                       "checkpoint_every": 2})
+    config = write_config(
+        tmp_path / "c.yaml", budget={"updates": 3, "rollout_steps": 64, "num_arms": 4, "checkpoint_every": 2}
+    )
     try:
         trained = run_train(run, config, env={"MLFLOW_TRACKING_URI": url})
         assert trained.returncode == 0, trained.stderr
         assert trained.stderr.count("warning: MLflow store") == 1
         softarm = str(BIN / "softarm")
-        evaluated = subprocess.run([softarm, "evaluate", "--checkpoint", str(run / "checkpoints/update_00003.pt"),
-                                    "--scenario", "nominal", "--episodes", "4", "--seed", "0", "--no-mlflow",
-                                    "--config", str(config), "--budget", "smoke", "--out", str(tmp_path / "lake")],
-                                   capture_output=True, text=True, timeout=300)
+        evaluated = subprocess.run(
+            [
+                softarm,
+                "evaluate",
+                "--checkpoint",
+                str(run / "checkpoints/update_00003.pt"),
+                "--scenario",
+                "nominal",
+                "--episodes",
+                "4",
+                "--seed",
+                "0",
+                "--no-mlflow",
+                "--config",
+                str(config),
+                "--budget",
+                "smoke",
+                "--out",
+                str(tmp_path / "lake"),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert evaluated.returncode == 0, evaluated.stderr
     finally:
         _script("mlflow-server-up.sh", port, DB)  # the store is back
     assert json.loads((run / "train_summary.json").read_text())["mlflow_run_id"] is None
-    logged = subprocess.run([softarm, "lake", "log-mlflow", "--lake", str(tmp_path / "lake"),
-                             "--runs", str(tmp_path / "runs/{arch}/n{n}/seed{seed}"), "--out", str(tmp_path / "x.json")],
-                            env={**os.environ, "MLFLOW_TRACKING_URI": url}, capture_output=True, text=True, timeout=300)
+    logged = subprocess.run(
+        [
+            softarm,
+            "lake",
+            "log-mlflow",
+            "--lake",
+            str(tmp_path / "lake"),
+            "--runs",
+            str(tmp_path / "runs/{arch}/n{n}/seed{seed}"),
+            "--out",
+            str(tmp_path / "x.json"),
+        ],
+        env={**os.environ, "MLFLOW_TRACKING_URI": url},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert logged.returncode == 0 and "warning" not in logged.stderr, logged.stderr
     [evaluation] = json.loads((tmp_path / "x.json").read_text())
     client = MlflowClient(url)
@@ -272,8 +345,24 @@ def test_a_store_down_during_the_run_is_filled_by_log_mlflow(tmp_path, mlflow_se
     metrics = pl.read_parquet(run / "metrics.parquet")
     history = sorted((m.step, m.value) for m in client.get_metric_history(training.info.run_id, "entropy"))
     assert history == list(zip(metrics["update"].to_list(), metrics["entropy"].to_list()))
-    again = subprocess.run([softarm, "lake", "log-mlflow", "--lake", str(tmp_path / "lake"),
-                            "--runs", str(tmp_path / "runs/{arch}/n{n}/seed{seed}"), "--out", str(tmp_path / "y.json")],
-                           env={**os.environ, "MLFLOW_TRACKING_URI": url}, capture_output=True, text=True, timeout=300)
+    again = subprocess.run(
+        [
+            softarm,
+            "lake",
+            "log-mlflow",
+            "--lake",
+            str(tmp_path / "lake"),
+            "--runs",
+            str(tmp_path / "runs/{arch}/n{n}/seed{seed}"),
+            "--out",
+            str(tmp_path / "y.json"),
+        ],
+        env={**os.environ, "MLFLOW_TRACKING_URI": url},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert again.returncode == 0
-    assert json.loads((tmp_path / "y.json").read_text())[0]["parent_run_id"] == training.info.run_id  # found, not doubled
+    assert (
+        json.loads((tmp_path / "y.json").read_text())[0]["parent_run_id"] == training.info.run_id
+    )  # found, not doubled

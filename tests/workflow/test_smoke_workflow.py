@@ -6,14 +6,22 @@ import time
 
 import polars as pl
 import pytest
+
 from tests.workflow.workflow_helpers import copy_workflow, job_counts, snakemake
 
 # The full smoke grid, as `snakemake --cores 2 --config budget=smoke` runs it (under 4 minutes here).
 GRID_N = [2, 3, 4, 6, 8, 12]
 CELLS = 2 * len(GRID_N)  # (arch, n) trainings
-BASE = {"budget": "smoke", "grid": {"archs": ["ppo", "mappo"], "n": GRID_N, "seeds": [0],
-                                    "scenarios": ["nominal", "disturbance", "actuator_failure"],
-                                    "baselines": ["random", "scripted"]}}
+BASE = {
+    "budget": "smoke",
+    "grid": {
+        "archs": ["ppo", "mappo"],
+        "n": GRID_N,
+        "seeds": [0],
+        "scenarios": ["nominal", "disturbance", "actuator_failure"],
+        "baselines": ["random", "scripted"],
+    },
+}
 SETUP = {"mlflow_init", "train_config", "env_config"}
 # Minutes alone here; the bound leaves room for a machine shared with other work.
 pytestmark = pytest.mark.timeout(2400)
@@ -50,8 +58,16 @@ def test_outputs(smoke):
     for name in ("scenario1", "scenario2_3"):
         for ext in ("md", "tex", "csv"):
             assert (smoke / "results/tables" / f"{name}.{ext}").stat().st_size > 0
-    for name in ("training_curves", "metric_vs_n", "paper_comparison", "snapshots", "settling_time",
-                 "training_cost", "mappo_vs_ppo", "seeds"):
+    for name in (
+        "training_curves",
+        "metric_vs_n",
+        "paper_comparison",
+        "snapshots",
+        "settling_time",
+        "training_cost",
+        "mappo_vs_ppo",
+        "seeds",
+    ):
         assert (smoke / "results/figures" / f"{name}.png").stat().st_size > 10_000
     for arch in ("ppo", "mappo"):
         assert (smoke / f"results/figures/episode_{arch}_n8.gif").stat().st_size > 0

@@ -50,8 +50,6 @@ def job_counts(output: str) -> dict[str, int]:
     return counts
 
 
-
-
 def assert_stopped_before_any_job(result: subprocess.CompletedProcess, expected: list[str], workdir: Path) -> None:
     """The run failed, its output names every ``expected`` text, and no job ran or wrote results."""
     assert result.returncode != 0
