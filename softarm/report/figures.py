@@ -47,7 +47,9 @@ def _seed_band(frame: pl.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray
     rows = []
     for (update,), part in sorted(frame.group_by(["update"]), key=lambda kv: kv[0]):
         values = part[column].drop_nulls().cast(pl.Float64).to_numpy()
-        if values.size:
+        if values.size == 1:  # one seed: no band to draw, and 10,000 updates would pay for 10,000 bootstraps
+            rows.append((update, values[0], values[0], values[0]))
+        elif values.size:
             rows.append((update, *bootstrap_ci([values[i : i + 1] for i in range(values.size)], n_boot=200)))
     updates, means, lows, highs = np.array(rows, dtype=np.float64).reshape(-1, 4).T
     return updates, means, lows, highs

@@ -1,6 +1,7 @@
 """Figures with error bars at the extremes of the paper budget: 10,000 of 10,000 episodes succeed, or none."""
 
 import numpy as np
+import polars as pl
 import pytest
 
 from softarm.cli import main
@@ -181,3 +182,11 @@ def test_per_seed_figure_has_one_point_per_training(synthetic_lake, drawn, tmp_p
     expected = sorted(r["success_rate"] for r in rows if r["scenario"] == "nominal")
     assert sorted(points[:, 1]) == pytest.approx(expected)
     assert [t.get_text() for t in nominal.get_legend().get_texts()] == ["Centralised PPO", "Distributed MAPPO"]
+
+
+def test_seed_band_of_one_seed_is_the_curve_itself():
+    from softarm.report.figures import _seed_band
+
+    frame = pl.DataFrame({"update": [3, 1, 2], "mean_return": [0.3, 0.1, 0.2]})
+    updates, means, lows, highs = _seed_band(frame, "mean_return")
+    assert updates.tolist() == [1, 2, 3] and means.tolist() == lows.tolist() == highs.tolist() == [0.1, 0.2, 0.3]
