@@ -1,6 +1,6 @@
 # Helpers shared by the rules: the grid, the budget, the paths of one cell.
 import json
-from itertools import product
+import os
 
 from softarm.budgets import resolve_preset
 from softarm.config import ARCHS as ALL_ARCHS, BASELINES as ALL_BASELINES, SCENARIOS as ALL_SCENARIOS, to_dict
@@ -33,6 +33,17 @@ TRAIN_RUNTIME = TRAIN_BUDGET.runtime_minutes
 RUN = RunDir(WORKFLOW_RUNS)
 CELL = "arch={arch}/n={n}/seed={seed}/scenario={scenario}"
 BASELINE_CELL = "arch={policy}/n={n}/seed=0/scenario={scenario}"
+# Roots of the outputs; every path below, and the rules' paths, are built from them.
+LAKE = "results/lake"  # final-checkpoint and baseline evaluations, training metrics
+CURVES = "results/curves"  # every checkpoint's evaluation, for the learning curves: a lake of its own
+TABLES = "results/tables"
+FIGURES = "results/figures"
+EPISODES = f"{LAKE}/episodes/{CELL}"
+STEPS = f"{LAKE}/steps/{CELL}"
+BASELINE_EPISODES = f"{LAKE}/episodes/{BASELINE_CELL}"
+BASELINE_STEPS = f"{LAKE}/steps/{BASELINE_CELL}"
+TRAINING = f"{LAKE}/training/arch={{arch}}/n={{n}}/seed={{seed}}"
+CURVE = f"{CURVES}/episodes/arch={{arch}}/n={{n}}/seed={{seed}}/scenario=nominal"
 GRID_FILTER = " ".join(["--n", *map(str, NS), "--seeds", *map(str, SEEDS), "--archs", *ARCHS, *BASELINES])
 
 
@@ -64,41 +75,56 @@ def env_config_json():
 
 def final_evals(scenarios=None, archs=None, ns=None, baselines=True):
     """Lake partitions (episodes) of the final-checkpoint and baseline evaluations."""
-    scenarios = scenarios or SCENARIOS
-    paths = [
-        f"results/lake/episodes/arch={a}/n={n}/seed={s}/scenario={sc}"
-        for a, n, s, sc in product(archs or ARCHS, ns or NS, SEEDS, scenarios)
-    ]
+    scenarios, ns = scenarios or SCENARIOS, ns or NS
+    paths = expand(EPISODES, arch=archs or ARCHS, n=ns, seed=SEEDS, scenario=scenarios)
     if baselines:
-        paths += [
-            f"results/lake/episodes/arch={p}/n={n}/seed=0/scenario={sc}"
-            for p, n, sc in product(BASELINES, ns or NS, scenarios)
-        ]
+        paths += expand(BASELINE_EPISODES, policy=BASELINES, n=ns, scenario=scenarios)
     return paths
 
 
-def learner_runs(fmt):
-    return [fmt.format(arch=a, n=n, seed=s) for a, n, s in product(ARCHS, NS, SEEDS)]
+def learner_runs(pattern):
+    """``pattern`` for every training of the grid (arch, n, seed), in that order."""
+    return expand(pattern, arch=ARCHS, n=NS, seed=SEEDS)
+
+
+def lake_root(path):
+    """The lake a partition path lies in: what precedes its table folder (episodes, steps, training)."""
+    parts = os.path.normpath(path).split(os.sep)
+    return os.path.join(*parts[: min(parts.index(t) for t in ("episodes", "steps", "training") if t in parts)])
+
+
+def output_lake(wildcards, output):
+    return lake_root(output[0])
+
+
+def input_lake(wildcards, input):
+    return lake_root(input[0])
+
+
+def input_curves(wildcards, input):
+    return lake_root(input.curves[0])
+
+
+def output_stem(wildcards, output):
+    """The first output without its suffix: the STEM of `softarm report ... --out STEM`."""
+    return os.path.splitext(output[0])[0]
 
 
 def all_targets():
     targets = [
-        *[f"results/tables/scenario1.{ext}" for ext in ("md", "tex", "csv")],
-        *[f"results/tables/training_cost.{ext}" for ext in ("md", "csv")],
-        "results/figures/training_cost.png",
-        "results/figures/training_curves.png",
-        "results/figures/metric_vs_n.png",
-        "results/figures/paper_comparison.png",
-        "results/figures/snapshots.png",
-        "results/tables/seeds.md",
-        "results/figures/seeds.png",
-        *[f"results/figures/episode_{arch}_n{RENDER_N}.gif" for arch in ARCHS],
+        *expand(f"{TABLES}/scenario1.{{ext}}", ext=("md", "tex", "csv")),
+        *expand(f"{TABLES}/training_cost.{{ext}}", ext=("md", "csv")),
+        *expand(f"{FIGURES}/{{name}}.png", name=("training_cost", "training_curves", "metric_vs_n",
+                                                   "paper_comparison", "snapshots")),
+        f"{TABLES}/seeds.md",
+        f"{FIGURES}/seeds.png",
+        *expand(f"{FIGURES}/episode_{{arch}}_n{RENDER_N}.gif", arch=ARCHS),
         "results/mlflow/evaluations.json",
     ]
     if {"disturbance", "actuator_failure"} & set(SCENARIOS):
-        targets += [f"results/tables/scenario2_3.{ext}" for ext in ("md", "tex", "csv")]
+        targets += expand(f"{TABLES}/scenario2_3.{{ext}}", ext=("md", "tex", "csv"))
     if "disturbance" in SCENARIOS:
-        targets.append("results/figures/settling_time.png")
+        targets.append(f"{FIGURES}/settling_time.png")
     if len(ARCHS) == 2:
-        targets += ["results/tables/mappo_vs_ppo.md", "results/figures/mappo_vs_ppo.png"]
+        targets += [f"{TABLES}/mappo_vs_ppo.md", f"{FIGURES}/mappo_vs_ppo.png"]
     return targets

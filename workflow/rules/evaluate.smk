@@ -31,12 +31,13 @@ rule evaluate_curve:
     output:
         # A lake of its own: the nominal evaluation of the last checkpoint would otherwise
         # share a partition with rule evaluate's.
-        episodes=directory("results/curves/episodes/arch={arch}/n={n}/seed={seed}/scenario=nominal"),
+        episodes=directory(CURVE),
     log:
         "logs/evaluate_curve/{arch}_n{n}_seed{seed}.log",
     benchmark:
         "benchmarks/evaluate_curve/{arch}_n{n}_seed{seed}.tsv"
     params:
+        curves=output_lake,
         run=run_dir,
         episodes=EVAL_BUDGET.curve_episodes,
         eval_seed=EVAL_SEED,
@@ -52,7 +53,7 @@ rule evaluate_curve:
         "OMP_NUM_THREADS={threads} MLFLOW_TRACKING_URI={params.uri:q} "
         "softarm evaluate-curve --run {params.run} --n {wildcards.n} --scenario nominal "
         "--episodes {params.episodes} --seed {params.eval_seed} --seed-label {wildcards.seed} "
-        "--step-episodes 0 {params.deterministic} --config {input.config} --out results/curves --quiet --no-mlflow > {log} 2>&1"
+        "--step-episodes 0 {params.deterministic} --config {input.config} --out {params.curves} --quiet --no-mlflow > {log} 2>&1"
 
 
 rule evaluate:
@@ -61,13 +62,14 @@ rule evaluate:
         config=rules.env_config.output.config,
         tracking=rules.mlflow_init.output.tracking,
     output:
-        episodes=directory(f"results/lake/episodes/{CELL}"),
-        steps=directory(f"results/lake/steps/{CELL}"),
+        episodes=directory(EPISODES),
+        steps=directory(STEPS),
     log:
         "logs/evaluate/{arch}_n{n}_seed{seed}_{scenario}.log",
     benchmark:
         "benchmarks/evaluate/{arch}_n{n}_seed{seed}_{scenario}.tsv"
     params:
+        lake=output_lake,
         episodes=EVAL_BUDGET.episodes,
         step_episodes=EVAL_BUDGET.step_episodes,
         eval_seed=EVAL_SEED,
@@ -84,7 +86,7 @@ rule evaluate:
         "softarm evaluate --checkpoint {input.checkpoint} --arch-label {wildcards.arch} --n {wildcards.n} "
         "--scenario {wildcards.scenario} --episodes {params.episodes} --step-episodes {params.step_episodes} "
         "--seed {params.eval_seed} --seed-label {wildcards.seed} {params.deterministic} "
-        "--config {input.config} --out results/lake --quiet --no-mlflow > {log} 2>&1"
+        "--config {input.config} --out {params.lake} --quiet --no-mlflow > {log} 2>&1"
 
 
 rule evaluate_baseline:
@@ -92,13 +94,14 @@ rule evaluate_baseline:
         config=rules.env_config.output.config,
         tracking=rules.mlflow_init.output.tracking,
     output:
-        episodes=directory(f"results/lake/episodes/{BASELINE_CELL}"),
-        steps=directory(f"results/lake/steps/{BASELINE_CELL}"),
+        episodes=directory(BASELINE_EPISODES),
+        steps=directory(BASELINE_STEPS),
     log:
         "logs/evaluate_baseline/{policy}_n{n}_{scenario}.log",
     benchmark:
         "benchmarks/evaluate_baseline/{policy}_n{n}_{scenario}.tsv"
     params:
+        lake=output_lake,
         episodes=EVAL_BUDGET.baseline_episodes,
         step_episodes=EVAL_BUDGET.step_episodes,
         eval_seed=EVAL_SEED,
@@ -113,7 +116,7 @@ rule evaluate_baseline:
         "MLFLOW_TRACKING_URI={params.uri:q} "
         "softarm evaluate --policy {wildcards.policy} --n {wildcards.n} --scenario {wildcards.scenario} "
         "--episodes {params.episodes} --step-episodes {params.step_episodes} --seed {params.eval_seed} "
-        "--seed-label 0 --config {input.config} --out results/lake --quiet --no-mlflow > {log} 2>&1"
+        "--seed-label 0 --config {input.config} --out {params.lake} --quiet --no-mlflow > {log} 2>&1"
 
 
 rule mlflow_evaluations:
@@ -121,7 +124,7 @@ rule mlflow_evaluations:
     # for the whole workflow instead of one per evaluation job.
     input:
         episodes=final_evals(),
-        curves=learner_runs("results/curves/episodes/arch={arch}/n={n}/seed={seed}/scenario=nominal"),
+        curves=learner_runs(CURVE),
         summaries=learner_runs(str(RUN.summary)),
         tracking=rules.mlflow_init.output.tracking,
     output:
@@ -131,6 +134,8 @@ rule mlflow_evaluations:
     benchmark:
         "benchmarks/mlflow_evaluations.tsv"
     params:
+        lake=input_lake,
+        curves=input_curves,
         uri=TRACKING_URI,
         runs=lambda wildcards: str(RUN),
     threads: 1
@@ -140,5 +145,5 @@ rule mlflow_evaluations:
     conda:
         "../../envs/softarm.yaml"
     shell:
-        "MLFLOW_TRACKING_URI={params.uri:q} softarm lake log-mlflow --lake results/lake --lake results/curves "
+        "MLFLOW_TRACKING_URI={params.uri:q} softarm lake log-mlflow --lake {params.lake} --lake {params.curves} "
         "--runs {params.runs:q} --out {output.runs} > {log} 2>&1"

@@ -3,16 +3,18 @@
 
 rule figure_training_curves:
     input:
-        training=learner_runs("results/lake/training/arch={arch}/n={n}/seed={seed}"),
-        curves=learner_runs("results/curves/episodes/arch={arch}/n={n}/seed={seed}/scenario=nominal"),
+        training=learner_runs(TRAINING),
+        curves=learner_runs(CURVE),
     output:
-        figure=report("results/figures/training_curves.png", caption="../report/training_curves.rst",
+        figure=report(f"{FIGURES}/training_curves.png", caption="../report/training_curves.rst",
                       category="Figures"),
     log:
         "logs/figures/training_curves.log",
     benchmark:
         "benchmarks/figures/training_curves.tsv"
     params:
+        lake=input_lake,
+        curves=input_curves,
         grid=GRID_FILTER,
     threads: 1
     resources:
@@ -21,7 +23,7 @@ rule figure_training_curves:
     conda:
         "../../envs/softarm.yaml"
     shell:
-        "softarm report figure --which training-curves --lake results/lake --curves results/curves "
+        "softarm report figure --which training-curves --lake {params.lake} --curves {params.curves} "
         "{params.grid} --out {output.figure} > {log} 2>&1"
 
 
@@ -29,12 +31,13 @@ rule figure_metric_vs_n:
     input:
         episodes=final_evals(),
     output:
-        figure=report("results/figures/metric_vs_n.png", caption="../report/metric_vs_n.rst", category="Figures"),
+        figure=report(f"{FIGURES}/metric_vs_n.png", caption="../report/metric_vs_n.rst", category="Figures"),
     log:
         "logs/figures/metric_vs_n.log",
     benchmark:
         "benchmarks/figures/metric_vs_n.tsv"
     params:
+        lake=input_lake,
         grid=GRID_FILTER,
         n_boot=N_BOOT,
     threads: 1
@@ -44,7 +47,7 @@ rule figure_metric_vs_n:
     conda:
         "../../envs/softarm.yaml"
     shell:
-        "softarm report figure --which metric-vs-n --lake results/lake {params.grid} --n-boot {params.n_boot} "
+        "softarm report figure --which metric-vs-n --lake {params.lake} {params.grid} --n-boot {params.n_boot} "
         "--out {output.figure} > {log} 2>&1"
 
 
@@ -52,13 +55,14 @@ rule figure_paper_comparison:
     input:
         episodes=final_evals(["nominal"], baselines=False),
     output:
-        figure=report("results/figures/paper_comparison.png", caption="../report/paper_comparison.rst",
+        figure=report(f"{FIGURES}/paper_comparison.png", caption="../report/paper_comparison.rst",
                       category="Figures"),
     log:
         "logs/figures/paper_comparison.log",
     benchmark:
         "benchmarks/figures/paper_comparison.tsv"
     params:
+        lake=input_lake,
         grid=GRID_FILTER,
         n_boot=N_BOOT,
     threads: 1
@@ -68,7 +72,7 @@ rule figure_paper_comparison:
     conda:
         "../../envs/softarm.yaml"
     shell:
-        "softarm report figure --which paper-comparison --lake results/lake {params.grid} "
+        "softarm report figure --which paper-comparison --lake {params.lake} {params.grid} "
         "--n-boot {params.n_boot} --out {output.figure} > {log} 2>&1"
 
 
@@ -77,12 +81,13 @@ rule figure_settling_time:
         episodes=final_evals(["disturbance"]),
         config=rules.env_config.output.config,
     output:
-        figure=report("results/figures/settling_time.png", caption="../report/settling_time.rst", category="Figures"),
+        figure=report(f"{FIGURES}/settling_time.png", caption="../report/settling_time.rst", category="Figures"),
     log:
         "logs/figures/settling_time.log",
     benchmark:
         "benchmarks/figures/settling_time.tsv"
     params:
+        lake=input_lake,
         grid=GRID_FILTER,
     threads: 1
     resources:
@@ -91,21 +96,22 @@ rule figure_settling_time:
     conda:
         "../../envs/softarm.yaml"
     shell:
-        "softarm report figure --which settling-time --lake results/lake --config {input.config} {params.grid} "
+        "softarm report figure --which settling-time --lake {params.lake} --config {input.config} {params.grid} "
         "--out {output.figure} > {log} 2>&1"
 
 
 rule figure_snapshots:
     input:
-        steps=[f"results/lake/steps/arch={a}/n={RENDER_N}/seed={SEEDS[0]}/scenario=nominal" for a in ARCHS],
+        steps=expand(STEPS, arch=ARCHS, n=RENDER_N, seed=SEEDS[0], scenario="nominal"),
         config=rules.env_config.output.config,
     output:
-        figure=report("results/figures/snapshots.png", caption="../report/snapshots.rst", category="Figures"),
+        figure=report(f"{FIGURES}/snapshots.png", caption="../report/snapshots.rst", category="Figures"),
     log:
         "logs/figures/snapshots.log",
     benchmark:
         "benchmarks/figures/snapshots.tsv"
     params:
+        lake=input_lake,
         render_n=RENDER_N,
         seed=SEEDS[0],
     threads: 1
@@ -115,16 +121,16 @@ rule figure_snapshots:
     conda:
         "../../envs/softarm.yaml"
     shell:
-        "softarm report figure --which snapshots --lake results/lake --config {input.config} "
+        "softarm report figure --which snapshots --lake {params.lake} --config {input.config} "
         "--n {params.render_n} --seeds {params.seed} --snapshot-n {params.render_n} --out {output.figure} > {log} 2>&1"
 
 
 rule render:
     input:
-        checkpoint=f"results/runs/{{arch}}/n{{n}}/seed{SEEDS[0]}/checkpoints/update_{FINAL_UPDATE:05d}.pt",
+        checkpoint=expand(str(RUN.checkpoint(FINAL_UPDATE)), seed=SEEDS[0], allow_missing=True),
         config=rules.env_config.output.config,
     output:
-        gif=report("results/figures/episode_{arch}_n{n}.gif", caption="../report/episode.rst", category="Animations"),
+        gif=report(f"{FIGURES}/episode_{{arch}}_n{{n}}.gif", caption="../report/episode.rst", category="Animations"),
     log:
         "logs/render/{arch}_n{n}.log",
     benchmark:

@@ -84,12 +84,13 @@ rule ingest_training:
     input:
         metrics=rules.train.output.metrics,
     output:
-        training=directory("results/lake/training/arch={arch}/n={n}/seed={seed}"),
+        training=directory(TRAINING),
     log:
         "logs/ingest_training/{arch}_n{n}_seed{seed}.log",
     benchmark:
         "benchmarks/ingest_training/{arch}_n{n}_seed{seed}.tsv"
     params:
+        lake=output_lake,
         run=run_dir,
     threads: 1
     resources:
@@ -99,4 +100,4 @@ rule ingest_training:
         "../../envs/softarm.yaml"
     shell:
         "softarm lake ingest-training --run {params.run} --arch {wildcards.arch} --n {wildcards.n} "
-        "--seed {wildcards.seed} --out results/lake > {log} 2>&1"
+        "--seed {wildcards.seed} --out {params.lake} > {log} 2>&1"
