@@ -1,9 +1,16 @@
-"""Fixtures shared by several test packages: small trainings whose checkpoints they evaluate."""
+"""Fixtures shared by the test packages: a per-test MLflow store, small trainings whose
+checkpoints they evaluate."""
 
 import pytest
 
 from softarm.rl.train import resolve_spec, train
 from tests.rl.rl_helpers import write_config
+
+
+@pytest.fixture(autouse=True)
+def _tracking_in_tmp(tmp_path, monkeypatch):
+    """Keep every test's MLflow store in its own temp folder (never an mlflow.db in the checkout)."""
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'mlflow.db'}")
 
 
 @pytest.fixture(scope="session")
