@@ -27,7 +27,7 @@ def run(args: argparse.Namespace) -> dict:
     from softarm.rl.checkpoint import load_checkpoint
     from softarm.rl.hparams import Hyperparams
     from softarm.rl.networks import forward_precision
-    from softarm.rl.rollout import collect_rollout, gae, gaussian_log_prob
+    from softarm.rl.rollout import gae, gaussian_log_prob
     from softarm.rl.train import Learner, RunSpec
 
     torch.set_num_threads(1)
@@ -44,16 +44,7 @@ def run(args: argparse.Namespace) -> dict:
     )
     learner = Learner(spec)
     learner.load(payload)
-    rollout, _, _ = collect_rollout(
-        learner.env,
-        learner.agent,
-        learner.norm,
-        learner.generator,
-        learner.state,
-        learner.episode,
-        spec.budget.steps_per_arm,
-        team_reward=spec.arch == "ppo",
-    )
+    rollout, _, _ = learner.collect()
     hp, agent = spec.hparams, learner.agent
     tensors = {}
     with torch.no_grad():

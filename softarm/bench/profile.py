@@ -26,7 +26,6 @@ def run(args: argparse.Namespace) -> dict:
     from torch.profiler import ProfilerActivity, profile
 
     from softarm.rl.ppo import make_batch, ppo_update
-    from softarm.rl.rollout import collect_rollout
     from softarm.rl.train import Learner, resolve_spec
 
     if args.top < 1:
@@ -35,16 +34,7 @@ def run(args: argparse.Namespace) -> dict:
     spec = resolve_spec(args.arch, args.n, 0, "paper")
     spec = dataclasses.replace(spec, hparams=dataclasses.replace(spec.hparams, precision=args.precision))
     learner = Learner(spec)
-    rollout, _, _ = collect_rollout(
-        learner.env,
-        learner.agent,
-        learner.norm,
-        learner.generator,
-        learner.state,
-        learner.episode,
-        spec.budget.steps_per_arm,
-        team_reward=args.arch == "ppo",
-    )
+    rollout, _, _ = learner.collect()
 
     def update() -> None:
         ppo_update(

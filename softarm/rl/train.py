@@ -31,7 +31,7 @@ from softarm.rl.checkpoint import link_checkpoint, save_checkpoint
 from softarm.rl.hparams import Hyperparams, resolve_hparams
 from softarm.rl.networks import build_agent
 from softarm.rl.ppo import make_batch, make_optimizer, ppo_update
-from softarm.rl.rollout import RunningNorm, collect_rollout
+from softarm.rl.rollout import EpisodeStats, Rollout, RunningNorm, collect_rollout
 from softarm.rl.rundir import RunDir
 from softarm.tracking import Tracker, flatten
 
@@ -105,20 +105,24 @@ class Learner:
         self.env_steps = 0
         self.history: dict[str, list[float]] = {k: [] for k in DETERMINISTIC_COLUMNS}
 
-    def step(self) -> dict[str, float]:
-        """One update: a rollout of every arm, GAE, the clipped update. Returns the update's metrics."""
-        spec = self.spec
-        t0 = time.perf_counter()
-        rollout, self.state, episodes = collect_rollout(
+    def collect(self) -> tuple[Rollout, np.ndarray, EpisodeStats]:
+        """One rollout from the current state (not advanced): (rollout, next state, finished episodes)."""
+        return collect_rollout(
             self.env,
             self.agent,
             self.norm,
             self.generator,
             self.state,
             self.episode,
-            spec.budget.steps_per_arm,
-            team_reward=spec.arch == "ppo",
+            self.spec.budget.steps_per_arm,
+            team_reward=self.spec.arch == "ppo",
         )
+
+    def step(self) -> dict[str, float]:
+        """One update: a rollout of every arm, GAE, the clipped update. Returns the update's metrics."""
+        spec = self.spec
+        t0 = time.perf_counter()
+        rollout, self.state, episodes = self.collect()
         t1 = time.perf_counter()
         batch = make_batch(self.agent, rollout, spec.hparams)
         stats = ppo_update(self.agent, self.optimizer, batch, spec.hparams, self.generator)
