@@ -75,6 +75,15 @@ def unique_episodes(episodes: pl.DataFrame | pl.LazyFrame) -> pl.DataFrame | pl.
     return episodes.unique(subset=identity, keep="first", maintain_order=True)
 
 
+_MEAN_SD = (
+    ("final_distance", "final_distance"),
+    ("episode_length", "episode_length"),
+    ("mean_action_magnitude", "action_magnitude"),
+    ("settling_time", "settling_time"),
+)
+"""Episode columns summarised by mean and sd, and their names in the summary."""
+
+
 def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY_KEYS) -> pl.DataFrame:
     """Per-group metrics of episodes rows (the paper's Tables I-II plus what they omit).
 
@@ -86,38 +95,48 @@ def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY
     a group pools seeds. Standard deviations are sample ones (ddof=1). Episodes repeated by
     overlapping evaluations count once (:func:`unique_episodes`).
     """
-    lazy = unique_episodes(episodes.lazy())
-    names = lazy.collect_schema().names()
-    keys = [k for k in by if k in names]
-    pooled = "seed" in names and "seed" not in keys  # seeds pooled in a group: say how many
-    seeds = [pl.col("seed").n_unique().alias("seeds")] if pooled else []
-    out = (
-        lazy.group_by(keys)
-        .agg(
-            pl.len().alias("episodes"),
-            *seeds,
-            pl.col("success").sum().alias("successes"),
-            pl.col("success").mean().alias("success_rate"),
-            pl.col("final_distance").mean().alias("final_distance_mean"),
-            pl.col("final_distance").std().alias("final_distance_sd"),
-            pl.col("episode_length").mean().alias("episode_length_mean"),
-            pl.col("episode_length").std().alias("episode_length_sd"),
-            pl.col("mean_action_magnitude").mean().alias("action_magnitude_mean"),
-            pl.col("mean_action_magnitude").std().alias("action_magnitude_sd"),
-            pl.col("settling_time").mean().alias("settling_time_mean"),
-            pl.col("settling_time").std().alias("settling_time_sd"),
-            pl.col("settling_time").count().alias("settled"),
-            pl.col("unstable").mean().alias("unstable_rate"),
-            pl.col("return").mean().alias("return_mean"),
+    frame = unique_episodes(episodes.lazy()).collect()
+    keys = [k for k in by if k in frame.columns]
+    pooled = "seed" in frame.columns and "seed" not in keys  # seeds pooled in a group: say how many
+    groups = frame.partition_by(keys, as_dict=True, maintain_order=True) if keys else {(): frame}
+    rows = []
+    for key, part in sorted(groups.items()):
+        # numpy, not polars' group_by: its sums split by thread count, and a table must not depend
+        # on how many cores the job that wrote it had.
+        row = dict(zip(keys, key), episodes=part.height)
+        if pooled:
+            row["seeds"] = part["seed"].n_unique()
+        row["successes"] = int(part["success"].sum())
+        row["success_rate"] = row["successes"] / part.height
+        for column, name in _MEAN_SD:
+            values = part[column].drop_nulls().cast(pl.Float64).to_numpy()
+            row[f"{name}_mean"] = float(values.mean()) if values.size else None
+            row[f"{name}_sd"] = float(values.std(ddof=1)) if values.size > 1 else None
+        row["settled"] = part["settling_time"].count()
+        row["unstable_rate"] = float(part["unstable"].mean())
+        row["return_mean"] = float(part["return"].cast(pl.Float64).to_numpy().mean())
+        rows.append(row)
+    floats = {f"{n}_{s}": pl.Float64 for _, n in _MEAN_SD for s in ("mean", "sd")}
+    if rows:
+        out = pl.DataFrame(rows, schema_overrides=floats)
+    else:  # nothing matched: the same columns, no rows
+        ints = ("episodes", *(["seeds"] if pooled else []), "successes")
+        out = pl.DataFrame(
+            schema={
+                **frame.select(keys).schema,
+                **dict.fromkeys(ints, pl.Int64),
+                "success_rate": pl.Float64,
+                **floats,
+                "settled": pl.Int64,
+                "unstable_rate": pl.Float64,
+                "return_mean": pl.Float64,
+            }
         )
-        .sort(keys)
-        .collect()
-    )
     low, high = wilson_interval(out["successes"].to_numpy(), out["episodes"].to_numpy())
     return out.with_columns(success_low=pl.Series(low), success_high=pl.Series(high)).select(
         *keys,
         "episodes",
-        *(["seeds"] if seeds else []),
+        *(["seeds"] if pooled else []),
         "success_rate",
         "success_low",
         "success_high",

@@ -211,3 +211,33 @@ def test_wilson_interval_and_summary():
     assert row["episode_length_sd"] == pytest.approx(np.std([100, 1000, 200], ddof=1))
     assert row["settling_time_mean"] == 120 and row["settled"] == 2
     assert row["action_magnitude_mean"] == 20.0
+
+
+def test_summary_does_not_depend_on_how_the_rows_are_chunked():
+    """A table written by a 1-core Slurm job equals the one a 2-core local run wrote: the
+    summary's sums do not follow polars' chunks or threads (they did, in the last bits of sd)."""
+    rng = np.random.default_rng(3)
+    count = 5000
+    frame = pl.DataFrame(
+        {
+            "arch": ["ppo"] * count,
+            "n": [2] * count,
+            "seed": rng.integers(0, 3, count),
+            "scenario": ["nominal"] * count,
+            "update": [10] * count,
+            "deterministic": [False] * count,
+            "eval_seed": [0] * count,
+            "episode": np.arange(count),
+            "success": rng.random(count) < 0.7,
+            "final_distance": rng.random(count),
+            "episode_length": rng.integers(1, 1000, count),
+            "mean_action_magnitude": 30 * rng.random(count),
+            "settling_time": rng.integers(0, 100, count),
+            "unstable": np.zeros(count, dtype=bool),
+            "return": rng.normal(size=count),
+        }
+    )
+    chunked = pl.concat([frame.slice(i, 7) for i in range(0, count, 7)], rechunk=False)
+    assert chunked.n_chunks() > 1
+    for by in (("arch", "n", "scenario"), ("arch", "n", "seed", "scenario")):
+        assert summarize(frame, by=by).equals(summarize(chunked, by=by))
