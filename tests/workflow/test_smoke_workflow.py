@@ -119,9 +119,8 @@ def test_hyperparameter_change_reruns_trainings_not_baselines(smoke):
 
 
 def _evaluate_budget(smoke, **changes):
-    budgets = _budgets(smoke)
-    budgets["smoke"]["evaluate"].update(changes)
-    return dry(smoke, budgets=budgets)
+    """A dry run with the smoke preset's evaluation fields ``changes`` overridden."""
+    return dry(smoke, budgets={"smoke": {"evaluate": changes}})
 
 
 def test_evaluation_budget_change_reruns_learned_evaluations_only(smoke):
@@ -134,12 +133,6 @@ def test_baseline_budget_change_reruns_baselines_only(smoke):
     counts = _evaluate_budget(smoke, baseline_episodes=20)
     assert counts["evaluate_baseline"] == 3 * CELLS
     assert not {"train", "evaluate", "evaluate_curve"} & set(counts)
-
-
-def _budgets(workdir):
-    import yaml
-
-    return yaml.safe_load((workdir / "config.yaml").read_text())["budgets"]
 
 
 def test_report_is_self_contained(smoke):
