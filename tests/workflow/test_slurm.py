@@ -319,23 +319,27 @@ def test_a_store_down_during_the_run_is_filled_by_log_mlflow(tmp_path, mlflow_se
     finally:
         _script("mlflow-server-up.sh", port, DB)  # the store is back
     assert json.loads((run / "train_summary.json").read_text())["mlflow_run_id"] is None
-    logged = subprocess.run(
-        [
-            softarm,
-            "lake",
-            "log-mlflow",
-            "--lake",
-            str(tmp_path / "lake"),
-            "--runs",
-            str(tmp_path / "runs/{arch}/n{n}/seed{seed}"),
-            "--out",
-            str(tmp_path / "x.json"),
-        ],
-        env={**os.environ, "MLFLOW_TRACKING_URI": url},
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+
+    def log_mlflow(out):
+        return subprocess.run(
+            [
+                softarm,
+                "lake",
+                "log-mlflow",
+                "--lake",
+                str(tmp_path / "lake"),
+                "--runs",
+                str(tmp_path / "runs/{arch}/n{n}/seed{seed}"),
+                "--out",
+                str(tmp_path / out),
+            ],
+            env={**os.environ, "MLFLOW_TRACKING_URI": url},
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+
+    logged = log_mlflow("x.json")
     assert logged.returncode == 0 and "warning" not in logged.stderr, logged.stderr
     [evaluation] = json.loads((tmp_path / "x.json").read_text())
     client = MlflowClient(url)
@@ -345,23 +349,7 @@ def test_a_store_down_during_the_run_is_filled_by_log_mlflow(tmp_path, mlflow_se
     metrics = pl.read_parquet(run / "metrics.parquet")
     history = sorted((m.step, m.value) for m in client.get_metric_history(training.info.run_id, "entropy"))
     assert history == list(zip(metrics["update"].to_list(), metrics["entropy"].to_list()))
-    again = subprocess.run(
-        [
-            softarm,
-            "lake",
-            "log-mlflow",
-            "--lake",
-            str(tmp_path / "lake"),
-            "--runs",
-            str(tmp_path / "runs/{arch}/n{n}/seed{seed}"),
-            "--out",
-            str(tmp_path / "y.json"),
-        ],
-        env={**os.environ, "MLFLOW_TRACKING_URI": url},
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    again = log_mlflow("y.json")
     assert again.returncode == 0
     assert (
         json.loads((tmp_path / "y.json").read_text())[0]["parent_run_id"] == training.info.run_id
