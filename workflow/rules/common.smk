@@ -60,6 +60,13 @@ def run_dir(wildcards):
     return str(RUN).format(arch=wildcards.arch, n=wildcards.n, seed=wildcards.seed)
 
 
+def train_priority(wildcards):
+    """Longest trainings first, so that the largest MAPPO does not start last and set the wall
+    time: MAPPO's update grows with n (one actor head per agent, an n-output critic), PPO's
+    barely does (`softarm bench workflow`)."""
+    return 1 + int(wildcards.n) if wildcards.arch == "mappo" else 1
+
+
 def train_config_json():
     """What a training reads: a change here reruns every training (params trigger)."""
     return json.dumps(

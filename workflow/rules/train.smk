@@ -69,6 +69,7 @@ rule train:
         runtime=TRAIN_RUNTIME,
         # A resource, not a param: changing it must not rerun finished trainings.
         checkpoint_minutes=config["checkpoint_minutes"],
+    priority: train_priority
     conda:
         "../../envs/softarm.yaml"
     shell:
