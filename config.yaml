@@ -31,6 +31,9 @@ tracking: {uri: "sqlite:///mlflow.db"}
 # Minutes of wall time between a training's extra resume checkpoints (0 = none); changes rerun nothing.
 checkpoint_minutes: 10
 
+# true: tables and figures from a published results folder (`softarm workflow publish`), no training.
+from_lake: false
+
 # Bootstrap draws per CI; n of the GIFs and snapshots (the largest grid n if not in the grid).
 report: {n_boot: 1000, render_n: 8}
 

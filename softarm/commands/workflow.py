@@ -1,5 +1,6 @@
 """``softarm workflow``: plumbing steps of the Snakemake workflow that are neither training,
-evaluation nor report: writing a config section for the jobs, and creating the MLflow store."""
+evaluation nor report: writing a config section for the jobs, creating the MLflow store, and
+publishing a finished workflow's results."""
 
 from __future__ import annotations
 
@@ -26,6 +27,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     init.add_argument("--uri", help="tracking URI (default: MLFLOW_TRACKING_URI or sqlite:///mlflow.db here)")
     init.add_argument("--out", required=True, help="JSON file recording the URI and experiment id")
     init.set_defaults(func=_init_tracking)
+
+    publish = sub.add_parser(
+        "publish",
+        help="copy what the tables and figures are made of (lake, curves, run summaries) into a new "
+        "folder, where `snakemake --directory DIR --config from_lake=true` remakes them",
+    )
+    publish.add_argument("--from", dest="workdir", default=".", help="the workflow directory (default: here)")
+    publish.add_argument("--out", required=True, help="the new folder")
+    publish.set_defaults(func=_publish)
 
 
 def _write_config(args: argparse.Namespace) -> int:
@@ -55,4 +65,14 @@ def _init_tracking(args: argparse.Namespace) -> int:
         args.out,
         json.dumps({"tracking_uri": tracker.uri, "experiment": EXPERIMENT, "experiment_id": experiment_id}) + "\n",
     )
+    return 0
+
+
+def _publish(args: argparse.Namespace) -> int:
+    from softarm.publish import publish
+
+    sizes = publish(args.workdir, args.out)
+    for part, size in sizes.items():
+        print(f"{size / 1e6:8.2f} MB  {part}")
+    print(f"{sum(sizes.values()) / 1e6:8.2f} MB  in {args.out}")
     return 0

@@ -1,13 +1,15 @@
 """The smoke workflow end to end, then partial rebuilds as dry runs on its results."""
 
 import copy
+import shutil
 import sqlite3
+import subprocess
 import time
 
 import polars as pl
 import pytest
 
-from tests.workflow.workflow_helpers import copy_workflow, job_counts, snakemake
+from tests.workflow.workflow_helpers import BIN, copy_workflow, job_counts, snakemake
 
 # The full smoke grid, as `snakemake --cores 2 --config budget=smoke` runs it (under 4 minutes here).
 GRID_N = [2, 3, 4, 6, 8, 12]
@@ -139,3 +141,25 @@ def test_report_is_self_contained(smoke):
     result = snakemake(smoke, "--report", "report.html", overrides=BASE)
     assert result.returncode == 0, result.stderr[-3000:]
     assert (smoke / "report.html").stat().st_size > 100_000
+
+
+def test_tables_and_figures_are_remade_from_a_published_folder(smoke, tmp_path):
+    published = tmp_path / "published"
+    result = subprocess.run(
+        [str(BIN / "softarm"), "workflow", "publish", "--from", str(smoke), "--out", str(published)],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stderr
+    assert not list(published.glob("results/runs/*/*/*/checkpoints")) and not (published / "mlflow.db").exists()
+    tables = {p.name: p.read_bytes() for p in (published / "results/tables").iterdir()}
+    shutil.rmtree(published / "results/tables")
+    shutil.rmtree(published / "results/figures")
+
+    result = snakemake(smoke, "--cores", "2", "--directory", str(published), overrides=merged(from_lake=True))
+    assert result.returncode == 0, result.stderr[-3000:]
+    jobs = job_counts(result.stdout + result.stderr)
+    assert jobs["table_scenario1"] == 1 and not {"train", "evaluate", "evaluate_curve", "render"} & set(jobs)
+    assert {p.name: p.read_bytes() for p in (published / "results/tables").iterdir()} == tables
+    for name in ("training_curves", "metric_vs_n", "paper_comparison", "settling_time", "training_cost", "seeds"):
+        assert (published / "results/figures" / f"{name}.png").stat().st_size > 10_000

@@ -38,6 +38,7 @@ LAKE = "results/lake"  # final-checkpoint and baseline evaluations, training met
 CURVES = "results/curves"  # every checkpoint's evaluation, for the learning curves: a lake of its own
 TABLES = "results/tables"
 FIGURES = "results/figures"
+ENV_CONFIG = "results/config/env.yaml"  # the env section, as the evaluations and the figures read it
 EPISODES = f"{LAKE}/episodes/{CELL}"
 STEPS = f"{LAKE}/steps/{CELL}"
 BASELINE_EPISODES = f"{LAKE}/episodes/{BASELINE_CELL}"
@@ -121,13 +122,16 @@ def all_targets():
     targets = [
         *expand(f"{TABLES}/scenario1.{{ext}}", ext=("md", "tex", "csv")),
         *expand(f"{TABLES}/training_cost.{{ext}}", ext=("md", "csv")),
-        *expand(f"{FIGURES}/{{name}}.png", name=("training_cost", "training_curves", "metric_vs_n",
-                                                   "paper_comparison", "snapshots")),
+        *expand(f"{FIGURES}/{{name}}.png", name=("training_cost", "training_curves", "metric_vs_n", "paper_comparison")),
         f"{TABLES}/seeds.md",
         f"{FIGURES}/seeds.png",
-        *expand(f"{FIGURES}/episode_{{arch}}_n{RENDER_N}.gif", arch=ARCHS),
-        "results/mlflow/evaluations.json",
     ]
+    if not config["from_lake"]:  # these need the per-step lake, the checkpoints, the MLflow store
+        targets += [
+            f"{FIGURES}/snapshots.png",
+            *expand(f"{FIGURES}/episode_{{arch}}_n{RENDER_N}.gif", arch=ARCHS),
+            "results/mlflow/evaluations.json",
+        ]
     if {"disturbance", "actuator_failure"} & set(SCENARIOS):
         targets += expand(f"{TABLES}/scenario2_3.{{ext}}", ext=("md", "tex", "csv"))
     if "disturbance" in SCENARIOS:

@@ -5,7 +5,7 @@
 
 rule env_config:
     output:
-        config="results/config/env.yaml",
+        config=ENV_CONFIG,
     log:
         "logs/env_config.log",
     benchmark:

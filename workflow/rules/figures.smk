@@ -79,7 +79,7 @@ rule figure_paper_comparison:
 rule figure_settling_time:
     input:
         episodes=final_evals(["disturbance"]),
-        config=rules.env_config.output.config,
+        config=ENV_CONFIG,
     output:
         figure=report(f"{FIGURES}/settling_time.png", caption="../report/settling_time.rst", category="Figures"),
     log:
@@ -103,7 +103,7 @@ rule figure_settling_time:
 rule figure_snapshots:
     input:
         steps=expand(STEPS, arch=ARCHS, n=RENDER_N, seed=SEEDS[0], scenario="nominal"),
-        config=rules.env_config.output.config,
+        config=ENV_CONFIG,
     output:
         figure=report(f"{FIGURES}/snapshots.png", caption="../report/snapshots.rst", category="Figures"),
     log:
@@ -128,7 +128,7 @@ rule figure_snapshots:
 rule render:
     input:
         checkpoint=expand(str(RUN.checkpoint(FINAL_UPDATE)), seed=SEEDS[0], allow_missing=True),
-        config=rules.env_config.output.config,
+        config=ENV_CONFIG,
     output:
         gif=report(f"{FIGURES}/episode_{{arch}}_n{{n}}.gif", caption="../report/episode.rst", category="Animations"),
     log:

@@ -125,6 +125,14 @@ properties:
       A training also saves its state (into its run folder's resume/) every this many minutes of
       wall time, so a SIGKILL or power loss costs at most that much; 0 = only the budget's
       checkpoint_every. A job resource, not a parameter: changing it reruns nothing.
+  from_lake:
+    type: boolean
+    default: false
+    description: >-
+      Make the tables and figures from the results already in the workflow directory (a folder
+      written by `softarm workflow publish`), without training or evaluating: the training and
+      evaluation rules are left out, and so are the snapshot figure, the GIFs and the MLflow
+      evaluations, which need the per-step lake, the checkpoints and a store.
   report:
     type: object
     description: Aggregation settings.
