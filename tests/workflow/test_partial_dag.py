@@ -1,5 +1,7 @@
 """Partial rebuilds on a fresh checkout (dry runs): a target builds only what it needs."""
 
+import re
+
 from tests.workflow.workflow_helpers import job_counts, snakemake
 
 SETUP = {"mlflow_init": 1, "train_config": 1, "env_config": 1}
@@ -61,3 +63,15 @@ def test_paper_budget_evaluates_baselines_with_their_own_episode_count(workdir):
     baseline = [c for c in commands if "--policy random" in c]
     assert len(learned) == 1 and " --episodes 10000 " in learned[0]
     assert len(baseline) == 1 and " --episodes 1000 " in baseline[0]
+
+
+def test_trainings_start_longest_first(workdir):
+    result = snakemake(workdir, "-n", "results/tables/scenario1.md", "--config", "budget=smoke")
+    assert result.returncode == 0, result.stderr[-3000:]
+    log = result.stdout + result.stderr
+    jobs = re.findall(r"rule train:.*?arch=(\w+), n=(\d+), seed=0\s+priority: (\d+)", log, re.S)
+    found = {(arch, int(n)): int(p) for arch, n, p in jobs}
+    assert len(found) == 12, found
+    mappo = [found["mappo", n] for n in (12, 8, 6, 4, 3, 2)]
+    assert mappo == sorted(mappo, reverse=True) and len(set(mappo)) == 6
+    assert min(mappo) > max(found["ppo", n] for n in (2, 3, 4, 6, 8, 12))
