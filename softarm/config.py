@@ -22,8 +22,10 @@ N_ELEMENTS = 12
 MAX_SECTIONS = N_ELEMENTS
 SCENARIOS = ("nominal", "disturbance", "actuator_failure")
 """Scenario 1, 2 and 3 of the paper."""
-ARCHS = ("ppo", "mappo")
-"""The learners (softarm.rl): centralised PPO and distributed MAPPO."""
+ARCHS = ("ppo", "mappo", "ippo", "mappo_nomsg")
+"""The learners (softarm.rl.networks): centralised PPO and distributed MAPPO, the paper's two,
+and two ablations of MAPPO: IPPO (no messages, per-agent critics on o_i) and MAPPO without
+messages (c_i = 0, the centralised critic kept)."""
 BASELINES = ("random", "scripted")
 """The baseline policies (softarm.evaluation.policies)."""
 

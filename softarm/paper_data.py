@@ -21,8 +21,14 @@ METRIC_LABELS = {
     "success_rate": "Success Rate (%)",
 }
 POLICY_OF_ARCH = {"ppo": "centralised", "mappo": "distributed"}
-"""The paper's name for each learner: centralised PPO, distributed MAPPO."""
-POLICY_LABELS = {"centralised": "Centralised", "distributed": "Distributed"}
+"""The paper's name for each of its learners: centralised PPO, distributed MAPPO."""
+POLICY_LABELS = {
+    "centralised": "Centralised",
+    "distributed": "Distributed",
+    "ippo": "IPPO",
+    "mappo_nomsg": "MAPPO, no msg",
+}
+"""Row labels of the tables, by ``POLICY_OF_ARCH.get(arch, arch)`` (the ablations by arch)."""
 PAPER_N = (2, 3, 4, 6, 8, 12)
 
 

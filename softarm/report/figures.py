@@ -16,8 +16,22 @@ from softarm.config import ARCHS, BASELINES
 from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_OF_ARCH, paper_tables
 from softarm.stats import bootstrap_ci, wilson_interval
 
-COLORS = {"ppo": "tab:blue", "mappo": "tab:orange", "random": "tab:gray", "scripted": "tab:green"}
-LABELS = {"ppo": "Centralised PPO", "mappo": "Distributed MAPPO", "random": "Random", "scripted": "Scripted"}
+COLORS = {
+    "ppo": "tab:blue",
+    "mappo": "tab:orange",
+    "ippo": "tab:purple",
+    "mappo_nomsg": "tab:brown",
+    "random": "tab:gray",
+    "scripted": "tab:green",
+}
+LABELS = {
+    "ppo": "Centralised PPO",
+    "mappo": "Distributed MAPPO",
+    "ippo": "IPPO (no messages, local critics)",
+    "mappo_nomsg": "MAPPO without messages",
+    "random": "Random",
+    "scripted": "Scripted",
+}
 SCENARIO_LABELS = {"nominal": "S1 nominal", "disturbance": "S2 disturbance", "actuator_failure": "S3 actuator failure"}
 
 
@@ -132,8 +146,7 @@ def paper_comparison(rows: list[dict], out: Path) -> Path:
     fig, axes = plt.subplots(1, len(METRICS), figsize=(4.2 * len(METRICS), 3.6), squeeze=False)
     for i, metric in enumerate(METRICS):
         ax = axes[0, i]
-        for arch in ARCHS:
-            policy = POLICY_OF_ARCH[arch]
+        for arch, policy in POLICY_OF_ARCH.items():  # the paper's two learners only
             ours = sorted(
                 (r for r in rows if r["scenario"] == "nominal" and r["metric"] == metric and r["arch"] == arch),
                 key=lambda r: r["n"],

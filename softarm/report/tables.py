@@ -107,11 +107,12 @@ def _index(rows: list[dict]) -> dict[tuple, dict]:
 def table_layout(rows: list[dict], columns: list[tuple[str, int]]) -> list[list[str]]:
     """The paper's body: per metric a Centralised and a Distributed line; one column per (scenario, n)."""
     index = _index(rows)
+    archs = [arch for arch in ARCHS if any(r["arch"] == arch for r in rows)]
     body = []
     for metric in METRICS:
-        for arch in ARCHS:
+        for arch in archs:
             body.append(
-                [METRIC_LABELS[metric], POLICY_LABELS[POLICY_OF_ARCH[arch]]]
+                [METRIC_LABELS[metric], POLICY_LABELS[POLICY_OF_ARCH.get(arch, arch)]]
                 + [_cell_text(index.get((s, metric, arch, n)), metric) for s, n in columns]
             )
     return body

@@ -5,7 +5,10 @@ u [*, H, A] and to values [*, H], with H "heads" that each have their own reward
 advantage:
 
 - :class:`CentralisedPPO`: H = 1, A = 3n (one joint agent, the team reward);
-- :class:`DistributedMAPPO`: H = n, A = 3 (one head per agent, the per-agent rewards).
+- :class:`DistributedMAPPO`: H = n, A = 3 (one head per agent, the per-agent rewards);
+  ``messages=False`` is the ablation ``mappo_nomsg`` (c_i fixed at zero);
+- :class:`IndependentPPO`: H = n, A = 3, the ablation ``ippo``: n actors and n critics, each
+  on its own o_i, no messages, the per-agent rewards.
 
 The joint action is ``u.reshape(*, 3n)`` in both cases (agent i owns columns 3i..3i+2, the
 env's layout), and the force is ``f_max * tanh(u)`` (:func:`squash`).
@@ -14,6 +17,7 @@ env's layout), and the force is ``f_max * tanh(u)`` (:func:`squash`).
 from __future__ import annotations
 
 import contextlib
+import functools
 import itertools
 import math
 
@@ -70,6 +74,7 @@ class CentralisedPPO(nn.Module):
     """One Tanh-Gaussian actor on s giving the joint action (3n), and V(s)."""
 
     arch = "ppo"
+    team_reward = True
 
     def __init__(self, n_sections: int, hp: Hyperparams, critic: bool = True) -> None:
         super().__init__()
@@ -104,38 +109,63 @@ def observation_index(n: int) -> torch.Tensor:
     return torch.as_tensor(np.stack(rows), dtype=torch.long)
 
 
-class DistributedMAPPO(nn.Module):
-    """n Tanh-Gaussian actors on [o_i; c_i], run as one batched computation, and a centralised critic.
+class PerAgent(nn.Module):
+    """What the per-agent architectures share: n heads of 3 action dims, the per-agent rewards,
+    and each agent's observation o_i gathered from s."""
 
-    c_i = f_agg(mean_{j != i} f_enc(x_j)) with x_j = [p_j, f_j, g] = o_j[1:10]; the encoder and
-    the aggregator are shared by all agents and learned end to end through the actors' loss.
-    The critic sees s and outputs one value per agent.
-    """
+    team_reward = False
 
-    arch = "mappo"
-
-    def __init__(self, n_sections: int, hp: Hyperparams, critic: bool = True) -> None:
+    def __init__(self, n_sections: int) -> None:
         super().__init__()
-        n = self.n = n_sections
-        self.heads = n
-        obs_dim = agent_obs_dim(n)
+        n = self.n = self.heads = n_sections
         self.register_buffer("obs_index", observation_index(n), persistent=False)
         self.register_buffer(
             "ids", (torch.arange(n, dtype=torch.float32) / max(n - 1, 1)).unsqueeze(-1), persistent=False
         )
-        self.encoder = mlp(9, hp.encoder_hidden, hp.msg_dim, math.sqrt(2), layers=1)
-        self.aggregator = mlp(hp.msg_dim, hp.aggregator_hidden, hp.msg_dim, math.sqrt(2), layers=1)
-        self.actor = mlp(obs_dim + hp.msg_dim, hp.actor_hidden, 3, 0.01, stack=1 if hp.shared_actors else n)
-        self.log_std = nn.Parameter(torch.full((n, 3), hp.init_log_std))
-        self.critic = mlp(state_dim(n), hp.critic_hidden, n, 1.0) if critic else None
 
     def observations(self, s: torch.Tensor) -> torch.Tensor:
         """s [*, 6n+3] -> o [*, n, 6n+4], o_i = [id_i, p_i, f_i, g, p_-i, f_-i]."""
         gathered = s[..., self.obs_index]
         return torch.cat([self.ids.expand(*gathered.shape[:-1], 1), gathered], dim=-1)
 
+    def agent_major_observations(self, flat: torch.Tensor) -> torch.Tensor:
+        """s [N, 6n+3] -> o [n, N, 6n+4], agent-major so that each agent's slab is contiguous."""
+        ids = self.ids.unsqueeze(1).expand(self.n, flat.shape[0], 1)
+        return torch.cat([ids, flat[:, self.obs_index].transpose(0, 1)], dim=-1)
+
+    def heads_out(self, y: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        """Stacked per-agent outputs y [n, N, k] -> [*, n, k] for the leading dims of s [*, 6n+3]."""
+        return y.transpose(0, 1).reshape(*s.shape[:-1], self.n, y.shape[-1])
+
+
+class DistributedMAPPO(PerAgent):
+    """n Tanh-Gaussian actors on [o_i; c_i], run as one batched computation, and a centralised critic.
+
+    c_i = f_agg(mean_{j != i} f_enc(x_j)) with x_j = [p_j, f_j, g] = o_j[1:10]; the encoder and
+    the aggregator are shared by all agents and learned end to end through the actors' loss.
+    The critic sees s and outputs one value per agent. ``messages=False`` (arch ``mappo_nomsg``)
+    fixes c_i at zero: the same actors, whose message inputs then carry nothing, the same critic,
+    and no encoder or aggregator.
+    """
+
+    def __init__(self, n_sections: int, hp: Hyperparams, critic: bool = True, messages: bool = True) -> None:
+        super().__init__(n_sections)
+        n = self.n
+        self.arch = "mappo" if messages else "mappo_nomsg"
+        self.msg_dim = hp.msg_dim
+        if messages:
+            self.encoder = mlp(9, hp.encoder_hidden, hp.msg_dim, math.sqrt(2), layers=1)
+            self.aggregator = mlp(hp.msg_dim, hp.aggregator_hidden, hp.msg_dim, math.sqrt(2), layers=1)
+        else:
+            self.encoder = self.aggregator = None
+        self.actor = mlp(agent_obs_dim(n) + hp.msg_dim, hp.actor_hidden, 3, 0.01, stack=1 if hp.shared_actors else n)
+        self.log_std = nn.Parameter(torch.full((n, 3), hp.init_log_std))
+        self.critic = mlp(state_dim(n), hp.critic_hidden, n, 1.0) if critic else None
+
     def messages(self, s: torch.Tensor) -> torch.Tensor:
         """s [N, 6n+3] -> c [N, n, msg_dim], from the mean of the other agents' encodings of x_j."""
+        if self.encoder is None:
+            return s.new_zeros(s.shape[0], self.n, self.msg_dim)
         m = self.encoder(s[:, self.obs_index[:, :9]])
         if self.n == 1:
             pooled = torch.zeros_like(m)
@@ -146,24 +176,46 @@ class DistributedMAPPO(nn.Module):
     def mean(self, s: torch.Tensor) -> torch.Tensor:
         """s [*, 6n+3] -> mean of u [*, n, 3]; actor i sees only o_i and c_i."""
         flat = s.reshape(-1, s.shape[-1])
-        batch = flat.shape[0]
-        # Agent-major [n, N, 6n+4+msg_dim]: each actor's input is one contiguous slab.
-        x = torch.cat(
-            [
-                self.ids.unsqueeze(1).expand(self.n, batch, 1),
-                flat[:, self.obs_index].transpose(0, 1),
-                self.messages(flat).transpose(0, 1),
-            ],
-            dim=-1,
-        )
-        return self.actor(x).transpose(0, 1).reshape(*s.shape[:-1], self.n, 3)
+        x = torch.cat([self.agent_major_observations(flat), self.messages(flat).transpose(0, 1)], dim=-1)
+        return self.heads_out(self.actor(x), s)
 
     def value(self, s: torch.Tensor) -> torch.Tensor:
         """s [*, 6n+3] -> one value per agent [*, n]."""
         return self.critic(s)
 
     def actor_parameters(self) -> list[nn.Parameter]:
-        return [*self.encoder.parameters(), *self.aggregator.parameters(), *self.actor.parameters(), self.log_std]
+        messages = [] if self.encoder is None else [*self.encoder.parameters(), *self.aggregator.parameters()]
+        return [*messages, *self.actor.parameters(), self.log_std]
+
+
+class IndependentPPO(PerAgent):
+    """IPPO (de Witt et al. 2020): n Tanh-Gaussian actors and n critics, agent i's on o_i alone.
+
+    No messages and no centralised critic: V_i(o_i) replaces MAPPO's V(s)_i. The actors are
+    MAPPO's without the message input (individual, or one shared with ``hp.shared_actors``);
+    the critics are always individual, each as wide as MAPPO's one.
+    """
+
+    arch = "ippo"
+
+    def __init__(self, n_sections: int, hp: Hyperparams, critic: bool = True) -> None:
+        super().__init__(n_sections)
+        n, obs_dim = self.n, agent_obs_dim(n_sections)
+        self.actor = mlp(obs_dim, hp.actor_hidden, 3, 0.01, stack=1 if hp.shared_actors else n)
+        self.log_std = nn.Parameter(torch.full((n, 3), hp.init_log_std))
+        self.critic = mlp(obs_dim, hp.critic_hidden, 1, 1.0, stack=n) if critic else None
+
+    def mean(self, s: torch.Tensor) -> torch.Tensor:
+        """s [*, 6n+3] -> mean of u [*, n, 3]; actor i sees only o_i."""
+        return self.heads_out(self.actor(self.agent_major_observations(s.reshape(-1, s.shape[-1]))), s)
+
+    def value(self, s: torch.Tensor) -> torch.Tensor:
+        """s [*, 6n+3] -> V_i(o_i) [*, n]."""
+        values = self.critic(self.agent_major_observations(s.reshape(-1, s.shape[-1])))
+        return self.heads_out(values, s).squeeze(-1)
+
+    def actor_parameters(self) -> list[nn.Parameter]:
+        return [*self.actor.parameters(), self.log_std]
 
 
 def forward_precision(precision: str) -> contextlib.AbstractContextManager:
@@ -172,9 +224,17 @@ def forward_precision(precision: str) -> contextlib.AbstractContextManager:
     return torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16")
 
 
-ARCH_MODULES = {"ppo": CentralisedPPO, "mappo": DistributedMAPPO}
+Agent = CentralisedPPO | DistributedMAPPO | IndependentPPO
+
+ARCH_MODULES = {
+    "ppo": CentralisedPPO,
+    "mappo": DistributedMAPPO,
+    "ippo": IndependentPPO,
+    "mappo_nomsg": functools.partial(DistributedMAPPO, messages=False),
+}
+"""The modules of each value of ``softarm.config.ARCHS``."""
 
 
-def build_agent(arch: str, n_sections: int, hp: Hyperparams, critic: bool = True) -> CentralisedPPO | DistributedMAPPO:
+def build_agent(arch: str, n_sections: int, hp: Hyperparams, critic: bool = True) -> Agent:
     """The modules of ``arch``; ``critic=False`` builds the actor side only (execution)."""
     return ARCH_MODULES[arch](n_sections, hp, critic)

@@ -115,7 +115,7 @@ class Learner:
             self.state,
             self.episode,
             self.spec.budget.steps_per_arm,
-            team_reward=self.spec.arch == "ppo",
+            team_reward=self.agent.team_reward,
         )
 
     def step(self) -> dict[str, float]:

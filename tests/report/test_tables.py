@@ -220,3 +220,17 @@ def test_per_seed_rows_are_each_trainings_own_summary(synthetic_lake, tmp_path):
     cell = [r["success_rate"] for r in rows if (r["scenario"], r["arch"], r["n"]) == ("nominal", "mappo", 8)]
     assert f"[{min(cell):.1f}, {max(cell):.1f}]" in line and "| 2 |" in line
     assert len(list(csv.DictReader(csv_path.open()))) == len(rows)
+
+
+def test_ablation_archs_get_their_own_rows_after_the_papers_two(synthetic_lake):
+    episodes = final_episodes(synthetic_lake["lake"])
+    ablation = episodes.filter(pl.col("arch") == "mappo").with_columns(pl.lit("ippo").alias("arch"))
+    rows = summarise(pl.concat([ablation, episodes]), n_boot=20)
+    body = table_layout(rows, [("nominal", n) for n in (2, 4, 8)])
+    labels = [r[1] for r in body if r[0] == METRIC_LABELS["success_rate"]]
+    assert labels == ["Centralised", "Distributed", "IPPO"]
+    ippo = next(r for r in body if r[:2] == [METRIC_LABELS["success_rate"], "IPPO"])
+    mappo = next(r for r in body if r[:2] == [METRIC_LABELS["success_rate"], "Distributed"])
+    assert ippo[2:] == mappo[2:]  # the same episodes under another label
+    # Only the archs present get rows: the paper's two alone give the paper's layout.
+    assert [tuple(r[:2]) for r in table_layout(summarise(episodes, n_boot=20), [("nominal", 2)])] == PAPER_ROWS

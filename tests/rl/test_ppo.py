@@ -6,6 +6,7 @@ import dataclasses
 import pytest
 import torch
 
+from softarm.config import ARCHS
 from softarm.envs.core import state_dim
 from softarm.rl.hparams import Hyperparams
 from softarm.rl.networks import build_agent
@@ -44,11 +45,11 @@ def _update(agent, batch, optimizer=None):
     return stats, before, changed
 
 
-@pytest.mark.parametrize("arch", ["ppo", "mappo"])
+@pytest.mark.parametrize("arch", ARCHS)
 def test_a_ratio_past_the_clip_with_positive_advantage_moves_no_actor_parameter(arch):
     torch.manual_seed(0)
     agent = build_agent(arch, 2, HP)
-    heads = 1 if arch == "ppo" else 2
+    heads = agent.heads
     stats, _, changed = _update(agent, _batch(agent, 2, torch.full((heads,), 1.0), returns=1.0))
     assert stats.clip_fraction == 1.0
     assert not any(changed[k] for k, _ in agent.named_parameters() if not k.startswith("critic."))

@@ -92,6 +92,24 @@ def test_sigterm_checkpoints_the_last_completed_update(tiny, tmp_path):
     assert a.select(DETERMINISTIC).equals(b.select(DETERMINISTIC)) and a.height == 5
 
 
+@pytest.mark.parametrize("arch", ["mappo", "ippo", "mappo_nomsg"])
+def test_every_per_agent_arch_resumes_bit_identically(arch, tmp_path):
+    config = write_config(tmp_path / "c.yaml", budget=TINY)
+    spec = resolve_spec(arch, 3, 0, "smoke", config)
+    train(spec, tmp_path / "reference", progress=False, tracker=Offline())
+
+    def terminate(step):
+        if step == 3:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    with pytest.raises(TrainingInterrupted):
+        train(spec, tmp_path / "run", progress=False, tracker=Offline(terminate))
+    train(spec, tmp_path / "run", progress=False, tracker=Offline())
+    final = "checkpoints/update_00005.pt"
+    assert (tmp_path / "run" / final).read_bytes() == (tmp_path / "reference" / final).read_bytes()
+    assert load_checkpoint(tmp_path / "run" / final)["arch"] == arch
+
+
 def test_a_second_sigterm_still_checkpoints_a_second_sigint_stops_at_once(tiny, tmp_path):
     """At a Slurm time limit the trainer gets SIGTERM from slurmd and again from srun (measured:
     15 ms apart); only Ctrl-C twice means "stop now"."""

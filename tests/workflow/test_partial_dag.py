@@ -75,3 +75,15 @@ def test_trainings_start_longest_first(workdir):
     mappo = [found["mappo", n] for n in (12, 8, 6, 4, 3, 2)]
     assert mappo == sorted(mappo, reverse=True) and len(set(mappo)) == 6
     assert min(mappo) > max(found["ppo", n] for n in (2, 3, 4, 6, 8, 12))
+
+
+def test_ablation_override_adds_the_two_ablations_as_archs(workdir):
+    result = snakemake(workdir, "-n", "--configfile", "config.yaml", "workflow/overrides/ablation.yaml")
+    assert result.returncode == 0, result.stderr[-3000:]
+    counts = job_counts(result.stdout + result.stderr)
+    trainings = 4 * 4 * 5  # (arch, n, seed)
+    assert counts["train"] == trainings and counts["evaluate"] == 3 * trainings
+    assert counts["evaluate_curve"] == trainings and counts["evaluate_baseline"] == 2 * 4 * 3
+    assert counts["mappo_vs_ppo"] == 1 and counts["render"] == 4
+    for arch in ("ippo", "mappo_nomsg"):
+        assert f"results/runs/{arch}/n12/seed4/checkpoints/update_00300.pt" in result.stdout + result.stderr

@@ -136,6 +136,6 @@ def all_targets():
         targets += expand(f"{TABLES}/scenario2_3.{{ext}}", ext=("md", "tex", "csv"))
     if "disturbance" in SCENARIOS:
         targets.append(f"{FIGURES}/settling_time.png")
-    if len(ARCHS) == 2:
+    if {"ppo", "mappo"} <= set(ARCHS):
         targets += [f"{TABLES}/mappo_vs_ppo.md", f"{FIGURES}/mappo_vs_ppo.png"]
     return targets

@@ -49,7 +49,9 @@ properties:
     properties:
       archs:
         type: array
-        description: Learners (softarm.config.ARCHS); ppo is the centralised policy, mappo the distributed one.
+        description: >-
+          Learners (softarm.config.ARCHS); ppo is the centralised policy, mappo the distributed
+          one, ippo and mappo_nomsg the ablations of MAPPO (docs/interpretation.md).
         items: {type: string}
         minItems: 1
         uniqueItems: true
