@@ -73,6 +73,9 @@ class EvalBudget:
     success CI this buys)."""
     curve_episodes: int
     """Episodes per checkpoint for the learning curves."""
+    curve_every: int
+    """The learning curves evaluate the checkpoints of every this many updates (and the last);
+    a multiple of the training's checkpoint_every."""
     step_episodes: int
     """Episodes per final evaluation whose steps are recorded (the snapshots)."""
 
@@ -91,17 +94,18 @@ class Preset:
 PRESETS = {
     "smoke": Preset(
         TrainBudget(updates=3, rollout_steps=512, num_arms=8, checkpoint_every=2),
-        EvalBudget(episodes=16, baseline_episodes=16, curve_episodes=8, step_episodes=2),
+        EvalBudget(episodes=16, baseline_episodes=16, curve_episodes=8, curve_every=2, step_episodes=2),
     ),
     # One machine: 300 updates reach 100 % success at n = 2 and 8 (docs/interpretation.md)
-    # in ~1/33 of the paper's steps.
+    # in ~1/33 of the paper's steps; a checkpoint every 25 updates gives the sample-efficiency
+    # curves 12 points.
     "default": Preset(
-        TrainBudget(updates=300, rollout_steps=2000, num_arms=32, checkpoint_every=100),
-        EvalBudget(episodes=1000, baseline_episodes=1000, curve_episodes=100, step_episodes=20),
+        TrainBudget(updates=300, rollout_steps=2000, num_arms=32, checkpoint_every=25),
+        EvalBudget(episodes=1000, baseline_episodes=1000, curve_episodes=100, curve_every=25, step_episodes=20),
     ),
     "paper": Preset(
         TrainBudget(updates=10_000, rollout_steps=2000, num_arms=32, checkpoint_every=200),
-        EvalBudget(episodes=10_000, baseline_episodes=1000, curve_episodes=100, step_episodes=20),
+        EvalBudget(episodes=10_000, baseline_episodes=1000, curve_episodes=100, curve_every=200, step_episodes=20),
     ),
 }
 """The presets; ``config.yaml``'s ``budgets.<name>.train`` / ``.evaluate`` override their fields."""
@@ -132,4 +136,10 @@ def resolve_preset(config: dict[str, Any], name: str) -> Preset:
         values = _section(overrides.get(part), f"budgets.{name}.{part}")
         default = getattr(preset, part)
         parts[part] = from_mapping(type(default), {**default.__dict__, **values}, prefix=f"budgets.{name}.{part}")
-    return Preset(**parts)
+    preset = Preset(**parts)
+    if preset.evaluate.curve_every % preset.train.checkpoint_every:
+        raise ValueError(
+            f"budgets.{name}.evaluate.curve_every ({preset.evaluate.curve_every}) must be a multiple of "
+            f"budgets.{name}.train.checkpoint_every ({preset.train.checkpoint_every}): the curves evaluate checkpoints"
+        )
+    return preset

@@ -9,7 +9,7 @@ def test_an_override_changes_only_its_field():
     config = {"budgets": {"paper": {"train": {"updates": 50}, "evaluate": {"baseline_episodes": 7}}}}
     paper = resolve_preset(config, "paper")
     assert paper.train == TrainBudget(50, 2000, 32, 200)
-    assert paper.evaluate == EvalBudget(10_000, 7, 100, 20)
+    assert paper.evaluate == EvalBudget(10_000, 7, 100, 200, 20)
     assert resolve_preset(config, "smoke") == PRESETS["smoke"]
     assert resolve_preset({}, "default") == resolve_preset({"budgets": None}, "default") == PRESETS["default"]
 
@@ -33,6 +33,11 @@ def test_an_override_changes_only_its_field():
             "evaluate.step_episodes must be an integer >= 1, got 0",
         ),
         ({"budgets": {"smoke": {"train": {"num_arms": 0}}}}, "smoke", "budget.num_arms must be an integer >= 1, got 0"),
+        (
+            {"budgets": {"default": {"evaluate": {"curve_every": 30}}}},
+            "default",
+            "budgets.default.evaluate.curve_every (30) must be a multiple of budgets.default.train.checkpoint_every",
+        ),
     ],
 )
 def test_bad_overrides_name_the_key(config, name, message):
@@ -47,3 +52,10 @@ def test_steps_and_the_runtime_a_cluster_job_asks_for_grow_with_the_budget():
     assert smoke.runtime_minutes < default.runtime_minutes < paper.runtime_minutes
     # 13x the slowest update measured (1.81 s per 2016 steps), plus the start-up allowance.
     assert paper.runtime_minutes >= 15 + 13 * 1.81 * paper.updates / 60
+
+
+def test_every_preset_evaluates_checkpoints_that_exist():
+    for name in PRESETS:
+        preset = resolve_preset({}, name)
+        assert preset.evaluate.curve_every % preset.train.checkpoint_every == 0
+    assert PRESETS["default"].train.updates // PRESETS["default"].evaluate.curve_every == 12

@@ -37,6 +37,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     c.add_argument("--run", type=Path, required=True, help="training run directory")
     c.add_argument("--n", type=int, help="expected sections")
+    c.add_argument(
+        "--every",
+        type=int,
+        help="evaluate the checkpoints of updates that are multiples of K, and the last one "
+        "(default: the budget's curve_every)",
+    )
     _common(c, curve=True)
     c.set_defaults(func=run_curve)
 
@@ -228,10 +234,13 @@ def run_curve(args: argparse.Namespace) -> int:
     cfg, episodes, step_episodes = _settings(args, curve=True)
     if not args.run.is_dir():
         raise FileNotFoundError(f"run directory {args.run} does not exist")
+    every = args.every if args.every is not None else _budget_default(args, cfg, "curve_every")
+    _positive("--every", every, 1)
     run = RunDir(args.run)
     files = run.checkpoints()
     if not files:
         raise FileNotFoundError(f"no checkpoints {run.checkpoint_dir}/update_*.pt")
+    files = [(update, path) for update, path in files if update % every == 0 or update == files[-1][0]]
     # Load and check every checkpoint before the first evaluation writes anything.
     loaded = [_policy(args, cfg, path, None) for _, path in files]
     archs = {(p.arch, p.n_sections) for p in loaded}

@@ -1,0 +1,143 @@
+"""Sample efficiency: checkpoint success against env steps, and the env steps to reach a level.
+
+The curves lake holds the nominal evaluation of every evaluated checkpoint (``curve_episodes``
+each, every ``curve_every`` updates); the training lake gives each update's cumulative env
+steps, so every architecture is compared at the same number of samples. A training that never
+reaches the level is *censored* at its budget: it enters the statistics as "not before the
+budget" (infinity), never as the budget itself, so a median or a CI bound past the budget reads
+as such instead of as a number that was not measured.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+import polars as pl
+
+from softarm.atomic import write_text
+from softarm.config import ARCHS
+
+KEYS = ["arch", "n", "seed", "update"]
+
+
+def checkpoint_scores(curves: pl.DataFrame, training: pl.DataFrame) -> pl.DataFrame:
+    """One row per evaluated checkpoint (arch, n, seed, update) of the nominal scenario: success
+    rate, mean final distance, episodes, and the env steps the training had taken by then."""
+    scores = (
+        curves.filter((pl.col("scenario") == "nominal") & pl.col("arch").is_in(ARCHS))
+        .group_by(KEYS)
+        .agg(
+            pl.col("success").cast(pl.Float64).mean().alias("success_rate"),
+            pl.col("final_distance").mean(),
+            pl.len().alias("episodes"),
+        )
+    )
+    steps = training.select([*KEYS, "env_steps"])
+    joined = scores.join(steps, on=KEYS, how="left").sort(KEYS)
+    missing = joined.filter(pl.col("env_steps").is_null())
+    if missing.height:
+        first = missing.row(0, named=True)
+        raise ValueError(
+            f"the training lake has no update {first['update']} of {first['arch']} n={first['n']} "
+            f"seed={first['seed']}, which the curves evaluated"
+        )
+    return joined
+
+
+def steps_to_level(scores: pl.DataFrame, level: float) -> pl.DataFrame:
+    """Per training (arch, n, seed): the env steps of its first checkpoint with success >= ``level``
+    (null when none: censored), and the env steps of its last evaluated checkpoint."""
+    return (
+        scores.group_by(["arch", "n", "seed"])
+        .agg(
+            pl.col("env_steps").filter(pl.col("success_rate") >= level).min().alias("steps_to_level"),
+            pl.col("env_steps").max().alias("budget_steps"),
+        )
+        .sort(["arch", "n", "seed"])
+    )
+
+
+def median_with_ci(values: np.ndarray, n_boot: int, seed: int) -> tuple[float, float, float]:
+    """Median of ``values`` (inf = censored) and a 95 % percentile-bootstrap CI over them.
+
+    The bounds take order statistics (no interpolation), so a bound is a measured value or inf.
+    """
+    rng = np.random.default_rng(seed)
+    draws = np.quantile(
+        rng.choice(values, size=(n_boot, values.size), replace=True), 0.5, axis=1, method="inverted_cdf"
+    )
+    median = float(np.quantile(values, 0.5, method="inverted_cdf"))
+    low = float(np.quantile(np.sort(draws), 0.025, method="lower"))
+    high = float(np.quantile(np.sort(draws), 0.975, method="higher"))
+    return median, low, high
+
+
+def level_table(per_seed: pl.DataFrame, level: float, n_boot: int, seed: int = 0) -> list[dict]:
+    """Per (arch, n): trainings, how many reached ``level``, the median env steps to it [95 % CI]."""
+    rows = []
+    for (arch, n), part in sorted(per_seed.group_by(["arch", "n"]), key=lambda kv: (ARCHS.index(kv[0][0]), kv[0][1])):
+        values = part["steps_to_level"].cast(pl.Float64).fill_null(math.inf).to_numpy()
+        median, low, high = median_with_ci(values, n_boot, seed)
+        rows.append(
+            {
+                "arch": arch,
+                "n": int(n),
+                "level": level,
+                "seeds": int(values.size),
+                "reached": int(np.isfinite(values).sum()),
+                "median_steps": median,
+                "ci_low": low,
+                "ci_high": high,
+                "budget_steps": int(part["budget_steps"].max()),
+            }
+        )
+    return rows
+
+
+FIELDS = ("arch", "n", "level", "seeds", "reached", "median_steps", "ci_low", "ci_high", "budget_steps")
+
+
+def _steps_text(value: float, budget: int) -> str:
+    return f"> {budget / 1e6:.2f} M (censored)" if math.isinf(value) else f"{value / 1e6:.2f} M"
+
+
+def level_markdown(rows: list[dict]) -> str:
+    level = rows[0]["level"] if rows else 0.9
+    lines = [
+        f"**Env steps to {100 * level:.0f} % success** (nominal; a checkpoint's success over its curve "
+        "episodes). Median over training seeds, [95 % bootstrap CI over seeds]; a training that never "
+        "reached the level counts as censored at its budget.",
+        "",
+        "| arch | n | seeds | reached | median env steps | 95 % CI |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        budget = r["budget_steps"]
+        lines.append(
+            f"| {r['arch']} | {r['n']} | {r['seeds']} | {r['reached']} | {_steps_text(r['median_steps'], budget)} | "
+            f"[{_steps_text(r['ci_low'], budget)}, {_steps_text(r['ci_high'], budget)}] |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_sample_efficiency(
+    curves: pl.DataFrame, training: pl.DataFrame, out_stem: Path, figure: Path, level: float, n_boot: int
+) -> list[Path]:
+    """STEM.md and STEM.csv (env steps to ``level``) and the curves figure."""
+    from softarm.report.figures import sample_efficiency_figure
+
+    if not 0.0 < level <= 1.0:
+        raise ValueError(f"--level must be in (0, 1], got {level}")
+    scores = checkpoint_scores(curves, training)
+    if scores.is_empty():
+        raise ValueError("the curves lake holds no nominal learner evaluations")
+    rows = level_table(steps_to_level(scores, level), level, n_boot)
+    md, csv_path = out_stem.with_suffix(".md"), out_stem.with_suffix(".csv")
+    write_text(md, level_markdown(rows))
+    buffer = io.StringIO()
+    pl.DataFrame(rows).select(FIELDS).write_csv(buffer)
+    write_text(csv_path, buffer.getvalue())
+    return [md, csv_path, sample_efficiency_figure(scores, level, figure)]

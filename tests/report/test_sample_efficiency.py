@@ -1,0 +1,90 @@
+"""softarm.report.sample_efficiency: success against env steps, steps to a level, censoring."""
+
+import math
+
+import numpy as np
+import polars as pl
+import pytest
+
+from softarm.cli import main
+from softarm.report.sample_efficiency import checkpoint_scores, level_table, median_with_ci, steps_to_level
+
+STEPS_PER_UPDATE = 2016
+# success per checkpoint update (25, 50, 75, 100) of each training seed
+SUCCESS = {
+    ("mappo", 0): [0.2, 0.95, 1.0, 1.0],
+    ("mappo", 1): [0.5, 0.8, 0.9, 1.0],
+    ("ppo", 0): [0.0, 0.1, 0.3, 0.6],  # never reaches 90 %: censored
+    ("ppo", 1): [0.0, 0.5, 0.92, 0.95],
+}
+UPDATES = [25, 50, 75, 100]
+
+
+def lakes(episodes_per_checkpoint: int = 20) -> tuple[pl.DataFrame, pl.DataFrame]:
+    curves, training = [], []
+    for (arch, seed), rates in SUCCESS.items():
+        for update, rate in zip(UPDATES, rates):
+            k = round(rate * episodes_per_checkpoint)
+            for e in range(episodes_per_checkpoint):
+                curves.append(
+                    {"arch": arch, "n": 4, "seed": seed, "scenario": "nominal", "update": update, "success": e < k}
+                    | {"final_distance": 0.03 if e < k else 0.3}
+                )
+        for update in range(1, 101):
+            training.append(
+                {"arch": arch, "n": 4, "seed": seed, "update": update, "env_steps": update * STEPS_PER_UPDATE}
+            )
+    return pl.DataFrame(curves), pl.DataFrame(training)
+
+
+def test_checkpoints_are_scored_at_their_env_steps():
+    scores = checkpoint_scores(*lakes())
+    row = scores.filter((pl.col("arch") == "ppo") & (pl.col("seed") == 1) & (pl.col("update") == 75)).row(0, named=True)
+    assert row["env_steps"] == 75 * STEPS_PER_UPDATE and row["episodes"] == 20
+    assert row["success_rate"] == pytest.approx(0.9) and row["final_distance"] == pytest.approx(0.9 * 0.03 + 0.1 * 0.3)
+
+
+def test_the_first_checkpoint_at_the_level_and_censoring():
+    per_seed = steps_to_level(checkpoint_scores(*lakes()), 0.9)
+    first = {(r["arch"], r["seed"]): r["steps_to_level"] for r in per_seed.iter_rows(named=True)}
+    assert first == {
+        ("mappo", 0): 50 * STEPS_PER_UPDATE,
+        ("mappo", 1): 75 * STEPS_PER_UPDATE,
+        ("ppo", 0): None,
+        ("ppo", 1): 75 * STEPS_PER_UPDATE,
+    }
+    rows = {r["arch"]: r for r in level_table(per_seed, 0.9, n_boot=200)}
+    assert rows["mappo"]["reached"] == 2 and rows["ppo"]["reached"] == 1
+    assert rows["ppo"]["budget_steps"] == 100 * STEPS_PER_UPDATE
+    assert rows["mappo"]["ci_low"] == 50 * STEPS_PER_UPDATE and rows["mappo"]["ci_high"] == 75 * STEPS_PER_UPDATE
+    assert math.isinf(rows["ppo"]["ci_high"])  # one of two seeds censored: the upper bound is not measured
+
+
+def test_median_of_censored_values_uses_order_statistics():
+    median, low, high = median_with_ci(np.array([1.0, 2.0, 3.0, math.inf, math.inf]), n_boot=500, seed=0)
+    assert median == 3.0 and low in (1.0, 2.0, 3.0) and math.isinf(high)
+    assert median_with_ci(np.array([5.0, 5.0]), n_boot=50, seed=1) == (5.0, 5.0, 5.0)
+
+
+def test_a_checkpoint_without_its_training_row_is_named():
+    curves, training = lakes()
+    with pytest.raises(ValueError, match="no update 100 of mappo n=4 seed=0"):
+        checkpoint_scores(curves, training.filter(~((pl.col("arch") == "mappo") & (pl.col("update") == 100))))
+
+
+def test_cli_on_the_synthetic_lakes(synthetic_lake, tmp_path):
+    args = [
+        "report",
+        "sample-efficiency",
+        "--lake",
+        str(synthetic_lake["lake"]),
+        "--curves",
+        str(synthetic_lake["curves"]),
+    ]
+    assert main([*args, "--out", str(tmp_path / "se"), "--figure", str(tmp_path / "se.png"), "--n-boot", "50"]) == 0
+    table = pl.read_csv(tmp_path / "se.csv")
+    assert set(table["arch"]) == {"ppo", "mappo"} and (table["seeds"] == 2).all()
+    assert "median env steps" in (tmp_path / "se.md").read_text()
+    assert (tmp_path / "se.png").stat().st_size > 10_000
+    assert main([*args, "--out", str(tmp_path / "x"), "--figure", str(tmp_path / "x.png"), "--level", "1.5"]) == 2
+    assert not (tmp_path / "x.md").exists()
