@@ -136,10 +136,17 @@ def resolve_preset(config: dict[str, Any], name: str) -> Preset:
         values = _section(overrides.get(part), f"budgets.{name}.{part}")
         default = getattr(preset, part)
         parts[part] = from_mapping(type(default), {**default.__dict__, **values}, prefix=f"budgets.{name}.{part}")
-    preset = Preset(**parts)
+    return Preset(**parts)
+
+
+def check_curve_every(preset: Preset, name: str) -> None:
+    """The learning curves of a workflow run on ``preset`` evaluate checkpoints its trainings write.
+
+    Checked by the workflow before any job, not by the trainer, which writes checkpoints whatever
+    the curves will read.
+    """
     if preset.evaluate.curve_every % preset.train.checkpoint_every:
         raise ValueError(
             f"budgets.{name}.evaluate.curve_every ({preset.evaluate.curve_every}) must be a multiple of "
             f"budgets.{name}.train.checkpoint_every ({preset.train.checkpoint_every}): the curves evaluate checkpoints"
         )
-    return preset

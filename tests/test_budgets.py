@@ -2,7 +2,7 @@
 
 import pytest
 
-from softarm.budgets import PRESETS, EvalBudget, TrainBudget, resolve_preset
+from softarm.budgets import PRESETS, EvalBudget, TrainBudget, check_curve_every, resolve_preset
 
 
 def test_an_override_changes_only_its_field():
@@ -33,11 +33,6 @@ def test_an_override_changes_only_its_field():
             "evaluate.step_episodes must be an integer >= 1, got 0",
         ),
         ({"budgets": {"smoke": {"train": {"num_arms": 0}}}}, "smoke", "budget.num_arms must be an integer >= 1, got 0"),
-        (
-            {"budgets": {"default": {"evaluate": {"curve_every": 30}}}},
-            "default",
-            "budgets.default.evaluate.curve_every (30) must be a multiple of budgets.default.train.checkpoint_every",
-        ),
     ],
 )
 def test_bad_overrides_name_the_key(config, name, message):
@@ -56,6 +51,8 @@ def test_steps_and_the_runtime_a_cluster_job_asks_for_grow_with_the_budget():
 
 def test_every_preset_evaluates_checkpoints_that_exist():
     for name in PRESETS:
-        preset = resolve_preset({}, name)
-        assert preset.evaluate.curve_every % preset.train.checkpoint_every == 0
+        check_curve_every(resolve_preset({}, name), name)
+    sparse = resolve_preset({"budgets": {"default": {"evaluate": {"curve_every": 30}}}}, "default")
+    with pytest.raises(ValueError, match=r"budgets.default.evaluate.curve_every \(30\) must be a multiple of"):
+        check_curve_every(sparse, "default")
     assert PRESETS["default"].train.updates // PRESETS["default"].evaluate.curve_every == 12

@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> dict:
     from softarm.config import EnvConfig, from_mapping
     from softarm.rl.checkpoint import load_checkpoint
     from softarm.rl.hparams import Hyperparams
-    from softarm.rl.networks import forward_precision
+    from softarm.rl.networks import forward_precision, policy_log_std
     from softarm.rl.rollout import gae, gaussian_log_prob
     from softarm.rl.train import Learner, RunSpec
 
@@ -60,12 +60,12 @@ def run(args: argparse.Namespace) -> dict:
                 "value": value,
                 "advantage": advantage,
                 "mean": mean,
-                "log_prob": gaussian_log_prob(rollout.u, mean, agent.log_std),
+                "log_prob": gaussian_log_prob(rollout.u, mean, policy_log_std(agent)),
             }
     scales = {
         "value": ("sd of V", tensors["fp32"]["value"].std()),
         "advantage": ("sd of advantages", tensors["fp32"]["advantage"].std()),
-        "mean": ("policy sigma", torch.exp(agent.log_std.detach()).mean()),
+        "mean": ("policy sigma", torch.exp(policy_log_std(agent).detach()).mean()),
         "log_prob": ("PPO clip (ratio)", torch.tensor(hp.clip)),
     }
     rows = []

@@ -43,6 +43,31 @@ def register(subparsers) -> None:
     _filters(seeds)
     seeds.set_defaults(func=_seeds)
 
+    aggregate = sub.add_parser(
+        "aggregate", help="rliable over runs: IQM, mean, P(X > Y) between archs, performance profiles"
+    )
+    aggregate.add_argument("--out", required=True, help="output stem: STEM.md, STEM.csv, STEM_improvement.csv")
+    aggregate.add_argument("--figure", required=True, help="PNG of the performance profiles")
+    aggregate.add_argument("--seed", type=int, default=0, help="bootstrap seed (default: %(default)s)")
+    _filters(aggregate)
+    aggregate.set_defaults(func=_aggregate)
+
+    efficiency = sub.add_parser(
+        "sample-efficiency", help="checkpoint success vs env steps, and the env steps to reach a success level"
+    )
+    efficiency.add_argument("--curves", default="results/curves", help="lake of the checkpoint evaluations")
+    efficiency.add_argument("--out", required=True, help="output stem: STEM.md, STEM.csv")
+    efficiency.add_argument("--figure", required=True, help="PNG of the curves")
+    efficiency.add_argument("--level", type=float, default=0.9, help="success level (default: %(default)s)")
+    _filters(efficiency)
+    efficiency.set_defaults(func=_sample_efficiency)
+
+    log_std = sub.add_parser("log-std", help="log-std of every action dimension at every checkpoint of some runs")
+    log_std.add_argument("--runs", nargs="+", type=Path, required=True, help="training run folders")
+    log_std.add_argument("--out", required=True, help="output stem: STEM.csv, STEM.md")
+    log_std.add_argument("--figure", required=True, help="PNG path")
+    log_std.set_defaults(func=_log_std)
+
     figure = sub.add_parser("figure", help="one figure of the report (PNG)")
     figure.add_argument("--which", required=True, choices=FIGURES)
     figure.add_argument("--out", required=True, help="PNG path")
@@ -128,6 +153,33 @@ def _seeds(args) -> int:
     for path in write_per_seed(rows, Path(args.out)):
         print(path)
     print(figures.per_seed(rows, Path(args.figure)))
+    return 0
+
+
+def _aggregate(args) -> int:
+    from softarm.report.aggregate import write_aggregate
+
+    for path in write_aggregate(_final(args), Path(args.out), Path(args.figure), args.n_boot, args.seed):
+        print(path)
+    return 0
+
+
+def _sample_efficiency(args) -> int:
+    from softarm.report.data import read_table
+    from softarm.report.sample_efficiency import write_sample_efficiency
+
+    curves = _restrict(read_table(args.curves, "episodes"), args)
+    training = _restrict(read_table(args.lake, "training"), args)
+    for path in write_sample_efficiency(curves, training, Path(args.out), Path(args.figure), args.level, args.n_boot):
+        print(path)
+    return 0
+
+
+def _log_std(args) -> int:
+    from softarm.report.exploration import write_log_std
+
+    for path in write_log_std(args.runs, Path(args.out), Path(args.figure)):
+        print(path)
     return 0
 
 

@@ -13,7 +13,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="train PPO or MAPPO (resumes from the newest valid checkpoint in --out)",
         description="Train one (arch, n, seed) run. Rerunning the same command resumes it bit for bit.",
     )
-    parser.add_argument("--arch", required=True, help="ppo (centralised), mappo (distributed), or the ablations ippo, mappo_nomsg")
+    parser.add_argument(
+        "--arch", required=True, help="ppo (centralised), mappo (distributed), or the ablations ippo, mappo_nomsg"
+    )
     parser.add_argument("--n", required=True, type=int, help=f"sections / agents, 1..{MAX_SECTIONS}")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--budget", default="default", help="smoke, default or paper (default: default)")

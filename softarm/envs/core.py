@@ -192,6 +192,14 @@ class ArmBatch:
             self.sim.reset_arms(arms)
             self._clear(arms)
 
+    def start_clocks(self, steps: np.ndarray) -> None:
+        """Set each arm's episode step counter to ``steps`` [B], so that its current episode is
+        truncated after horizon - steps more steps (the trainer staggers its arms with this)."""
+        steps = np.asarray(steps, dtype=np.int64)
+        if steps.shape != self.t.shape or steps.min() < 0 or steps.max() >= self.config.task.horizon:
+            raise ValueError(f"steps must be {self.t.shape} integers in [0, horizon), got {steps!r}")
+        self.t[...] = steps
+
     def state(self) -> np.ndarray:
         """Global state s = [p_1..p_n, f_1..f_n, g], [B, 6n+3]."""
         batch = self.num_arms

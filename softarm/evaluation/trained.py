@@ -19,7 +19,7 @@ from softarm.envs.core import state_dim
 from softarm.evaluation.noise import NoiseKind
 from softarm.rl.checkpoint import load_checkpoint
 from softarm.rl.hparams import Hyperparams
-from softarm.rl.networks import build_agent, squash
+from softarm.rl.networks import build_agent, policy_log_std, squash
 from softarm.rl.rollout import RunningNorm
 
 
@@ -81,7 +81,7 @@ class TrainedPolicy:
             raise ValueError(f"state must have shape [B, {width}], got {state.shape}")
         u = self.mean(state)
         if noise is not None:
-            std = np.exp(self.agent.log_std.detach().double().numpy()).reshape(-1)
+            std = np.exp(policy_log_std(self.agent).detach().double().numpy()).reshape(-1)
             u = u + std * noise
         return squash(u, self.f_max)
 

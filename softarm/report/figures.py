@@ -56,10 +56,12 @@ def _row_bars(cell: list[dict]) -> np.ndarray:
     return error_bars([r["mean"] for r in cell], [r["ci_low"] for r in cell], [r["ci_high"] for r in cell])
 
 
-def _seed_band(frame: pl.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Per update: mean over seeds and a 95 % bootstrap band over seeds (the mean itself for one seed)."""
+def _seed_band(
+    frame: pl.DataFrame, column: str, by: str = "update"
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per value of ``by``: mean over seeds and a 95 % bootstrap band over seeds (the mean itself for one seed)."""
     rows = []
-    for (update,), part in sorted(frame.group_by(["update"]), key=lambda kv: kv[0]):
+    for (update,), part in sorted(frame.group_by([by]), key=lambda kv: kv[0]):
         values = part[column].drop_nulls().cast(pl.Float64).to_numpy()
         if values.size == 1:  # one seed: no band to draw, and 10,000 updates would pay for 10,000 bootstraps
             rows.append((update, values[0], values[0], values[0]))
@@ -346,4 +348,85 @@ def training_cost(rows: list[dict], out: Path) -> Path:
         ax.set_xticks(np.arange(len(ns)), [str(n) for n in ns])
         ax.set_xlabel("sections n")
     axes[0].legend(fontsize=8)
+    return _save(fig, out)
+
+
+def performance_profiles_figure(
+    profiles: dict[tuple[str, str], dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]],
+    taus: dict[str, np.ndarray],
+    out: Path,
+) -> Path:
+    """rliable's performance profiles: per scenario (columns) and metric (rows), the fraction of
+    runs x n beating each threshold, per arch, with 95 % bands (softarm.report.aggregate)."""
+    scenarios = [s for s in SCENARIO_LABELS if any(key[0] == s for key in profiles)]
+    metrics = list(taus)
+    fig, axes = plt.subplots(
+        len(metrics), len(scenarios), figsize=(4 * len(scenarios), 3.4 * len(metrics)), squeeze=False
+    )
+    for j, scenario in enumerate(scenarios):
+        for i, metric in enumerate(metrics):
+            ax = axes[i, j]
+            x = 100 * taus[metric] if metric == "success_rate" else taus[metric]
+            for arch, (profile, low, high) in profiles[(scenario, metric)].items():
+                ax.plot(x, profile, color=COLORS[arch], label=LABELS[arch])
+                ax.fill_between(x, low, high, color=COLORS[arch], alpha=0.2)
+            ax.set_ylim(-0.02, 1.02)
+            ax.set_xlabel("success threshold tau (%)" if metric == "success_rate" else "distance threshold tau (m)")
+            if i == 0:
+                ax.set_title(SCENARIO_LABELS[scenario])
+            if j == 0:
+                ax.set_ylabel(
+                    "fraction of runs with success > tau"
+                    if metric == "success_rate"
+                    else "fraction of runs with distance < tau"
+                )
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Performance profiles over runs (seeds x n), rliable; bands: 95 % stratified bootstrap")
+    return _save(fig, out)
+
+
+def sample_efficiency_figure(scores: pl.DataFrame, level: float, out: Path) -> Path:
+    """Checkpoint success and final distance against env steps, per n (columns) and arch, with
+    95 % bootstrap bands over training seeds (softarm.report.sample_efficiency)."""
+    ns = sorted(set(scores["n"].to_list()))
+    fig, axes = plt.subplots(2, len(ns), figsize=(3.2 * len(ns), 6), squeeze=False, sharex="col")
+    for j, n in enumerate(ns):
+        for arch in ARCHS:
+            cell = scores.filter((pl.col("n") == n) & (pl.col("arch") == arch))
+            if cell.is_empty():
+                continue
+            for i, (column, scale) in enumerate((("success_rate", 100.0), ("final_distance", 1.0))):
+                x, m, lo, hi = _seed_band(cell, column, by="env_steps")
+                axes[i, j].plot(x / 1e6, scale * m, "o-", ms=2.5, color=COLORS[arch], label=LABELS[arch])
+                axes[i, j].fill_between(x / 1e6, scale * lo, scale * hi, color=COLORS[arch], alpha=0.2)
+        axes[0, j].axhline(100 * level, color="0.6", linestyle=":", linewidth=1)
+        axes[0, j].set_title(f"n = {n}")
+        axes[1, j].set_xlabel("env steps (millions)")
+    axes[0, 0].set_ylabel("checkpoint success (%)")
+    axes[1, 0].set_ylabel("final distance (m)")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"Sample efficiency, nominal (dotted: {100 * level:.0f} %; bands: 95 % CI over seeds)")
+    return _save(fig, out)
+
+
+def log_std_figure(rows: pl.DataFrame, out: Path) -> Path:
+    """Log-std per action dimension against update, one panel per n: each dimension a thin line,
+    the mean over dimensions a thick one, per arch (softarm.report.exploration)."""
+    ns = sorted(set(rows["n"].to_list()))
+    fig, axes = plt.subplots(1, len(ns), figsize=(3.4 * len(ns), 3.4), squeeze=False, sharey=True)
+    for j, n in enumerate(ns):
+        ax = axes[0, j]
+        for arch in ARCHS:
+            cell = rows.filter((pl.col("n") == n) & (pl.col("arch") == arch))
+            for _, part in cell.group_by(["seed", "dim"]):
+                part = part.sort("update")
+                ax.plot(part["update"], part["log_std"], color=COLORS[arch], alpha=0.25, linewidth=0.6)
+            if not cell.is_empty():
+                mean = cell.group_by("update").agg(pl.col("log_std").mean()).sort("update")
+                ax.plot(mean["update"], mean["log_std"], color=COLORS[arch], linewidth=2, label=LABELS[arch])
+        ax.set_title(f"n = {n}")
+        ax.set_xlabel("update")
+    axes[0, 0].set_ylabel("log-std of u (pre-tanh)")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Exploration noise per action dimension (thin: each dimension and seed; thick: mean)", y=1.03)
     return _save(fig, out)

@@ -14,6 +14,7 @@ from typing import Any
 from softarm.config import from_mapping
 
 PRECISIONS = ("fp32", "bf16")
+ENTROPIES = ("gaussian", "per_dim", "squashed")
 
 
 @dataclass(frozen=True)
@@ -27,7 +28,13 @@ class Hyperparams:
     clip: float = 0.2
     """Clipping range epsilon of the surrogate ratio."""
     ent_coef: float = 0.01
-    """Weight of the entropy bonus (entropy of the pre-tanh Gaussian, summed per agent)."""
+    """Weight of the entropy bonus (what it rewards: ``entropy``)."""
+    entropy: str = "gaussian"
+    """What the entropy bonus rewards, per head and averaged over heads: ``gaussian``, the entropy
+    of the pre-tanh Gaussian (summed over the head's action dimensions: 3n for PPO, 3 per MAPPO
+    agent); ``per_dim``, the same divided by the head's action dimensions, so that both
+    architectures weigh a dimension's noise alike; ``squashed``, a one-sample estimate of the
+    entropy of the tanh-squashed policy, which falls as the actions saturate."""
     vf_coef: float = 0.5
     """Weight of the value loss (mean squared error to the GAE returns)."""
     max_grad_norm: float = 0.5
@@ -54,10 +61,18 @@ class Hyperparams:
     """MAPPO: one actor shared by all agents (told apart by id_i) instead of n individual ones."""
     init_log_std: float = -0.5
     """Initial log standard deviation of the pre-tanh Gaussian (not given by the paper)."""
+    log_std_min: float = -math.inf
+    """The policy acts with the log-std parameter clamped to [log_std_min, log_std_max]."""
+    log_std_max: float = math.inf
+    """Upper bound of the log-std the policy acts with (unbounded by default)."""
     normalize_obs: bool = True
     """Running mean/variance normalisation of the state (not given by the paper)."""
     norm_adv: bool = True
     """Normalise advantages per minibatch (standard PPO practice)."""
+    stagger_arms: bool = False
+    """Cut each training arm's first episode at a random length (uniform in 1..horizon, from the
+    run's seed), so that the arms' episodes are out of phase from the first update instead of
+    starting, and truncating, in lockstep (docs/interpretation.md)."""
     precision: str = "fp32"
     """Networks' forward passes in the rollout and the update: fp32, or bf16 autocast (fp32 master
     weights, optimiser, log-probabilities, losses and GAE; docs/interpretation.md)."""
@@ -89,6 +104,12 @@ class Hyperparams:
             raise ValueError(f"train.precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
         if not math.isfinite(self.init_log_std):
             raise ValueError(f"train.init_log_std must be finite, got {self.init_log_std!r}")
+        if self.entropy not in ENTROPIES:
+            raise ValueError(f"train.entropy must be one of {', '.join(ENTROPIES)}, got {self.entropy!r}")
+        if not self.log_std_min < self.log_std_max:
+            raise ValueError(
+                f"train.log_std_min ({self.log_std_min!r}) must be below train.log_std_max ({self.log_std_max!r})"
+            )
 
 
 def resolve_hparams(config: dict[str, Any]) -> Hyperparams:

@@ -83,6 +83,7 @@ class CentralisedPPO(nn.Module):
         dim = state_dim(n_sections)
         self.actor = mlp(dim, hp.actor_hidden, 3 * n_sections, 0.01)
         self.log_std = nn.Parameter(torch.full((1, 3 * n_sections), hp.init_log_std))
+        self.log_std_bounds = (hp.log_std_min, hp.log_std_max)
         self.critic = mlp(dim, hp.critic_hidden, 1, 1.0) if critic else None
 
     def mean(self, s: torch.Tensor) -> torch.Tensor:
@@ -160,6 +161,7 @@ class DistributedMAPPO(PerAgent):
             self.encoder = self.aggregator = None
         self.actor = mlp(agent_obs_dim(n) + hp.msg_dim, hp.actor_hidden, 3, 0.01, stack=1 if hp.shared_actors else n)
         self.log_std = nn.Parameter(torch.full((n, 3), hp.init_log_std))
+        self.log_std_bounds = (hp.log_std_min, hp.log_std_max)
         self.critic = mlp(state_dim(n), hp.critic_hidden, n, 1.0) if critic else None
 
     def messages(self, s: torch.Tensor) -> torch.Tensor:
@@ -203,6 +205,7 @@ class IndependentPPO(PerAgent):
         n, obs_dim = self.n, agent_obs_dim(n_sections)
         self.actor = mlp(obs_dim, hp.actor_hidden, 3, 0.01, stack=1 if hp.shared_actors else n)
         self.log_std = nn.Parameter(torch.full((n, 3), hp.init_log_std))
+        self.log_std_bounds = (hp.log_std_min, hp.log_std_max)
         self.critic = mlp(obs_dim, hp.critic_hidden, 1, 1.0, stack=n) if critic else None
 
     def mean(self, s: torch.Tensor) -> torch.Tensor:
@@ -216,6 +219,15 @@ class IndependentPPO(PerAgent):
 
     def actor_parameters(self) -> list[nn.Parameter]:
         return [*self.actor.parameters(), self.log_std]
+
+
+def policy_log_std(agent: nn.Module) -> torch.Tensor:
+    """The log-std [H, A] the policy acts and learns with: the parameter, clamped to the bounds
+    ``train.log_std_min``/``log_std_max`` when any is set (no gradient pushes it past a bound)."""
+    low, high = agent.log_std_bounds
+    if low == -math.inf and high == math.inf:
+        return agent.log_std
+    return agent.log_std.clamp(low, high)
 
 
 def forward_precision(precision: str) -> contextlib.AbstractContextManager:

@@ -9,7 +9,7 @@ import torch
 from torch import nn
 
 from softarm.rl.hparams import Hyperparams
-from softarm.rl.networks import forward_precision
+from softarm.rl.networks import forward_precision, policy_log_std
 from softarm.rl.rollout import Rollout, gae, gaussian_log_prob
 
 
@@ -57,7 +57,7 @@ def make_batch(agent: nn.Module, rollout: Rollout, hp: Hyperparams) -> Batch:
         next_value = torch.cat([value[1:], value[-1:]])
         next_value[ends] = agent.value(rollout.final_obs[ends]).float()
         mean = agent.mean(rollout.obs).float()
-    log_prob = gaussian_log_prob(rollout.u, mean, agent.log_std.detach())
+    log_prob = gaussian_log_prob(rollout.u, mean, policy_log_std(agent).detach())
     adv, returns = gae(rollout.reward, value, next_value, rollout.terminated, rollout.done, hp.gamma, hp.gae_lambda)
     flat = lambda x: x.reshape(-1, *x.shape[2:])  # noqa: E731
     return Batch(flat(rollout.obs), flat(rollout.u), flat(log_prob), flat(adv), flat(returns), flat(value))
@@ -72,6 +72,25 @@ def make_optimizer(agent: nn.Module, hp: Hyperparams) -> torch.optim.Adam:
         ],
         eps=1e-5,
     )
+
+
+def entropy_bonus(
+    entropy: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor, kind: str, generator: torch.Generator
+) -> torch.Tensor:
+    """What ``train.entropy`` rewards, from the Gaussian entropy per head averaged over heads,
+    the minibatch's means [M, H, A] and the log-std [H, A].
+
+    ``squashed``: H(tanh u) = H(u) + E[sum log(1 - tanh(u)^2)] (change of variables), with one
+    reparameterised u = mean + sigma * eps per sample, so the bonus falls as the means saturate
+    and its gradient reaches the actor's means as well as the log-std.
+    """
+    if kind == "gaussian":
+        return entropy
+    if kind == "per_dim":
+        return entropy / log_std.shape[-1]
+    u = mean + torch.exp(log_std) * torch.randn(mean.shape, generator=generator)
+    log_det = 2.0 * (math.log(2.0) - u - nn.functional.softplus(-2.0 * u))  # log(1 - tanh(u)^2), stably
+    return entropy + log_det.sum(dim=-1).mean()
 
 
 def ppo_update(
@@ -94,7 +113,8 @@ def ppo_update(
             obs = batch.obs[idx]
             with forward_precision(hp.precision):
                 mean, value = agent.mean(obs).float(), agent.value(obs).float()
-            log_prob = gaussian_log_prob(batch.u[idx], mean, agent.log_std)
+            log_std = policy_log_std(agent)
+            log_prob = gaussian_log_prob(batch.u[idx], mean, log_std)
             log_ratio = log_prob - batch.log_prob[idx]
             ratio = torch.exp(log_ratio)
             adv = batch.advantage[idx]
@@ -102,9 +122,10 @@ def ppo_update(
                 adv = (adv - adv.mean()) / (adv.std() + 1e-8)
             policy_loss = -torch.min(ratio * adv, torch.clamp(ratio, 1 - hp.clip, 1 + hp.clip) * adv).mean()
             value_loss = (value - batch.returns[idx]).pow(2).mean()
-            # Entropy of the diagonal Gaussian per head, averaged over heads.
-            entropy = (agent.log_std + 0.5 * (1.0 + math.log(2 * math.pi))).sum(dim=-1).mean()
-            loss = policy_loss - hp.ent_coef * entropy + hp.vf_coef * value_loss
+            # Entropy of the diagonal Gaussian per head, averaged over heads (the logged one).
+            entropy = (log_std + 0.5 * (1.0 + math.log(2 * math.pi))).sum(dim=-1).mean()
+            bonus = entropy_bonus(entropy, mean, log_std, hp.entropy, generator)
+            loss = policy_loss - hp.ent_coef * bonus + hp.vf_coef * value_loss
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             nn.utils.clip_grad_norm_(actor_params, hp.max_grad_norm)

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from softarm.envs.core import ArmBatch
-from softarm.rl.networks import squash
+from softarm.rl.networks import policy_log_std, squash
 
 
 class RunningNorm:
@@ -118,7 +118,7 @@ def collect_rollout(
     terminated = np.empty((steps, batch), dtype=np.float32)
     done = np.empty((steps, batch), dtype=np.float32)
     returns, lengths, successes = [], [], []
-    std = torch.exp(agent.log_std.detach())
+    std = torch.exp(policy_log_std(agent).detach())
     x = norm(state)
     with torch.no_grad():
         for t in range(steps):

@@ -100,6 +100,10 @@ class Learner:
         self.norm = RunningNorm(state_dim(spec.n), spec.hparams.normalize_obs)
         self.generator = torch.Generator().manual_seed(spec.seed)
         self.state = self.env.reset()
+        if spec.hparams.stagger_arms:  # a stream of its own: the other draws stay as they are
+            self.env.start_clocks(
+                np.random.default_rng(spec.seed).integers(0, spec.env.task.horizon, spec.budget.num_arms)
+            )
         self.episode = {"return": np.zeros(spec.budget.num_arms)}
         self.update = 0
         self.env_steps = 0

@@ -125,6 +125,10 @@ def all_targets():
         *expand(f"{FIGURES}/{{name}}.png", name=("training_cost", "training_curves", "metric_vs_n", "paper_comparison")),
         f"{TABLES}/seeds.md",
         f"{FIGURES}/seeds.png",
+        f"{TABLES}/aggregate.md",
+        f"{FIGURES}/performance_profiles.png",
+        f"{TABLES}/sample_efficiency.md",
+        f"{FIGURES}/sample_efficiency.png",
     ]
     if not config["from_lake"]:  # these need the per-step lake, the checkpoints, the MLflow store
         targets += [

@@ -40,6 +40,7 @@ rule evaluate_curve:
         curves=output_lake,
         run=run_dir,
         episodes=EVAL_BUDGET.curve_episodes,
+        every=EVAL_BUDGET.curve_every,
         eval_seed=EVAL_SEED,
         deterministic=DETERMINISTIC,
         uri=TRACKING_URI,
@@ -52,7 +53,7 @@ rule evaluate_curve:
     shell:
         "OMP_NUM_THREADS={threads} MLFLOW_TRACKING_URI={params.uri:q} "
         "softarm evaluate-curve --run {params.run} --n {wildcards.n} --scenario nominal "
-        "--episodes {params.episodes} --seed {params.eval_seed} --seed-label {wildcards.seed} "
+        "--episodes {params.episodes} --every {params.every} --seed {params.eval_seed} --seed-label {wildcards.seed} "
         "--step-episodes 0 {params.deterministic} --config {input.config} --out {params.curves} --quiet --no-mlflow > {log} 2>&1"
 
 

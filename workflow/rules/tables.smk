@@ -109,6 +109,67 @@ rule per_seed:
         "softarm report seeds --lake {params.lake} --out {params.stem} --figure {output.figure} {params.grid} > {log} 2>&1"
 
 
+rule aggregate:
+    # rliable over training runs (one score per seed and n): IQM, mean, P(X > Y), profiles.
+    input:
+        episodes=final_evals(baselines=False),
+    output:
+        md=report(f"{TABLES}/aggregate.md", caption="../report/aggregate.rst", category="Tables"),
+        csv=f"{TABLES}/aggregate.csv",
+        improvement=f"{TABLES}/aggregate_improvement.csv",
+        figure=report(f"{FIGURES}/performance_profiles.png", caption="../report/aggregate.rst", category="Figures"),
+    log:
+        "logs/tables/aggregate.log",
+    benchmark:
+        "benchmarks/tables/aggregate.tsv"
+    params:
+        lake=input_lake,
+        stem=output_stem,
+        grid=GRID_FILTER,
+        n_boot=N_BOOT,
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    conda:
+        "../../envs/softarm.yaml"
+    shell:
+        "softarm report aggregate --lake {params.lake} --out {params.stem} --figure {output.figure} "
+        "{params.grid} --n-boot {params.n_boot} > {log} 2>&1"
+
+
+rule sample_efficiency:
+    # Every evaluated checkpoint against the env steps taken by then (the curves lake).
+    input:
+        training=learner_runs(TRAINING),
+        curves=learner_runs(CURVE),
+    output:
+        md=report(f"{TABLES}/sample_efficiency.md", caption="../report/sample_efficiency.rst", category="Tables"),
+        csv=f"{TABLES}/sample_efficiency.csv",
+        figure=report(
+            f"{FIGURES}/sample_efficiency.png", caption="../report/sample_efficiency.rst", category="Figures"
+        ),
+    log:
+        "logs/tables/sample_efficiency.log",
+    benchmark:
+        "benchmarks/tables/sample_efficiency.tsv"
+    params:
+        lake=input_lake,
+        curves=input_curves,
+        stem=output_stem,
+        grid=GRID_FILTER,
+        n_boot=N_BOOT,
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    conda:
+        "../../envs/softarm.yaml"
+    shell:
+        "softarm report sample-efficiency --lake {params.lake} --curves {params.curves} --out {params.stem} "
+        "--figure {output.figure} {params.grid} --n-boot {params.n_boot} > {log} 2>&1"
+
+
 rule training_cost:
     input:
         summaries=learner_runs(str(RUN.summary)),

@@ -1,0 +1,100 @@
+"""softarm.report.aggregate: rliable's statistics over runs, on hand-made and synthetic scores."""
+
+import numpy as np
+import polars as pl
+import pytest
+import scipy.stats
+
+from softarm.cli import main
+from softarm.report.aggregate import aggregates, improvements, performance_profiles, run_scores, score_matrices
+
+
+def scores_frame(values: dict[str, np.ndarray], scenario: str = "nominal") -> pl.DataFrame:
+    """arch -> [seeds, n] success rates (final distance = 1 - success) as run_scores' rows."""
+    rows = []
+    for arch, matrix in values.items():
+        for seed, row in enumerate(matrix):
+            for n, value in zip((2, 4), row):
+                rows.append(
+                    {
+                        "scenario": scenario,
+                        "arch": arch,
+                        "n": n,
+                        "seed": seed,
+                        "success_rate": value,
+                        "final_distance": 1 - value,
+                    }
+                )
+    return pl.DataFrame(rows)
+
+
+MAPPO = np.array([[0.9, 1.0], [0.8, 1.0], [1.0, 0.7], [0.95, 0.2]])
+PPO = 0.15 * MAPPO  # every PPO run below every MAPPO run of its n
+
+
+def test_run_scores_are_each_trainings_mean(synthetic_lake):
+    from softarm.report.data import final_episodes
+
+    episodes = final_episodes(synthetic_lake["lake"])
+    scores = run_scores(episodes)
+    learners = episodes.filter(pl.col("arch").is_in(["ppo", "mappo"]))
+    assert scores.height == learners.select("scenario", "arch", "n", "seed").unique().height
+    cell = learners.filter((pl.col("arch") == "mappo") & (pl.col("n") == 4) & (pl.col("seed") == 1))
+    row = scores.filter((pl.col("arch") == "mappo") & (pl.col("n") == 4) & (pl.col("seed") == 1))
+    assert row.filter(pl.col("scenario") == "nominal")["success_rate"][0] == pytest.approx(
+        cell.filter(pl.col("scenario") == "nominal")["success"].cast(pl.Float64).mean()
+    )
+
+
+def test_iqm_and_mean_with_their_intervals():
+    scores = scores_frame({"mappo": MAPPO, "ppo": PPO})
+    state = np.random.get_state()[1].copy()
+    rows = {(r["metric"], r["arch"]): r for r in aggregates(scores, n_boot=300)}
+    assert np.array_equal(np.random.get_state()[1], state)  # the caller's generator is untouched
+    mappo = rows["success_rate", "mappo"]
+    assert mappo["iqm"] == pytest.approx(scipy.stats.trim_mean(MAPPO, 0.25, axis=None))
+    assert mappo["mean"] == pytest.approx(MAPPO.mean())
+    assert mappo["runs"] == 4 and mappo["tasks"] == 2
+    for row in rows.values():
+        assert row["iqm_low"] <= row["iqm"] <= row["iqm_high"] and row["mean_low"] <= row["mean"] <= row["mean_high"]
+    distance = rows["final_distance", "mappo"]
+    assert distance["mean"] == pytest.approx((1 - MAPPO).mean()) and distance["mean_low"] > 0
+    assert aggregates(scores, n_boot=300) == list(rows.values())  # seeded: the same twice
+
+
+def test_probability_of_improvement_follows_the_metric_direction():
+    scores = scores_frame({"mappo": MAPPO, "ppo": PPO})
+    rows = {r["metric"]: r for r in improvements(scores, n_boot=200)}
+    assert set(rows) == {"success_rate", "final_distance"}
+    for row in rows.values():  # every MAPPO run beats every PPO run: higher success, lower distance
+        assert (row["x"], row["y"]) == ("mappo", "ppo") and row["p_x_better"] == 1.0
+    same = improvements(scores_frame({"mappo": MAPPO, "ppo": MAPPO}), n_boot=200)
+    assert all(r["p_x_better"] == 0.5 for r in same)
+
+
+def test_profiles_fall_with_the_threshold():
+    scores = scores_frame({"mappo": MAPPO, "ppo": PPO})
+    taus = np.linspace(0, 1, 11)
+    profile, low, high = performance_profiles(scores, "nominal", "success_rate", taus, n_boot=200)["mappo"]
+    assert profile[0] == 1.0 and profile[-1] == 0.0 and np.all(np.diff(profile) <= 0)
+    assert profile[5] == pytest.approx((MAPPO > 0.5).mean()) and np.all(low <= profile) and np.all(profile <= high)
+    distance, _, _ = performance_profiles(scores, "nominal", "final_distance", taus, n_boot=200)["mappo"]
+    assert distance[-1] == 1.0 and np.all(np.diff(distance) >= 0)  # fraction with distance < tau
+
+
+def test_a_ragged_grid_is_named():
+    scores = scores_frame({"mappo": MAPPO}).filter(~((pl.col("n") == 4) & (pl.col("seed") == 3)))
+    with pytest.raises(ValueError, match=r"nominal mappo: seeds per n differ \(\{2: 4, 4: 3\}\)"):
+        score_matrices(scores, "nominal", "success_rate")
+
+
+def test_cli_writes_tables_and_profiles(synthetic_lake, tmp_path):
+    stem = tmp_path / "aggregate"
+    args = ["report", "aggregate", "--lake", str(synthetic_lake["lake"]), "--out", str(stem)]
+    assert main([*args, "--figure", str(tmp_path / "profiles.png"), "--n-boot", "50"]) == 0
+    md = (tmp_path / "aggregate.md").read_text()
+    assert "| nominal | success (%) | mappo |" in md and "| nominal | success (%) | mappo | ppo |" in md
+    table = pl.read_csv(tmp_path / "aggregate.csv")
+    assert table.height == 3 * 2 * 2 and set(table["runs"]) == {2}
+    assert pl.read_csv(tmp_path / "aggregate_improvement.csv").height == 3 * 2
+    assert (tmp_path / "profiles.png").stat().st_size > 10_000
