@@ -2,7 +2,7 @@
 
 The folder is itself a workflow directory: ``snakemake --directory DIR --config from_lake=true``
 remakes every table and figure in it from its lake, without checkpoints or an MLflow store.
-It keeps the lake's ``episodes`` and ``training`` partitions, the learning-curve lake, each
+It keeps the lake's ``episodes`` and ``training`` partitions, the learning-curve and mean-action lakes, each
 run's ``train_summary.json`` and training benchmark (the training-cost table), the config files
 the figures read, and the tables and figures themselves. Left out: the checkpoints, the MLflow
 store, the logs, and the per-step lake (5-6 MB per cell at the paper budget, more than all the
@@ -19,6 +19,7 @@ TREES = (
     "results/lake/episodes",
     "results/lake/training",
     "results/curves/episodes",
+    "results/mean_action/episodes",
     "results/config",
     "results/tables",
     "results/figures",

@@ -28,6 +28,9 @@ def register(subparsers) -> None:
     table = sub.add_parser("table", help="the paper's Table I (scenario1) or II (scenario2_3): .md, .tex, .csv")
     table.add_argument("--which", required=True, choices=("scenario1", "scenario2_3"))
     table.add_argument("--out", required=True, help="output stem: writes STEM.md, STEM.tex, STEM.csv")
+    table.add_argument(
+        "--mean-action-lake", help="lake of the mean-action episodes: adds the seeds whose mean action succeeds"
+    )
     _filters(table)
     table.set_defaults(func=_table)
 
@@ -121,11 +124,16 @@ def _final(args):
 def _table(args) -> int:
     import polars as pl
 
-    from softarm.report.tables import summarise, write_scenario_table
+    from softarm.report.data import final_episodes
+    from softarm.report.tables import mean_action_rows, summarise, write_scenario_table
 
     scenarios = ["nominal"] if args.which == "scenario1" else ["disturbance", "actuator_failure"]
     episodes = _final(args).filter(pl.col("scenario").is_in(scenarios))
-    for path in write_scenario_table(summarise(episodes, n_boot=args.n_boot), args.which, Path(args.out)):
+    mean_action = None
+    if args.mean_action_lake:
+        mean_action = mean_action_rows(_restrict(final_episodes(args.mean_action_lake), args))
+    rows = summarise(episodes, n_boot=args.n_boot)
+    for path in write_scenario_table(rows, args.which, Path(args.out), mean_action):
         print(path)
     return 0
 

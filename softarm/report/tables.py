@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import json
 import math
 from pathlib import Path
@@ -21,7 +22,7 @@ from softarm.config import ARCHS
 from softarm.lake.query import summarize, unique_episodes
 from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_LABELS, POLICY_OF_ARCH
 from softarm.report.data import seed_groups
-from softarm.stats import bootstrap_ci, crossover_distribution, probability_of_improvement
+from softarm.stats import bootstrap_ci, crossover_distribution, probability_of_improvement, wilson_interval
 
 COLUMN_OF_METRIC = {
     "action_magnitude": "mean_action_magnitude",
@@ -156,14 +157,12 @@ def write_latex(path: Path, caption: str, columns: list[tuple[str, int]], body: 
         + r" \\",
         " & & " + " & ".join(rf"\textbf{{{n}}}" for _, n in columns) + r" \\ \hline",
     ]
-    for i in range(0, len(body), 2):
-        first, second = body[i], body[i + 1]
-        lines.append(
-            rf"\multirow{{2}}{{*}}{{\textbf{{{_tex_escape(first[0])}}}}} & "
-            + " & ".join(_tex_escape(c) for c in first[1:])
-            + r" \\"
-        )
-        lines.append(" & " + " & ".join(_tex_escape(c) for c in second[1:]) + r" \\ \hline")
+    for _, group in itertools.groupby(body, key=lambda row: row[0]):  # one block per metric, a row per arch
+        group = list(group)
+        for j, row in enumerate(group):
+            label = rf"\multirow{{{len(group)}}}{{*}}{{\textbf{{{_tex_escape(row[0])}}}}}" if j == 0 else ""
+            end = r" \\ \hline" if j == len(group) - 1 else r" \\"
+            lines.append(label + " & " + " & ".join(_tex_escape(c) for c in row[1:]) + end)
     lines += [r"\end{tabular}", "}", r"\end{table*}"]
     write_text(path, "\n".join(lines) + "\n")
 
@@ -188,12 +187,65 @@ def scenario_table(rows: list[dict], which: str, ns: list[int]) -> tuple[list[tu
     raise ValueError(f"unknown table {which!r}; expected scenario1 or scenario2_3")
 
 
-def write_scenario_table(rows: list[dict], which: str, out_stem: Path) -> list[Path]:
-    """Writes ``<out_stem>.md``, ``.tex`` and ``.csv``; returns their paths."""
+MEAN_ACTION_LABEL = "Success, mean action (seeds)"
+
+
+def mean_action_rows(episodes: pl.DataFrame) -> list[dict]:
+    """Per (scenario, arch, n): the training seeds whose mean-action episode succeeds, k of S, as
+    table rows (metric ``mean_action_success``: the fraction, with a Wilson interval over seeds)."""
+    rows = []
+    cells = unique_episodes(episodes.filter(pl.col("arch").is_in(ARCHS) & pl.col("deterministic")))
+    for (scenario, arch, n), part in sorted(cells.group_by(["scenario", "arch", "n"]), key=lambda kv: kv[0]):
+        per_seed = part.group_by("seed").agg(pl.col("success").all())
+        k, total = int(per_seed["success"].sum()), per_seed.height
+        low, high = wilson_interval(np.array([k]), np.array([total]))
+        rows.append(
+            {
+                "scenario": scenario,
+                "metric": "mean_action_success",
+                "arch": arch,
+                "policy": POLICY_OF_ARCH.get(arch, arch),
+                "n": int(n),
+                "mean": k / total,
+                "sd": None,
+                "ci_low": float(low[0]),
+                "ci_high": float(high[0]),
+                "ci_method": "wilson over seeds",
+                "episodes": part.height,
+                "seeds": total,
+                "succeeded": k,
+            }
+        )
+    return rows
+
+
+def mean_action_layout(rows: list[dict], columns: list[tuple[str, int]]) -> list[list[str]]:
+    """A row per arch: in each (scenario, n) column, k/S of the seeds whose mean action succeeds."""
+    index = {(r["scenario"], r["arch"], r["n"]): r for r in rows}
+    archs = [arch for arch in ARCHS if any(r["arch"] == arch for r in rows)]
+    return [
+        [MEAN_ACTION_LABEL, POLICY_LABELS[POLICY_OF_ARCH.get(arch, arch)]]
+        + [
+            f"{index[(s, arch, n)]['succeeded']}/{index[(s, arch, n)]['seeds']}" if (s, arch, n) in index else "–"
+            for s, n in columns
+        ]
+        for arch in archs
+    ]
+
+
+def write_scenario_table(
+    rows: list[dict], which: str, out_stem: Path, mean_action: list[dict] | None = None
+) -> list[Path]:
+    """Writes ``<out_stem>.md``, ``.tex`` and ``.csv``; returns their paths. ``mean_action``
+    (:func:`mean_action_rows`) adds a row per arch under the paper's rows."""
     ns = sorted({r["n"] for r in rows if r["arch"] in ARCHS})
     columns, caption = scenario_table(rows, which, ns)
     scenarios = {s for s, _ in columns}
     body = table_layout(rows, columns)
+    if mean_action:
+        mean_action = [r for r in mean_action if r["scenario"] in scenarios]
+        body += mean_action_layout(mean_action, columns)
+        rows = rows + mean_action
     out_stem.parent.mkdir(parents=True, exist_ok=True)
     paths = [out_stem.with_suffix(s) for s in (".md", ".tex", ".csv")]
     write_markdown(paths[0], caption, columns, body)

@@ -234,3 +234,42 @@ def test_ablation_archs_get_their_own_rows_after_the_papers_two(synthetic_lake):
     assert ippo[2:] == mappo[2:]  # the same episodes under another label
     # Only the archs present get rows: the paper's two alone give the paper's layout.
     assert [tuple(r[:2]) for r in table_layout(summarise(episodes, n_boot=20), [("nominal", 2)])] == PAPER_ROWS
+
+
+def test_mean_action_rows_count_the_seeds_whose_deterministic_episode_succeeds(synthetic_lake, tmp_path):
+    from softarm.report.tables import MEAN_ACTION_LABEL, mean_action_rows, write_scenario_table
+
+    episodes = final_episodes(synthetic_lake["lake"]).filter(pl.col("scenario") == "nominal")
+    # One mean-action episode per (arch, n, seed): seed 0 succeeds everywhere, seed 1 only for mappo.
+    one = episodes.filter(pl.col("episode") == 0).with_columns(
+        pl.lit(True).alias("deterministic"),
+        ((pl.col("seed") == 0) | (pl.col("arch") == "mappo")).alias("success"),
+    )
+    rows = mean_action_rows(pl.concat([one, episodes.filter(~pl.col("deterministic"))]))
+    cell = {(r["arch"], r["n"]): r for r in rows}
+    assert (cell["ppo", 2]["succeeded"], cell["ppo", 2]["seeds"]) == (1, 2) and cell["mappo", 4]["mean"] == 1.0
+    summary = summarise(episodes, n_boot=20)
+    md, tex, csv_path = write_scenario_table(summary, "scenario1", tmp_path / "t", mean_action=rows)
+    lines = [[c.strip() for c in line.strip("|").split("|")] for line in md.read_text().splitlines()[4:]]
+    assert lines[-2][:3] == [MEAN_ACTION_LABEL, "Centralised", "1/2"] and lines[-1][:3] == [
+        MEAN_ACTION_LABEL,
+        "Distributed",
+        "2/2",
+    ]
+    assert r"\multirow{2}{*}{\textbf{" + MEAN_ACTION_LABEL + "}}" in tex.read_text()
+    assert "mean_action_success" in csv_path.read_text()
+
+
+def test_latex_groups_any_number_of_archs_per_metric(synthetic_lake, tmp_path):
+    from softarm.report.tables import write_scenario_table
+
+    episodes = final_episodes(synthetic_lake["lake"]).filter(pl.col("scenario") == "nominal")
+    ablations = [
+        episodes.filter(pl.col("arch") == "mappo").with_columns(pl.lit(a).alias("arch"))
+        for a in ("ippo", "mappo_nomsg")
+    ]
+    _, tex, _ = write_scenario_table(
+        summarise(pl.concat([episodes, *ablations]), n_boot=20), "scenario1", tmp_path / "t"
+    )
+    text = tex.read_text()
+    assert text.count(r"\multirow{4}{*}") == 4 and text.count(r"\hline") == 2 + 4

@@ -20,7 +20,14 @@ def test_one_cell_trains_and_evaluates_only_that_cell(workdir):
 
 def test_table_one_evaluates_only_the_nominal_scenario(workdir):
     counts = dry(workdir, "results/tables/scenario1.md")
-    assert counts == {**SETUP, "train": 12, "evaluate": 12, "evaluate_baseline": 12, "table_scenario1": 1}
+    assert counts == {
+        **SETUP,
+        "train": 12,
+        "evaluate": 12,
+        "evaluate_mean_action": 12,
+        "evaluate_baseline": 12,
+        "table_scenario1": 1,
+    }
 
 
 def test_settling_time_figure_needs_only_the_disturbance_scenario(workdir):
@@ -44,7 +51,8 @@ def test_training_curves_need_no_scenario_evaluation(workdir):
 def test_full_workflow_dag(workdir):
     counts = dry(workdir)
     assert counts["train"] == 12 and counts["evaluate"] == 36 and counts["evaluate_baseline"] == 36
-    assert counts["evaluate_curve"] == 12 and counts["render"] == 2
+    assert counts["evaluate_curve"] == 12 and counts["render"] == 2 and counts["evaluate_mean_action"] == 36
+    assert counts["aggregate"] == counts["sample_efficiency"] == 1
 
 
 def test_three_seed_override_triples_the_learner_jobs_only(workdir):

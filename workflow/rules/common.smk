@@ -36,6 +36,7 @@ BASELINE_CELL = "arch={policy}/n={n}/seed=0/scenario={scenario}"
 # Roots of the outputs; every path below, and the rules' paths, are built from them.
 LAKE = "results/lake"  # final-checkpoint and baseline evaluations, training metrics
 CURVES = "results/curves"  # every checkpoint's evaluation, for the learning curves: a lake of its own
+MEAN_ACTION = "results/mean_action"  # one mean-action episode per final cell: a lake of its own
 TABLES = "results/tables"
 FIGURES = "results/figures"
 ENV_CONFIG = "results/config/env.yaml"  # the env section, as the evaluations and the figures read it
@@ -45,6 +46,7 @@ BASELINE_EPISODES = f"{LAKE}/episodes/{BASELINE_CELL}"
 BASELINE_STEPS = f"{LAKE}/steps/{BASELINE_CELL}"
 TRAINING = f"{LAKE}/training/arch={{arch}}/n={{n}}/seed={{seed}}"
 CURVE = f"{CURVES}/episodes/arch={{arch}}/n={{n}}/seed={{seed}}/scenario=nominal"
+MEAN_ACTION_EPISODES = f"{MEAN_ACTION}/episodes/{CELL}"
 GRID_FILTER = " ".join(["--n", *map(str, NS), "--seeds", *map(str, SEEDS), "--archs", *ARCHS, *BASELINES])
 
 
@@ -90,6 +92,11 @@ def final_evals(scenarios=None, archs=None, ns=None, baselines=True):
     return paths
 
 
+def mean_action_evals(scenarios):
+    """Lake partitions of the mean-action episode of every learned cell in ``scenarios``."""
+    return expand(MEAN_ACTION_EPISODES, arch=ARCHS, n=NS, seed=SEEDS, scenario=scenarios)
+
+
 def learner_runs(pattern):
     """``pattern`` for every training of the grid (arch, n, seed), in that order."""
     return expand(pattern, arch=ARCHS, n=NS, seed=SEEDS)
@@ -107,6 +114,10 @@ def output_lake(wildcards, output):
 
 def input_lake(wildcards, input):
     return lake_root(input[0])
+
+
+def input_mean_action(wildcards, input):
+    return lake_root(input.mean_action[0])
 
 
 def input_curves(wildcards, input):

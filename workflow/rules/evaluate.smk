@@ -90,6 +90,34 @@ rule evaluate:
         "--config {input.config} --out {params.lake} --quiet --no-mlflow > {log} 2>&1"
 
 
+rule evaluate_mean_action:
+    # With a fixed start, target, impulse and failure, the mean action makes every episode the
+    # same: one episode per cell says whether the deterministic policy succeeds there.
+    input:
+        checkpoint=rules.train.output.final,
+        config=rules.env_config.output.config,
+    output:
+        episodes=directory(MEAN_ACTION_EPISODES),
+    log:
+        "logs/evaluate_mean_action/{arch}_n{n}_seed{seed}_{scenario}.log",
+    benchmark:
+        "benchmarks/evaluate_mean_action/{arch}_n{n}_seed{seed}_{scenario}.tsv"
+    params:
+        lake=output_lake,
+        eval_seed=EVAL_SEED,
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../../envs/softarm.yaml"
+    shell:
+        "OMP_NUM_THREADS={threads} softarm evaluate --checkpoint {input.checkpoint} --arch-label {wildcards.arch} "
+        "--n {wildcards.n} --scenario {wildcards.scenario} --episodes 1 --step-episodes 0 --deterministic "
+        "--seed {params.eval_seed} --seed-label {wildcards.seed} --config {input.config} --out {params.lake} "
+        "--quiet --no-mlflow > {log} 2>&1"
+
+
 rule evaluate_baseline:
     input:
         config=rules.env_config.output.config,

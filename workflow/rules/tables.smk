@@ -5,6 +5,7 @@
 rule table_scenario1:
     input:
         episodes=final_evals(["nominal"]),
+        mean_action=mean_action_evals(["nominal"]),
     output:
         md=report(f"{TABLES}/scenario1.md", caption="../report/scenario1.rst", category="Tables"),
         tex=f"{TABLES}/scenario1.tex",
@@ -15,6 +16,7 @@ rule table_scenario1:
         "benchmarks/tables/scenario1.tsv"
     params:
         lake=input_lake,
+        mean_action=input_mean_action,
         stem=output_stem,
         grid=GRID_FILTER,
         n_boot=N_BOOT,
@@ -25,13 +27,15 @@ rule table_scenario1:
     conda:
         "../../envs/softarm.yaml"
     shell:
-        "softarm report table --which scenario1 --lake {params.lake} --out {params.stem} "
+        "softarm report table --which scenario1 --lake {params.lake} --mean-action-lake {params.mean_action} "
+        "--out {params.stem} "
         "{params.grid} --n-boot {params.n_boot} > {log} 2>&1"
 
 
 rule table_scenario2_3:
     input:
         episodes=final_evals([s for s in SCENARIOS if s != "nominal"]),
+        mean_action=mean_action_evals([s for s in SCENARIOS if s != "nominal"]),
     output:
         md=report(f"{TABLES}/scenario2_3.md", caption="../report/scenario2_3.rst", category="Tables"),
         tex=f"{TABLES}/scenario2_3.tex",
@@ -42,6 +46,7 @@ rule table_scenario2_3:
         "benchmarks/tables/scenario2_3.tsv"
     params:
         lake=input_lake,
+        mean_action=input_mean_action,
         stem=output_stem,
         grid=GRID_FILTER,
         n_boot=N_BOOT,
@@ -52,7 +57,8 @@ rule table_scenario2_3:
     conda:
         "../../envs/softarm.yaml"
     shell:
-        "softarm report table --which scenario2_3 --lake {params.lake} --out {params.stem} "
+        "softarm report table --which scenario2_3 --lake {params.lake} --mean-action-lake {params.mean_action} "
+        "--out {params.stem} "
         "{params.grid} --n-boot {params.n_boot} > {log} 2>&1"
 
 
