@@ -74,8 +74,8 @@ class EvalBudget:
     curve_episodes: int
     """Episodes per checkpoint for the learning curves."""
     curve_every: int
-    """The learning curves evaluate the checkpoints of every this many updates (and the last);
-    a multiple of the training's checkpoint_every."""
+    """The learning curves evaluate the checkpoints whose update is a multiple of this (and the
+    last): every checkpoint when it divides the training's checkpoint_every."""
     step_episodes: int
     """Episodes per final evaluation whose steps are recorded (the snapshots)."""
 
@@ -137,16 +137,3 @@ def resolve_preset(config: dict[str, Any], name: str) -> Preset:
         default = getattr(preset, part)
         parts[part] = from_mapping(type(default), {**default.__dict__, **values}, prefix=f"budgets.{name}.{part}")
     return Preset(**parts)
-
-
-def check_curve_every(preset: Preset, name: str) -> None:
-    """The learning curves of a workflow run on ``preset`` evaluate checkpoints its trainings write.
-
-    Checked by the workflow before any job, not by the trainer, which writes checkpoints whatever
-    the curves will read.
-    """
-    if preset.evaluate.curve_every % preset.train.checkpoint_every:
-        raise ValueError(
-            f"budgets.{name}.evaluate.curve_every ({preset.evaluate.curve_every}) must be a multiple of "
-            f"budgets.{name}.train.checkpoint_every ({preset.train.checkpoint_every}): the curves evaluate checkpoints"
-        )

@@ -26,6 +26,8 @@ ARCHS = ("ppo", "mappo", "ippo", "mappo_nomsg")
 """The learners (softarm.rl.networks): centralised PPO and distributed MAPPO, the paper's two,
 and two ablations of MAPPO: IPPO (no messages, per-agent critics on o_i) and MAPPO without
 messages (c_i = 0, the centralised critic kept)."""
+PAPER_ARCHS = ("ppo", "mappo")
+"""The paper's two learners: the default grid, and the learners the benchmarks project the paper's workflow for."""
 BASELINES = ("random", "scripted")
 """The baseline policies (softarm.evaluation.policies)."""
 

@@ -96,7 +96,7 @@ def validate_workflow_config(config: dict[str, Any]) -> None:
     n of ``grid.n``).
     ValueError names the key.
     """
-    from softarm.budgets import PRESETS, check_curve_every, resolve_preset
+    from softarm.budgets import PRESETS, resolve_preset
     from softarm.config import ARCHS, BASELINES, SCENARIOS
     from softarm.rl.hparams import resolve_hparams
 
@@ -111,7 +111,7 @@ def validate_workflow_config(config: dict[str, Any]) -> None:
         except ValueError as err:
             raise ValueError(f"env.{err} (n = {n} is in grid.n)") from None
     resolve_hparams(config)
-    check_curve_every(resolve_preset(config, config["budget"]), config["budget"])
+    resolve_preset(config, config["budget"])
     for name in config.get("budgets") or {}:
         if name not in PRESETS:
             raise ValueError(f"budgets.{name} is not a budget preset (one of {', '.join(PRESETS)})")

@@ -2,7 +2,7 @@
 
 import pytest
 
-from softarm.budgets import PRESETS, EvalBudget, TrainBudget, check_curve_every, resolve_preset
+from softarm.budgets import PRESETS, EvalBudget, TrainBudget, resolve_preset
 
 
 def test_an_override_changes_only_its_field():
@@ -50,9 +50,6 @@ def test_steps_and_the_runtime_a_cluster_job_asks_for_grow_with_the_budget():
 
 
 def test_every_preset_evaluates_checkpoints_that_exist():
-    for name in PRESETS:
-        check_curve_every(resolve_preset({}, name), name)
-    sparse = resolve_preset({"budgets": {"default": {"evaluate": {"curve_every": 30}}}}, "default")
-    with pytest.raises(ValueError, match=r"budgets.default.evaluate.curve_every \(30\) must be a multiple of"):
-        check_curve_every(sparse, "default")
+    for preset in PRESETS.values():
+        assert preset.evaluate.curve_every % preset.train.checkpoint_every == 0
     assert PRESETS["default"].train.updates // PRESETS["default"].evaluate.curve_every == 12

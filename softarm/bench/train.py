@@ -22,7 +22,7 @@ import numpy as np
 
 from softarm.bench import pinned_core
 from softarm.budgets import resolve_preset
-from softarm.config import ARCHS
+from softarm.config import PAPER_ARCHS
 from softarm.configfile import load_config
 from softarm.rl.hparams import PRECISIONS
 
@@ -81,7 +81,7 @@ def measure(arch: str, n: int, updates: int, config: dict, precision: str) -> di
 def per_update_seconds(table: list[dict], key: str) -> dict[tuple[str, int], float]:
     """Seconds per update of every (arch, n) of the grid, interpolated linearly in n (flat beyond the ends)."""
     out = {}
-    for arch in ARCHS:
+    for arch in PAPER_ARCHS:
         rows = sorted((r for r in table if r["arch"] == arch), key=lambda r: r["n"])
         for n in GRID_N:
             out[arch, n] = float(np.interp(n, [r["n"] for r in rows], [r[key] for r in rows]))
@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> dict:
     torch.set_num_threads(1)
     config = load_config(args.config)
     paper = resolve_preset(config, "paper").train
-    table = [measure(arch, n, args.updates, config, args.precision) for arch in ARCHS for n in sorted(args.n)]
+    table = [measure(arch, n, args.updates, config, args.precision) for arch in PAPER_ARCHS for n in sorted(args.n)]
     hours = {
         path: {
             f"{a}-n{n}": s * paper.updates / 3600

@@ -32,7 +32,7 @@ import numpy as np
 from softarm.bench import pinned_core
 from softarm.bench import train as bench_train
 from softarm.budgets import resolve_preset
-from softarm.config import ARCHS, SCENARIOS, EnvConfig
+from softarm.config import PAPER_ARCHS, SCENARIOS, EnvConfig
 from softarm.configfile import load_config
 from softarm.rl.hparams import PRECISIONS
 
@@ -93,9 +93,9 @@ def evaluation_costs(ns: list[int], env: EnvConfig) -> dict[str, dict[int, float
     from softarm.evaluation.trained import TrainedPolicy
     from softarm.rl.train import Learner, resolve_spec
 
-    costs: dict[str, dict[int, float]] = {kind: {} for kind in (*ARCHS, "random")}
+    costs: dict[str, dict[int, float]] = {kind: {} for kind in (*PAPER_ARCHS, "random")}
     for n in ns:
-        for arch in ARCHS:
+        for arch in PAPER_ARCHS:
             # A freshly initialised actor costs what a trained one does per step.
             actor = TrainedPolicy(Learner(resolve_spec(arch, n, 0, "smoke")).payload())
             costs[arch][n] = seconds_per_arm_step(actor, n, env)
@@ -150,9 +150,9 @@ def workflow_jobs(
     budget, episodes = paper.train, paper.evaluate.episodes
     baseline_episodes, curve_episodes = paper.evaluate.baseline_episodes, paper.evaluate.curve_episodes
     horizon = EnvConfig().task.horizon
-    checkpoints = -(-budget.updates // budget.checkpoint_every)
+    checkpoints = -(-budget.updates // paper.evaluate.curve_every)  # the checkpoints the curves evaluate
     jobs = []
-    for arch in ARCHS:
+    for arch in PAPER_ARCHS:
         for n in bench_train.GRID_N:
             run = f"train/{arch}/n{n}"
             per_step = interp(eval_s[arch], n)
@@ -185,7 +185,7 @@ def run(args: argparse.Namespace) -> dict:
     if learned_steps < 1:
         raise ValueError(f"--learned-episode-steps must be >= 1, got {learned_steps}")
     ns = sorted(args.n)
-    table = [bench_train.measure(arch, n, args.updates, config, args.precision) for arch in ARCHS for n in ns]
+    table = [bench_train.measure(arch, n, args.updates, config, args.precision) for arch in PAPER_ARCHS for n in ns]
     eval_s = evaluation_costs(ns, env)
     scripted = {n: scripted_episode(n, env) for n in ns}
     startup = startup_seconds()

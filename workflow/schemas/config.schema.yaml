@@ -28,7 +28,7 @@ definitions:
       episodes: {$ref: "#/definitions/count", description: "Episodes of each learned cell's final checkpoint per scenario."}
       baseline_episodes: {$ref: "#/definitions/count", description: "Episodes of each baseline cell per scenario."}
       curve_episodes: {$ref: "#/definitions/count", description: "Episodes per checkpoint for the learning curves."}
-      curve_every: {$ref: "#/definitions/count", description: "The curves evaluate the checkpoints of every this many updates (a multiple of checkpoint_every) and the last."}
+      curve_every: {$ref: "#/definitions/count", description: "The curves evaluate the checkpoints whose update is a multiple of this, and the last."}
       step_episodes: {$ref: "#/definitions/count", description: "Episodes per final evaluation whose steps are recorded (snapshots)."}
   preset:
     type: object
