@@ -235,6 +235,19 @@ class StopSignals:
             signal.signal(s, handler)
 
 
+def same_configuration(found: dict[str, Any], wanted: dict[str, Any]) -> bool:
+    """Whether a checkpoint's resolved configuration ``found`` is that of ``wanted``.
+
+    A hyperparameter that the checkpoint's code did not have yet counts as its default: fields
+    are added to :class:`Hyperparams` with defaults that keep the earlier behaviour bit for bit,
+    so a run checkpointed before the field existed resumes instead of starting over.
+    """
+    defaults = to_dict(Hyperparams())
+    train = found.get("train", {})
+    filled = {**found, "train": {**{k: v for k, v in defaults.items() if k not in train}, **train}}
+    return filled == wanted
+
+
 def set_aside_stale_run(run: RunDir, found: dict[str, Any], wanted: dict[str, Any]) -> None:
     """Move the files of a run with another configuration to ``stale/``, so the new configuration
     starts fresh and nothing is silently mixed."""
@@ -309,7 +322,7 @@ def train(
     with StopSignals() as stop:
         learner = Learner(spec)
         payload = run.newest_valid_checkpoint()
-        if payload is not None and payload["config"] != spec.resolved():
+        if payload is not None and not same_configuration(payload["config"], spec.resolved()):
             set_aside_stale_run(run, payload["config"], spec.resolved())
             payload = None
         if payload is not None:

@@ -235,3 +235,16 @@ def test_sigkill_at_random_moments_then_resume_is_bit_identical(tmp_path):
     assert listing(out) == listing(reference)
     a, b = pl.read_parquet(reference / "metrics.parquet"), pl.read_parquet(out / "metrics.parquet")
     assert a.height == b.height == 12 and a.select(DETERMINISTIC).equals(b.select(DETERMINISTIC))
+
+
+def test_a_checkpoint_from_before_a_new_hyperparameter_resumes(tiny, tmp_path, capsys):
+    """A field added to Hyperparams later (absent from an older checkpoint's config) counts as its
+    default; a field the checkpoint has with another value still starts the run over."""
+    from softarm.rl.train import same_configuration
+
+    spec, _ = tiny
+    wanted = spec.resolved()
+    older = {**wanted, "train": {k: v for k, v in wanted["train"].items() if k not in ("entropy", "stagger_arms")}}
+    assert same_configuration(older, wanted)
+    assert not same_configuration({**older, "train": {**older["train"], "ent_coef": 0.5}}, wanted)
+    assert not same_configuration(wanted, {**wanted, "train": {**wanted["train"], "entropy": "squashed"}})
