@@ -173,7 +173,19 @@ def performance_profiles(
     return {arch: (profiles[arch], bands[arch][0], bands[arch][1]) for arch in matrices}
 
 
-AGGREGATE_FIELDS = ("scenario", "metric", "arch", "iqm", "iqm_low", "iqm_high", "mean", "mean_low", "mean_high")
+AGGREGATE_FIELDS = (
+    "scenario",
+    "metric",
+    "arch",
+    "iqm",
+    "iqm_low",
+    "iqm_high",
+    "mean",
+    "mean_low",
+    "mean_high",
+    "runs",
+    "tasks",
+)
 IMPROVEMENT_FIELDS = ("scenario", "metric", "x", "y", "p_x_better", "ci_low", "ci_high", "runs_x", "runs_y", "tasks")
 
 
@@ -192,16 +204,14 @@ def write_aggregate(episodes: pl.DataFrame, out_stem: Path, figure: Path, n_boot
         out_stem.with_name(out_stem.name + "_improvement.csv"),
     ]
     write_text(paths[0], aggregate_markdown(rows, pairs))
-    write_csv(paths[1], rows, (*AGGREGATE_FIELDS, "runs", "tasks"))
+    write_csv(paths[1], rows, AGGREGATE_FIELDS)
     write_csv(paths[2], pairs, IMPROVEMENT_FIELDS)
+    taus = {metric: profile_thresholds(scores, metric) for metric in METRICS}
     profiles = {
-        (scenario, metric): performance_profiles(
-            scores, scenario, metric, profile_thresholds(scores, metric), n_boot, seed
-        )
+        (scenario, metric): performance_profiles(scores, scenario, metric, taus[metric], n_boot, seed)
         for scenario in sorted(set(scores["scenario"].to_list()))
         for metric in METRICS
     }
-    taus = {metric: profile_thresholds(scores, metric) for metric in METRICS}
     return [*paths, performance_profiles_figure(profiles, taus, figure)]
 
 

@@ -10,7 +10,6 @@ as such instead of as a number that was not measured.
 
 from __future__ import annotations
 
-import io
 import math
 from pathlib import Path
 
@@ -128,6 +127,7 @@ def write_sample_efficiency(
 ) -> list[Path]:
     """STEM.md and STEM.csv (env steps to ``level``) and the curves figure."""
     from softarm.report.figures import sample_efficiency_figure
+    from softarm.report.tables import write_csv
 
     if not 0.0 < level <= 1.0:
         raise ValueError(f"--level must be in (0, 1], got {level}")
@@ -137,7 +137,5 @@ def write_sample_efficiency(
     rows = level_table(steps_to_level(scores, level), level, n_boot)
     md, csv_path = out_stem.with_suffix(".md"), out_stem.with_suffix(".csv")
     write_text(md, level_markdown(rows))
-    buffer = io.StringIO()
-    pl.DataFrame(rows).select(FIELDS).write_csv(buffer)
-    write_text(csv_path, buffer.getvalue())
+    write_csv(csv_path, rows, FIELDS)
     return [md, csv_path, sample_efficiency_figure(scores, level, figure)]
