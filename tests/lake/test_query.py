@@ -93,11 +93,14 @@ ATTACKS = [
     "SET enable_external_access = true; SELECT * FROM read_csv('/etc/passwd')",
 ]
 
+# A value no temporary path can contain (pytest numbers its folders, so "42" once matched one).
+SECRET = "exfiltrated-row-7f3c"
+
 
 @pytest.mark.parametrize("attack", ATTACKS)
 def test_sql_refuses_every_access_outside_the_lake(lake, tmp_path, capsys, attack):
     outside = tmp_path / "outside.parquet"
-    pq.write_table(pa.table({"secret": [42]}), outside)
+    pq.write_table(pa.table({"secret": [SECRET]}), outside)
     part = lake / "episodes/arch=ppo/n=4/seed=0/scenario=nominal/update=200/part-0.parquet"
     before = snapshot(tmp_path)
     query = attack.format(outside=outside, part=part, tmp=tmp_path)
@@ -105,7 +108,7 @@ def test_sql_refuses_every_access_outside_the_lake(lake, tmp_path, capsys, attac
     assert code == 2 and out == ""
     assert len(err.splitlines()) == 1 and err.startswith("softarm lake: error: SQL error:")
     assert snapshot(tmp_path) == before  # nothing written, replaced or created (the lake's temporaries included)
-    assert "42" not in err
+    assert SECRET not in err  # nothing of the file outside leaks into the message
     # The lake still reads as before.
     assert sql(lake, "SELECT count(*) AS c FROM episodes").item() == 8
 
