@@ -27,6 +27,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _common(p)
     p.add_argument("--episode-start", type=int, default=0, help="first episode index A (default 0)")
     p.add_argument("--update", type=int, help="update label for a baseline (default 0)")
+    p.add_argument(
+        "--mean-action-out",
+        type=Path,
+        help="also run the checkpoint's one mean-action episode (episode 0, no step rows) into this lake: "
+        "with the scenario's fixed start, target, impulse and failure, every such episode is the same",
+    )
     p.set_defaults(func=run_evaluate)
 
     c = subparsers.add_parser(
@@ -140,8 +146,11 @@ def _expected_n(args: argparse.Namespace) -> int | None:
     return args.expect_n if args.expect_n is not None else args.n
 
 
-def _policy(args: argparse.Namespace, cfg: dict, checkpoint: Path | None, baseline: str | None):
-    """The controller of ``checkpoint`` or ``baseline``, checked against the flags and acting in --config's env."""
+def _policy(
+    args: argparse.Namespace, cfg: dict, checkpoint: Path | None, baseline: str | None, deterministic: bool = False
+):
+    """The controller of ``checkpoint`` or ``baseline``, checked against the flags and acting in
+    --config's env; it takes the mean action with --deterministic or ``deterministic``."""
     from softarm.configfile import env_config
     from softarm.evaluation.policies import PolicySpec, make_policy
 
@@ -151,15 +160,25 @@ def _policy(args: argparse.Namespace, cfg: dict, checkpoint: Path | None, baseli
             policy=baseline,
             n=_expected_n(args),
             arch=args.arch_label,
-            deterministic=args.deterministic,
+            deterministic=args.deterministic or deterministic,
             env_config=env_config(cfg) if args.config else None,
         )
     )
 
 
 def _evaluate_one(
-    args, policy, cell: dict, episodes: int, episode_start: int, step_episodes: int, parent: str | None, source: str
+    args,
+    policy,
+    cell: dict,
+    episodes: int,
+    episode_start: int,
+    step_episodes: int,
+    parent: str | None,
+    source: str,
+    out: Path | None = None,
 ) -> dict:
+    """Evaluates ``policy`` in ``cell`` into the lake ``out`` (default --out), prints its summary
+    and logs it to MLflow unless told not to."""
     import polars as pl
     from tqdm import tqdm
 
@@ -182,7 +201,7 @@ def _evaluate_one(
             batch_size=args.batch_size,
             progress=bar.update,
         )
-    paths = write_evaluation(args.out, result.episodes, result.steps, cell, episode_start, episodes, args.seed)
+    paths = write_evaluation(out or args.out, result.episodes, result.steps, cell, episode_start, episodes, args.seed)
     summary = summarize(pl.from_arrow(result.episodes).with_columns(**{k: pl.lit(v) for k, v in cell.items()}))
     print(format_frame(summary))
     for table, path in paths.items():
@@ -210,10 +229,14 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if args.checkpoint is not None:
         if args.update is not None:
             raise ValueError("--update labels baselines only; a checkpoint has its own update")
+        if args.mean_action_out is not None and args.mean_action_out.resolve() == args.out.resolve():
+            raise ValueError("--mean-action-out must be a lake other than --out (episode 0 would be written twice)")
         loaded = _policy(args, cfg, args.checkpoint, None)
         seed_label = args.seed_label if args.seed_label is not None else loaded.seed
         cell = {"arch": loaded.arch, "n": loaded.n_sections, "update": int(loaded.update)}
         parent, source = RunDir.of_checkpoint(args.checkpoint.resolve()).mlflow_run_id(), str(args.checkpoint.resolve())
+    elif args.mean_action_out is not None:
+        raise ValueError("--mean-action-out needs --checkpoint: a baseline has no mean action")
     else:
         loaded = _policy(args, cfg, None, args.policy)
         seed_label = args.seed_label
@@ -227,6 +250,9 @@ def run_evaluate(args: argparse.Namespace) -> int:
         "update": cell["update"],
     }
     _evaluate_one(args, loaded, cell, episodes, args.episode_start, step_episodes, parent, source)
+    if args.mean_action_out is not None:
+        mean = _policy(args, cfg, args.checkpoint, None, deterministic=True)
+        _evaluate_one(args, mean, cell, 1, 0, 0, parent, source, out=args.mean_action_out)
     return 0
 
 

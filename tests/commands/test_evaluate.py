@@ -161,6 +161,25 @@ def test_cli_smoke_lake_summary_and_sql(tmp_path, trained_run, capsys):
     assert sql(lake, "SELECT max(update) AS u FROM training").item() == 3
 
 
+def test_mean_action_out_adds_the_episode_a_separate_deterministic_run_writes(tmp_path, trained_run, capsys):
+    checkpoint, config = str(trained_run / "checkpoints" / "update_00003.pt"), str(_config(tmp_path))
+    common = ["evaluate", "--checkpoint", checkpoint, "--scenario", "disturbance", "--seed", "4", "--config", config]
+    both, alone = tmp_path / "both", tmp_path / "alone"
+    assert softarm(*common, "--out", str(both / "lake"), "--mean-action-out", str(both / "mean"), "--quiet") == 0
+    assert softarm(*common, "--out", str(alone / "lake"), "--quiet") == 0
+    mean_alone = ["--episodes", "1", "--step-episodes", "0", "--deterministic", "--out", str(alone / "mean")]
+    assert softarm(*common, *mean_alone, "--quiet") == 0
+    capsys.readouterr()
+    for lake in ("lake", "mean"):
+        files = sorted(p.relative_to(both / lake) for p in (both / lake).rglob("*.parquet"))
+        assert files == sorted(p.relative_to(alone / lake) for p in (alone / lake).rglob("*.parquet"))
+        for f in files:
+            assert pl.read_parquet(both / lake / f).equals(pl.read_parquet(alone / lake / f)), f
+    mean = pl.read_parquet(both / "mean" / "episodes")
+    assert mean.height == 1 and mean["deterministic"].item() and not (both / "mean" / "steps").exists()
+    assert pl.read_parquet(both / "lake" / "episodes").height == 6  # the budget's episodes, sampled
+
+
 BAD = [
     (["--policy", "random", "--n", "2", "--scenario", "nominal", "--episodes", "0"], "--episodes must be >= 1"),
     (["--policy", "random", "--n", "2", "--scenario", "windy", "--episodes", "3"], "--scenario must be one of"),
@@ -170,6 +189,11 @@ BAD = [
     (["CKPT", "--scenario", "nominal", "--episodes", "3", "--n", "4"], "has n=3, expected n=4"),
     (["CKPT", "--scenario", "nominal", "--episodes", "3", "--expect-n", "0"], "--expect-n must be in 1..12, got 0"),
     (["CKPT", "--scenario", "nominal", "--episodes", "3", "--update", "2"], "--update labels baselines only"),
+    (["CKPT", "--scenario", "nominal", "--mean-action-out", "LAKE"], "--mean-action-out must be a lake other than"),
+    (
+        ["--policy", "scripted", "--n", "2", "--scenario", "nominal", "--mean-action-out", "elsewhere"],
+        "--mean-action-out needs --checkpoint",
+    ),
     (["--policy", "random", "--n", "2", "--scenario", "nominal", "--seed", "-3"], "--seed must be >= 0, got -3"),
     (["--policy", "random", "--n", "13", "--scenario", "nominal"], "--n must be in 1..12, got 13"),
     (["--policy", "random", "--n", "2", "--scenario", "nominal", "--seed-label", "-1"], "--seed-label must be >= 0"),
@@ -195,6 +219,7 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, trained_run, capsys,
     if argv[0] == "CKPT":
         argv = ["--checkpoint", str(trained_run / "checkpoints" / "update_00003.pt"), *argv[1:]]
     lake = tmp_path / "lake"
+    argv = [str(lake) if a == "LAKE" else a for a in argv]
     assert softarm("evaluate", "--seed", "0", "--episodes", "1", *argv, "--out", str(lake), "--quiet") == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and err[0].startswith("softarm evaluate: error:")

@@ -24,7 +24,6 @@ def test_table_one_evaluates_only_the_nominal_scenario(workdir):
         **SETUP,
         "train": 12,
         "evaluate": 12,
-        "evaluate_mean_action": 12,
         "evaluate_baseline": 12,
         "table_scenario1": 1,
     }
@@ -51,7 +50,7 @@ def test_training_curves_need_no_scenario_evaluation(workdir):
 def test_full_workflow_dag(workdir):
     counts = dry(workdir)
     assert counts["train"] == 12 and counts["evaluate"] == 36 and counts["evaluate_baseline"] == 36
-    assert counts["evaluate_curve"] == 12 and counts["render"] == 2 and counts["evaluate_mean_action"] == 36
+    assert counts["evaluate_curve"] == 12 and counts["render"] == 2
     assert counts["aggregate"] == counts["sample_efficiency"] == 1
 
 

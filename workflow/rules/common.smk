@@ -116,6 +116,10 @@ def input_lake(wildcards, input):
     return lake_root(input[0])
 
 
+def output_mean_action(wildcards, output):
+    return lake_root(output.mean_action)
+
+
 def input_mean_action(wildcards, input):
     return lake_root(input.mean_action[0])
 

@@ -65,12 +65,17 @@ rule evaluate:
     output:
         episodes=directory(EPISODES),
         steps=directory(STEPS),
+        # With a fixed start, target, impulse and failure, the mean action makes every episode
+        # the same: one episode per cell, in a lake of its own, says whether the deterministic
+        # policy succeeds there (run in this job to pay the start-up once).
+        mean_action=directory(MEAN_ACTION_EPISODES),
     log:
         "logs/evaluate/{arch}_n{n}_seed{seed}_{scenario}.log",
     benchmark:
         "benchmarks/evaluate/{arch}_n{n}_seed{seed}_{scenario}.tsv"
     params:
         lake=output_lake,
+        mean_action=output_mean_action,
         episodes=EVAL_BUDGET.episodes,
         step_episodes=EVAL_BUDGET.step_episodes,
         eval_seed=EVAL_SEED,
@@ -87,35 +92,7 @@ rule evaluate:
         "softarm evaluate --checkpoint {input.checkpoint} --arch-label {wildcards.arch} --n {wildcards.n} "
         "--scenario {wildcards.scenario} --episodes {params.episodes} --step-episodes {params.step_episodes} "
         "--seed {params.eval_seed} --seed-label {wildcards.seed} {params.deterministic} "
-        "--config {input.config} --out {params.lake} --quiet --no-mlflow > {log} 2>&1"
-
-
-rule evaluate_mean_action:
-    # With a fixed start, target, impulse and failure, the mean action makes every episode the
-    # same: one episode per cell says whether the deterministic policy succeeds there.
-    input:
-        checkpoint=rules.train.output.final,
-        config=rules.env_config.output.config,
-    output:
-        episodes=directory(MEAN_ACTION_EPISODES),
-    log:
-        "logs/evaluate_mean_action/{arch}_n{n}_seed{seed}_{scenario}.log",
-    benchmark:
-        "benchmarks/evaluate_mean_action/{arch}_n{n}_seed{seed}_{scenario}.tsv"
-    params:
-        lake=output_lake,
-        eval_seed=EVAL_SEED,
-    threads: 1
-    resources:
-        mem_mb=2000,
-        runtime=10,
-    conda:
-        "../../envs/softarm.yaml"
-    shell:
-        "OMP_NUM_THREADS={threads} softarm evaluate --checkpoint {input.checkpoint} --arch-label {wildcards.arch} "
-        "--n {wildcards.n} --scenario {wildcards.scenario} --episodes 1 --step-episodes 0 --deterministic "
-        "--seed {params.eval_seed} --seed-label {wildcards.seed} --config {input.config} --out {params.lake} "
-        "--quiet --no-mlflow > {log} 2>&1"
+        "--config {input.config} --out {params.lake} --mean-action-out {params.mean_action} --quiet --no-mlflow > {log} 2>&1"
 
 
 rule evaluate_baseline:
