@@ -29,6 +29,7 @@ include: "workflow/rules/figures.smk"
 
 
 rule all:
+    localrule: True
     input:
         all_targets(),
     default_target: True

@@ -208,9 +208,9 @@ def test_every_training_and_evaluation_job_ran_through_sbatch(runs):
     _, on_slurm, _, signalled = runs
     ids = _slurm_job_ids(on_slurm)
     # train: ppo and mappo, and the retry of the signalled ppo job.
-    expected = {"train": 3, "evaluate": 6, "evaluate_curve": 2, "evaluate_baseline": 6, "mlflow_init": 1}
-    for rule, count in expected.items():
-        assert len(ids.get(rule, ())) == count, (rule, ids.get(rule))
+    expected = {"train": 3, "evaluate": 6, "evaluate_curve": 2, "evaluate_baseline": 6, "render": 2}
+    # and nothing else: the set-up, ingest and report rules are local rules.
+    assert {rule: len(group) for rule, group in ids.items()} == expected
     every = [i for group in ids.values() for i in group]
     assert len(every) == len(set(every))  # one Slurm job per Snakemake job attempt
     ends = _ends_in_slurmctld()  # slurmctld ran each to exit status 0, but the signalled one

@@ -1,9 +1,11 @@
 # Evaluation: every checkpoint (learning curves, one job per training to pay the start-up
 # once), the final checkpoint in each scenario, and the baselines per (n, scenario). The jobs
-# write the lake only; rule mlflow_evaluations logs them all to MLflow in one process.
+# write the lake only; rule mlflow_evaluations logs them all to MLflow in one process. It and
+# env_config are local rules (seconds; on a cluster, no queued job of their own).
 
 
 rule env_config:
+    localrule: True
     output:
         config=ENV_CONFIG,
     log:
@@ -126,6 +128,7 @@ rule evaluate_baseline:
 
 
 rule mlflow_evaluations:
+    localrule: True
     # One MLflow run per evaluated cell, nested under its training run: one store connection
     # for the whole workflow instead of one per evaluation job.
     input:

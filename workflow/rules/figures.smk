@@ -1,7 +1,9 @@
-# Figures: each reads only the lake partitions it plots.
+# Figures: each reads only the lake partitions it plots. All but render (which simulates) are
+# local rules: on a cluster they run where snakemake runs, seconds of reading not worth a queued job.
 
 
 rule figure_training_curves:
+    localrule: True
     input:
         training=learner_runs(TRAINING),
         curves=learner_runs(CURVE),
@@ -28,6 +30,7 @@ rule figure_training_curves:
 
 
 rule figure_metric_vs_n:
+    localrule: True
     input:
         episodes=final_evals(),
     output:
@@ -52,6 +55,7 @@ rule figure_metric_vs_n:
 
 
 rule figure_paper_comparison:
+    localrule: True
     input:
         episodes=final_evals(["nominal"], baselines=False),
     output:
@@ -77,6 +81,7 @@ rule figure_paper_comparison:
 
 
 rule figure_settling_time:
+    localrule: True
     input:
         episodes=final_evals(["disturbance"]),
         config=ENV_CONFIG,
@@ -101,6 +106,7 @@ rule figure_settling_time:
 
 
 rule figure_snapshots:
+    localrule: True
     input:
         steps=expand(STEPS, arch=ARCHS, n=RENDER_N, seed=SEEDS[0], scenario="nominal"),
         config=ENV_CONFIG,

@@ -1,8 +1,10 @@
 # Aggregation of the lake into the tables. Each rule's inputs are exactly the partitions it
-# reads, so building one table evaluates only the scenarios it shows.
+# reads, so building one table evaluates only the scenarios it shows. All are local rules: on a
+# cluster they run where snakemake runs, seconds of reading not worth a queued job.
 
 
 rule table_scenario1:
+    localrule: True
     input:
         episodes=final_evals(["nominal"]),
         mean_action=mean_action_evals(["nominal"]),
@@ -33,6 +35,7 @@ rule table_scenario1:
 
 
 rule table_scenario2_3:
+    localrule: True
     input:
         episodes=final_evals([s for s in SCENARIOS if s != "nominal"]),
         mean_action=mean_action_evals([s for s in SCENARIOS if s != "nominal"]),
@@ -63,6 +66,7 @@ rule table_scenario2_3:
 
 
 rule mappo_vs_ppo:
+    localrule: True
     input:
         episodes=final_evals(baselines=False),
     output:
@@ -91,6 +95,7 @@ rule mappo_vs_ppo:
 
 
 rule per_seed:
+    localrule: True
     input:
         episodes=final_evals(baselines=False),
     output:
@@ -116,6 +121,7 @@ rule per_seed:
 
 
 rule aggregate:
+    localrule: True
     # rliable over training runs (one score per seed and n): IQM, mean, P(X > Y), profiles.
     input:
         episodes=final_evals(baselines=False),
@@ -145,6 +151,7 @@ rule aggregate:
 
 
 rule sample_efficiency:
+    localrule: True
     # Every evaluated checkpoint against the env steps taken by then (the curves lake).
     input:
         training=learner_runs(TRAINING),
@@ -177,6 +184,7 @@ rule sample_efficiency:
 
 
 rule training_cost:
+    localrule: True
     input:
         summaries=learner_runs(str(RUN.summary)),
     output:

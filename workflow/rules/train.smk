@@ -1,7 +1,9 @@
-# Training: one job per (arch, n, seed), after the MLflow store exists.
+# Training: one job per (arch, n, seed), after the MLflow store exists. The config writers, the
+# store's set-up and the ingest are local rules (seconds; on a cluster, no queued job of their own).
 
 
 rule mlflow_init:
+    localrule: True
     # Creates the tracking database and experiment (tagged so `mlflow ui` shows the runs) once,
     # so the parallel trainings never race to create the SQLite schema. A bad or unreachable
     # store costs one warning in the log, never a failed job.
@@ -24,6 +26,7 @@ rule mlflow_init:
 
 
 rule train_config:
+    localrule: True
     # Rewritten only when its params change, so a hyperparameter edit reruns the trainings
     # (through this input) and nothing else.
     output:
@@ -82,6 +85,7 @@ rule train:
 
 
 rule ingest_training:
+    localrule: True
     input:
         metrics=rules.train.output.metrics,
     output:
