@@ -71,18 +71,32 @@ def _seed_band(
     return updates, means, lows, highs
 
 
+SMOOTHING_FRACTION = 0.01
+"""The training panels' rolling mean spans this fraction of the longest training's updates
+(100 of the paper's 10,000; none at the default 300): per-update returns are rollout noise."""
+
+
+def smoothing_window(updates: int) -> int:
+    """Updates in the training panels' rolling mean for trainings of ``updates`` updates (>= 1)."""
+    return max(1, round(SMOOTHING_FRACTION * updates))
+
+
 def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: Path) -> Path:
-    """Fig. 4: mean return, entropy (training metrics) and checkpoint success vs update, per n."""
+    """Fig. 4: mean return, entropy (training metrics) and checkpoint success vs update, per n.
+    Each seed's return and entropy are first smoothed by a trailing rolling mean of
+    :func:`smoothing_window` updates (the panel's label says how many)."""
     ns = sorted(set(training["n"].to_list()) | set(curve_episodes["n"].to_list()))
+    window = smoothing_window(int(training["update"].max() or 0)) if not training.is_empty() else 1
     fig, axes = plt.subplots(3, len(ns), figsize=(3.2 * len(ns), 8), squeeze=False, sharex="col")
     for j, n in enumerate(ns):
         for arch in ARCHS:
             color = COLORS[arch]
-            train = training.filter((pl.col("n") == n) & (pl.col("arch") == arch))
+            train = training.filter((pl.col("n") == n) & (pl.col("arch") == arch)).sort("seed", "update")
             for i, column in enumerate(("mean_return", "entropy")):
                 if train.is_empty():
                     continue
-                x, m, lo, hi = _seed_band(train, column)
+                smooth = train.with_columns(pl.col(column).rolling_mean(window, min_samples=1).over("seed"))
+                x, m, lo, hi = _seed_band(smooth, column)
                 axes[i, j].plot(x, m, color=color, label=LABELS[arch])
                 axes[i, j].fill_between(x, lo, hi, color=color, alpha=0.2)
             curve = curve_episodes.filter((pl.col("n") == n) & (pl.col("arch") == arch))
@@ -98,7 +112,8 @@ def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: P
             axes[2, j].fill_between(x, 100 * band[:, 0], 100 * band[:, 1], color=color, alpha=0.2)
         axes[0, j].set_title(f"n = {n}")
         axes[2, j].set_xlabel("update")
-    for i, label in enumerate(("mean return", "policy entropy", "checkpoint success (%)")):
+    smoothed = f" (mean of {window} updates)" if window > 1 else ""
+    for i, label in enumerate((f"mean return{smoothed}", f"policy entropy{smoothed}", "checkpoint success (%)")):
         axes[i, 0].set_ylabel(label)
     axes[0, 0].legend(fontsize=8)
     fig.suptitle("Training curves (bands: 95 % CI over seeds; success: Wilson)")

@@ -169,6 +169,34 @@ def test_training_curves_plot_every_learner_per_n(synthetic_lake, drawn, tmp_pat
     np.testing.assert_allclose(y, mine["mean_return"].to_numpy(), rtol=1e-12)
 
 
+def test_training_curves_smooth_each_seed_over_one_percent_of_the_training(drawn, tmp_path):
+    from softarm.report import figures
+
+    rng = np.random.default_rng(0)
+    updates = np.arange(1, 501)  # 500 updates: a rolling mean of 5
+    training = figures.pl.DataFrame(
+        [
+            {"arch": "ppo", "n": 2, "seed": seed, "update": int(u), "mean_return": float(r), "entropy": 1.0}
+            for seed in (0, 1)
+            for u, r in zip(updates, rng.normal(seed, 1.0, updates.size))
+        ]
+    )
+    curves = figures.pl.DataFrame(
+        {"arch": ["ppo"], "n": [2], "update": [500], "success": [True]}, schema_overrides={"n": figures.pl.Int64}
+    )
+    figures.training_curves(training.sample(fraction=1.0, shuffle=True, seed=1), curves, tmp_path / "t.png")
+    [fig] = drawn
+    axes = np.array(fig.axes).reshape(3, -1)
+    assert axes[0, 0].get_ylabel() == "mean return (mean of 5 updates)"
+    x, y = _series(axes[0, 0])["Centralised PPO"]
+    returns = [training.filter(figures.pl.col("seed") == seed)["mean_return"].to_numpy() for seed in (0, 1)]
+    per_seed = [[r[max(0, i - 4) : i + 1].mean() for i in range(500)] for r in returns]  # trailing, short at first
+    assert x == updates.tolist()
+    np.testing.assert_allclose(y, np.mean(per_seed, axis=0), rtol=1e-9)
+    assert figures.smoothing_window(10_000) == 100 and figures.smoothing_window(300) == 3
+    assert figures.smoothing_window(30) == 1
+
+
 def test_per_seed_figure_has_one_point_per_training(synthetic_lake, drawn, tmp_path):
     from softarm.report import figures
     from softarm.report.tables import per_seed
