@@ -12,6 +12,9 @@ import os
 import time
 from collections.abc import Callable, Iterator
 
+MACHINE_CORES: tuple[int, ...] = tuple(sorted(os.sched_getaffinity(0))) if hasattr(os, "sched_getaffinity") else ()
+"""The cores this process could use when softarm.bench was imported, before :func:`one_core` pinned it."""
+
 
 @contextlib.contextmanager
 def one_core() -> Iterator[int | None]:

@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import multiprocessing
 import os
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from softarm.bench import pinned_core
+from softarm.bench import MACHINE_CORES, pinned_core
 from softarm.budgets import resolve_preset
 from softarm.config import PAPER_ARCHS
 from softarm.configfile import load_config
@@ -38,18 +40,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cores", type=int, default=os.cpu_count() or 1, help="cores for the projection")
 
 
-def measure(arch: str, n: int, updates: int, config: dict, precision: str) -> dict:
-    """Median rates of ``updates`` paper-budget updates of (arch, n) on each path, after one warm-up each."""
+def _paper_learner(arch: str, n: int, config: dict, precision: str):
+    """A :class:`softarm.rl.train.Learner` of the paper budget (with the config's overrides) at ``precision``."""
     from softarm.rl.train import Learner, resolve_spec
 
-    if updates < 1:
-        raise ValueError(f"--updates must be >= 1, got {updates}")
     spec = resolve_spec(arch, n, 0, "paper")
     spec = dataclasses.replace(spec, budget=resolve_preset(config, "paper").train)
-    learners = {
-        p: Learner(dataclasses.replace(spec, hparams=dataclasses.replace(spec.hparams, precision=p)))
-        for p in dict.fromkeys((OLD_PATH, precision))
-    }
+    return Learner(dataclasses.replace(spec, hparams=dataclasses.replace(spec.hparams, precision=precision)))
+
+
+def measure(arch: str, n: int, updates: int, config: dict, precision: str) -> dict:
+    """Median rates of ``updates`` paper-budget updates of (arch, n) on each path, after one warm-up each."""
+    if updates < 1:
+        raise ValueError(f"--updates must be >= 1, got {updates}")
+    learners = {p: _paper_learner(arch, n, config, p) for p in dict.fromkeys((OLD_PATH, precision))}
     for learner in learners.values():
         learner.step()
     metrics: dict[str, list[dict]] = {p: [] for p in learners}
@@ -74,7 +78,57 @@ def measure(arch: str, n: int, updates: int, config: dict, precision: str) -> di
         "speedup": round(new["samples_per_s"] / median[OLD_PATH]["samples_per_s"], 2),
         "s_per_update_fp32": round(float(np.median(seconds[OLD_PATH])), 4),
         f"s_per_update_{precision}": round(s_new, 4),
-        "paper_hours_one_core": round(s_new * spec.budget.updates / 3600, 2),
+        "paper_hours_one_core": round(s_new * learners[precision].spec.budget.updates / 3600, 2),
+    }
+
+
+def _timed_updates(arch: str, n: int, updates: int, config: dict, precision: str, core: int, barrier) -> list[float]:
+    """One training pinned to ``core``: seconds of each of ``updates`` updates, timed once every
+    process of the round has done its warm-up update (``barrier``)."""
+    import torch
+
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {core})
+    torch.set_num_threads(1)
+    learner = _paper_learner(arch, n, config, precision)
+    learner.step()
+    barrier.wait()
+    seconds = []
+    for _ in range(updates):
+        start = time.perf_counter()
+        learner.step()
+        seconds.append(time.perf_counter() - start)
+    return seconds
+
+
+def side_by_side(arch: str, n: int, updates: int, config: dict, precision: str, cores: int) -> dict:
+    """Median seconds per paper-budget update of (arch, n) alone, then with ``cores`` identical
+    trainings at once (one process per core, pinned), and their ratio ``slowdown``: the workflow
+    runs ``--cores`` jobs at a time, and they share caches, memory bandwidth and, on a virtual
+    machine, whatever the host shares under the vCPUs."""
+    if updates < 1:
+        raise ValueError(f"--updates must be >= 1, got {updates}")
+    if not 1 <= cores <= len(MACHINE_CORES):
+        raise ValueError(f"--cores must be in 1..{len(MACHINE_CORES)} (the usable cores), got {cores}")
+    context = multiprocessing.get_context("spawn")
+
+    def median_seconds(processes: int) -> float:
+        with context.Manager() as manager, ProcessPoolExecutor(processes, mp_context=context) as pool:
+            barrier = manager.Barrier(processes)
+            runs = [
+                pool.submit(_timed_updates, arch, n, updates, config, precision, core, barrier)
+                for core in MACHINE_CORES[:processes]
+            ]
+            return float(np.median([s for run in runs for s in run.result()]))
+
+    alone, together = median_seconds(1), median_seconds(cores)
+    return {
+        "arch": arch,
+        "n": n,
+        "processes": cores,
+        "s_per_update_alone": round(alone, 4),
+        "s_per_update_side_by_side": round(together, 4),
+        "slowdown": round(together / alone, 3),
     }
 
 

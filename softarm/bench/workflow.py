@@ -13,7 +13,12 @@ Every job of ``snakemake --config budget=paper`` gets a cost from a measurement 
 - the small jobs (ingest, tables, figures): one start-up each.
 
 The jobs are then list-scheduled on ``--cores`` cores (longest ready job first; an evaluation
-becomes ready when its training ends), which gives ``projected_paper_hours``.
+becomes ready when its training ends), which gives ``projected_paper_hours``. With more than
+one core, every job's compute is first multiplied by the slowdown measured when ``--cores``
+identical trainings run at once (:func:`softarm.bench.train.side_by_side`, at the largest
+measured n; a training by its arch's, an evaluation, which steps the same rod, by the mean of
+the two): the workflow keeps that many jobs running, and the per-process rates above are
+measured alone. ``projected_paper_hours_alone`` is the projection without it.
 """
 
 from __future__ import annotations
@@ -144,8 +149,13 @@ def workflow_jobs(
     startup: float,
     config: dict,
     learned_steps: int,
+    slowdown: dict[str, float] | None = None,
 ) -> list[Job]:
-    """Every job of the paper-budget workflow (grid: both archs, all n, seed 0, three scenarios, both baselines)."""
+    """Every job of the paper-budget workflow (grid: both archs, all n, seed 0, three scenarios,
+    both baselines). ``slowdown`` (arch -> factor, default 1) scales each training's compute; the
+    evaluations' compute is scaled by the mean factor; start-ups are not scaled."""
+    slowdown = slowdown or dict.fromkeys(PAPER_ARCHS, 1.0)
+    eval_factor = float(np.mean([slowdown[arch] for arch in PAPER_ARCHS]))
     paper = resolve_preset(config, "paper")
     budget, episodes = paper.train, paper.evaluate.episodes
     baseline_episodes, curve_episodes = paper.evaluate.baseline_episodes, paper.evaluate.curve_episodes
@@ -155,8 +165,8 @@ def workflow_jobs(
     for arch in PAPER_ARCHS:
         for n in bench_train.GRID_N:
             run = f"train/{arch}/n{n}"
-            per_step = interp(eval_s[arch], n)
-            jobs.append(Job(run, startup + train_s[arch, n] * budget.updates))
+            per_step = eval_factor * interp(eval_s[arch], n)
+            jobs.append(Job(run, startup + slowdown[arch] * train_s[arch, n] * budget.updates))
             jobs.append(Job(f"ingest/{arch}/n{n}", startup, after=run))
             jobs.append(
                 Job(f"curve/{arch}/n{n}", startup + checkpoints * curve_episodes * learned_steps * per_step, after=run)
@@ -166,8 +176,8 @@ def workflow_jobs(
                 for sc in SCENARIOS
             ]
     for n in bench_train.GRID_N:
-        random_s = interp(eval_s["random"], n) * horizon
-        scripted_s = interp({k: v[0] * v[1] for k, v in scripted.items()}, n)
+        random_s = eval_factor * interp(eval_s["random"], n) * horizon
+        scripted_s = eval_factor * interp({k: v[0] * v[1] for k, v in scripted.items()}, n)
         for sc in SCENARIOS:
             jobs.append(Job(f"baseline/random/n{n}/{sc}", startup + baseline_episodes * random_s))
             jobs.append(Job(f"baseline/scripted/n{n}/{sc}", startup + baseline_episodes * scripted_s))
@@ -189,12 +199,18 @@ def run(args: argparse.Namespace) -> dict:
     eval_s = evaluation_costs(ns, env)
     scripted = {n: scripted_episode(n, env) for n in ns}
     startup = startup_seconds()
+    contention = [
+        bench_train.side_by_side(arch, ns[-1], args.updates, config, args.precision, args.cores)
+        for arch in (PAPER_ARCHS if args.cores > 1 else ())
+    ]
+    slowdown = {row["arch"]: row["slowdown"] for row in contention} or None
     hours = {}
     for path in dict.fromkeys((bench_train.OLD_PATH, args.precision)):
         train_s = bench_train.per_update_seconds(table, f"s_per_update_{path}")
-        jobs = workflow_jobs(train_s, eval_s, scripted, startup, config, learned_steps)
+        jobs = workflow_jobs(train_s, eval_s, scripted, startup, config, learned_steps, slowdown)
         hours[path] = schedule(jobs, args.cores) / 3600
         if path == args.precision:
+            alone = schedule(workflow_jobs(train_s, eval_s, scripted, startup, config, learned_steps), args.cores)
             core_hours = {
                 kind: sum(j.seconds for j in jobs if j.name.startswith(kind)) / 3600
                 for kind in ("train", "evaluate", "curve", "baseline", "ingest", "aggregate")
@@ -204,6 +220,8 @@ def run(args: argparse.Namespace) -> dict:
         "table": rows,
         "precision": args.precision,
         "projected_paper_hours": round(hours[args.precision], 2),
+        "projected_paper_hours_alone": round(alone / 3600, 2),
+        "side_by_side": contention,
         "projected_paper_hours_fp32": round(hours[bench_train.OLD_PATH], 2),
         "speedup_vs_fp32": round(hours[bench_train.OLD_PATH] / hours[args.precision], 2),
         "learned_episode_steps": learned_steps,

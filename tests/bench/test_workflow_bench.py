@@ -44,6 +44,22 @@ def test_the_paper_workflow_has_every_job_of_the_grid():
     # The baselines' lean episode count (config.yaml: budgets.paper.evaluate.baseline_episodes).
     assert train["baseline/random/n2/nominal"] == pytest.approx(2.0 + 1000 * 1000 * 1e-5)
 
+    # Side by side, each training's compute grows by its arch's slowdown, every evaluation's by
+    # their mean; the start-up does not.
+    slow = bench.workflow_jobs(
+        train_s,
+        eval_s,
+        {2: (1e-5, 100.0), 12: (1e-5, 120.0)},
+        2.0,
+        load_config(ROOT / "config.yaml"),
+        1000,
+        {"ppo": 1.5, "mappo": 2.5},
+    )
+    seconds = {j.name: j.seconds for j in slow}
+    assert seconds["train/ppo/n2"] == 2.0 + 1.5 * 10_000 and seconds["train/mappo/n2"] == 2.0 + 2.5 * 10_000
+    assert seconds["evaluate/ppo/n2/nominal"] == pytest.approx(2.0 + 2.0 * 10_000 * 1000 * 1e-5)
+    assert seconds["baseline/random/n2/nominal"] == pytest.approx(2.0 + 2.0 * 1000 * 1000 * 1e-5)
+
 
 @pytest.mark.slow
 def test_bench_workflow_measures_and_projects():
@@ -59,3 +75,8 @@ def test_bench_workflow_measures_and_projects():
     assert {r["jobs"] for r in result["table"]} == {"train", "evaluate", "curve", "baseline", "ingest", "aggregate"}
     assert all(v[2] > 0 for v in result["eval_us_per_arm_step"].values())
     assert result["learned_episode_steps"] == 1000 and result["startup_s"] > 0
+    # Two trainings at once, one per core, against one alone: a measured ratio per arch.
+    assert [(r["arch"], r["n"], r["processes"]) for r in result["side_by_side"]] == [("ppo", 2, 2), ("mappo", 2, 2)]
+    for row in result["side_by_side"]:
+        assert row["slowdown"] == pytest.approx(row["s_per_update_side_by_side"] / row["s_per_update_alone"], rel=0.01)
+    assert result["projected_paper_hours_alone"] > 0
