@@ -84,7 +84,7 @@ def smoothing_window(updates: int) -> int:
 def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: Path) -> Path:
     """Fig. 4: mean return, entropy (training metrics) and checkpoint success vs update, per n.
     Each seed's return and entropy are first smoothed by a trailing rolling mean of
-    :func:`smoothing_window` updates (the panel's label says how many)."""
+    :func:`smoothing_window` updates (the title says how many)."""
     ns = sorted(set(training["n"].to_list()) | set(curve_episodes["n"].to_list()))
     window = smoothing_window(int(training["update"].max() or 0)) if not training.is_empty() else 1
     fig, axes = plt.subplots(3, len(ns), figsize=(3.2 * len(ns), 8), squeeze=False, sharex="col")
@@ -95,7 +95,9 @@ def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: P
             for i, column in enumerate(("mean_return", "entropy")):
                 if train.is_empty():
                     continue
-                smooth = train.with_columns(pl.col(column).rolling_mean(window, min_samples=1).over("seed"))
+                # NaN (an update in which no episode ended) is skipped, not spread over the window.
+                values = pl.col(column).fill_nan(None)
+                smooth = train.with_columns(values.rolling_mean(window, min_samples=1).over("seed"))
                 x, m, lo, hi = _seed_band(smooth, column)
                 axes[i, j].plot(x, m, color=color, label=LABELS[arch])
                 axes[i, j].fill_between(x, lo, hi, color=color, alpha=0.2)
@@ -112,11 +114,11 @@ def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: P
             axes[2, j].fill_between(x, 100 * band[:, 0], 100 * band[:, 1], color=color, alpha=0.2)
         axes[0, j].set_title(f"n = {n}")
         axes[2, j].set_xlabel("update")
-    smoothed = f" (mean of {window} updates)" if window > 1 else ""
-    for i, label in enumerate((f"mean return{smoothed}", f"policy entropy{smoothed}", "checkpoint success (%)")):
+    for i, label in enumerate(("mean return", "policy entropy", "checkpoint success (%)")):
         axes[i, 0].set_ylabel(label)
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle("Training curves (bands: 95 % CI over seeds; success: Wilson)")
+    smoothed = f"\nreturn, entropy: trailing mean of {window} updates" if window > 1 else ""
+    fig.suptitle(f"Training curves (bands: 95 % CI over seeds; success: Wilson){smoothed}")
     return _save(fig, out)
 
 

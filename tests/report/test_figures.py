@@ -180,6 +180,10 @@ def test_training_curves_smooth_each_seed_over_one_percent_of_the_training(drawn
             for seed in (0, 1)
             for u, r in zip(updates, rng.normal(seed, 1.0, updates.size))
         ]
+    ).with_columns(  # an update in which no episode ended
+        mean_return=figures.pl.when((figures.pl.col("seed") == 0) & (figures.pl.col("update") == 10))
+        .then(float("nan"))
+        .otherwise(figures.pl.col("mean_return"))
     )
     curves = figures.pl.DataFrame(
         {"arch": ["ppo"], "n": [2], "update": [500], "success": [True]}, schema_overrides={"n": figures.pl.Int64}
@@ -187,10 +191,10 @@ def test_training_curves_smooth_each_seed_over_one_percent_of_the_training(drawn
     figures.training_curves(training.sample(fraction=1.0, shuffle=True, seed=1), curves, tmp_path / "t.png")
     [fig] = drawn
     axes = np.array(fig.axes).reshape(3, -1)
-    assert axes[0, 0].get_ylabel() == "mean return (mean of 5 updates)"
+    assert fig._suptitle.get_text().endswith("\nreturn, entropy: trailing mean of 5 updates")
     x, y = _series(axes[0, 0])["Centralised PPO"]
     returns = [training.filter(figures.pl.col("seed") == seed)["mean_return"].to_numpy() for seed in (0, 1)]
-    per_seed = [[r[max(0, i - 4) : i + 1].mean() for i in range(500)] for r in returns]  # trailing, short at first
+    per_seed = [[np.nanmean(r[max(0, i - 4) : i + 1]) for i in range(500)] for r in returns]  # trailing
     assert x == updates.tolist()
     np.testing.assert_allclose(y, np.mean(per_seed, axis=0), rtol=1e-9)
     assert figures.smoothing_window(10_000) == 100 and figures.smoothing_window(300) == 3
