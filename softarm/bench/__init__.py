@@ -12,7 +12,9 @@ import os
 import time
 from collections.abc import Callable, Iterator
 
-MACHINE_CORES: tuple[int, ...] = tuple(sorted(os.sched_getaffinity(0))) if hasattr(os, "sched_getaffinity") else ()
+MACHINE_CORES: tuple[int, ...] = tuple(
+    sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
+)
 """The cores this process could use when softarm.bench was imported, before :func:`one_core` pinned it."""
 
 

@@ -114,7 +114,7 @@ def side_by_side(arch: str, n: int, updates: int, config: dict, precision: str, 
 
     def median_seconds(processes: int) -> float:
         with context.Manager() as manager, ProcessPoolExecutor(processes, mp_context=context) as pool:
-            barrier = manager.Barrier(processes)
+            barrier = manager.Barrier(processes, timeout=900)  # a worker that fails breaks it, not hangs it
             runs = [
                 pool.submit(_timed_updates, arch, n, updates, config, precision, core, barrier)
                 for core in MACHINE_CORES[:processes]
