@@ -86,7 +86,7 @@ def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: P
     Each seed's return and entropy are first smoothed by a trailing rolling mean of
     :func:`smoothing_window` updates (the title says how many)."""
     ns = sorted(set(training["n"].to_list()) | set(curve_episodes["n"].to_list()))
-    window = smoothing_window(int(training["update"].max() or 0)) if not training.is_empty() else 1
+    window = smoothing_window(int(training["update"].max() or 0))  # an empty table has no max: 1
     fig, axes = plt.subplots(3, len(ns), figsize=(3.2 * len(ns), 8), squeeze=False, sharex="col")
     for j, n in enumerate(ns):
         for arch in ARCHS:
