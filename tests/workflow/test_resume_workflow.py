@@ -22,7 +22,7 @@ import pytest
 import yaml
 
 from softarm.rl.train import DETERMINISTIC_COLUMNS
-from tests.workflow.workflow_helpers import BIN, copy_workflow, snakemake
+from tests.workflow.workflow_helpers import BIN, copy_workflow, snakemake, workflow_env
 
 RUN = "results/runs/ppo/n2/seed0"
 TARGET = f"{RUN}/train_summary.json"
@@ -56,11 +56,10 @@ def trainers(session: int) -> list[int]:
 
 
 def start(workdir: Path) -> subprocess.Popen:
-    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
     return subprocess.Popen(
         [str(BIN / "snakemake"), *COMMAND],
         cwd=workdir,
-        env=env,
+        env=workflow_env(),
         start_new_session=True,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,

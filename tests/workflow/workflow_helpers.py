@@ -7,6 +7,8 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
+from functools import cache
 from pathlib import Path
 
 import yaml
@@ -26,14 +28,30 @@ def copy_workflow(dest: Path) -> Path:
     return dest
 
 
+@cache
+def _failing_scontrol_dir() -> Path:
+    """A folder whose ``scontrol`` fails at once. Snakemake's Slurm plugin runs
+    `scontrol show config` whenever snakemake starts, and where a Slurm client is installed but
+    no controller answers (after the Slurm tests stop theirs) that call waits 9 s to time out."""
+    folder = Path(tempfile.mkdtemp(prefix="softarm-no-slurm-"))
+    (folder / "scontrol").write_text("#!/bin/sh\nexit 1\n")
+    (folder / "scontrol").chmod(0o755)
+    return folder
+
+
+def workflow_env() -> dict[str, str]:
+    """The environment of a local (not Slurm) workflow run: softarm on PATH, no Slurm probe."""
+    path = os.pathsep.join([str(_failing_scontrol_dir()), str(BIN), os.environ.get("PATH", "")])
+    return {**os.environ, "PATH": path}
+
+
 def snakemake(workdir: Path, *args: str, overrides: dict | None = None, timeout: int = 600):
-    """Run snakemake in ``workdir`` (softarm on PATH); ``overrides`` is merged over config.yaml."""
+    """Run snakemake locally in ``workdir``; ``overrides`` is merged over config.yaml."""
     cmd = [str(BIN / "snakemake"), *args]
     if overrides is not None:
         (workdir / "override.yaml").write_text(yaml.safe_dump(overrides))
         cmd += ["--configfile", "config.yaml", "override.yaml"]
-    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
-    return subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(cmd, cwd=workdir, env=workflow_env(), capture_output=True, text=True, timeout=timeout)
 
 
 def job_counts(output: str) -> dict[str, int]:
