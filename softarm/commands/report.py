@@ -80,15 +80,21 @@ def register(subparsers) -> None:
     _filters(figure)
     figure.set_defaults(func=_figure)
 
-    precision = sub.add_parser("precision", help="fp32 vs bf16 training: two lakes of one grid compared per (arch, n)")
-    precision.add_argument("--fp32", required=True, help="lake of the fp32-trained grid")
-    precision.add_argument("--bf16", required=True, help="lake of the bf16-trained grid")
-    precision.add_argument("--scenario", default="nominal", help="scenario compared (default: %(default)s)")
-    precision.add_argument("--out", required=True, help="output stem: STEM.md, STEM.csv")
-    precision.add_argument("--figure", required=True, help="PNG path")
-    precision.add_argument("--note", default="", help="a line appended to the Markdown table (how it was run)")
-    precision.add_argument("--n-boot", type=int, default=1000, help="bootstrap draws (default: %(default)s)")
-    precision.set_defaults(func=_precision)
+    compare = sub.add_parser(
+        "compare", help="two lakes of one grid that differ in one factor (fp32/bf16, budgets), per (scenario, arch, n)"
+    )
+    compare.add_argument(
+        "--base", required=True, metavar="LABEL=LAKE", help="the reference lake, e.g. fp32=study/fp32/results/lake"
+    )
+    compare.add_argument(
+        "--other", required=True, metavar="LABEL=LAKE", help="the lake compared with it, e.g. bf16=..."
+    )
+    compare.add_argument("--scenario", nargs="+", default=["nominal"], help="scenarios compared (default: %(default)s)")
+    compare.add_argument("--out", required=True, help="output stem: STEM.md, STEM.csv")
+    compare.add_argument("--figure", required=True, help="PNG path")
+    compare.add_argument("--note", default="", help="a line appended to the Markdown table (how it was run)")
+    compare.add_argument("--n-boot", type=int, default=1000, help="bootstrap draws (default: %(default)s)")
+    compare.set_defaults(func=_compare)
 
     cost = sub.add_parser("training-cost", help="wall time, env steps/s, samples/s per (arch, n)")
     cost.add_argument("--summaries", nargs="+", required=True, help="train_summary.json files")
@@ -229,22 +235,34 @@ def _figure(args) -> int:
     return 0
 
 
-def _precision(args) -> int:
+def _labelled_lake(option: str, value: str) -> tuple[str, Path]:
+    from softarm.report.compare import LABEL
+
+    label, sep, lake = value.partition("=")
+    if not sep or not LABEL.fullmatch(label):
+        raise ValueError(f"{option} {value!r}: expected LABEL=LAKE with a lower-case LABEL such as fp32=results/lake")
+    if not Path(lake).is_dir():
+        raise FileNotFoundError(f"{option} lake {lake} does not exist")
+    return label, Path(lake)
+
+
+def _compare(args) -> int:
     import polars as pl
 
+    from softarm.report.compare import compare, write_comparison
     from softarm.report.data import final_episodes
-    from softarm.report.precision import compare, write_precision
 
-    episodes = {}
-    for name in ("fp32", "bf16"):
-        lake = Path(getattr(args, name))
-        if not lake.is_dir():
-            raise FileNotFoundError(f"--{name} lake {lake} does not exist")
-        episodes[name] = final_episodes(lake).filter(pl.col("scenario") == args.scenario)
-    rows = compare(episodes, n_boot=args.n_boot)
+    (base, base_lake), (other, other_lake) = _labelled_lake("--base", args.base), _labelled_lake("--other", args.other)
+    if base == other:
+        raise ValueError(f"--base and --other have the same label {base!r}")
+    episodes = {
+        label: final_episodes(lake).filter(pl.col("scenario").is_in(args.scenario))
+        for label, lake in ((base, base_lake), (other, other_lake))
+    }
+    rows = compare(episodes, base, other, n_boot=args.n_boot)
     if not rows:
-        raise ValueError(f"the two lakes share no learned (arch, n) cell in scenario {args.scenario!r}")
-    for path in write_precision(rows, Path(args.out), Path(args.figure), args.scenario, args.note):
+        raise ValueError(f"the two lakes share no learned (arch, n, seed) cell in scenarios {args.scenario}")
+    for path in write_comparison(rows, Path(args.out), Path(args.figure), base, other, args.note):
         print(path)
     return 0
 

@@ -1,0 +1,217 @@
+"""Two lakes of one grid that differ in one factor (fp32 vs bf16 training, the default vs the
+paper budget, ...), compared per (scenario, arch, n).
+
+Each lake has a label (``fp32``, ``paper``): the *base* and the *other*. Per cell: the success
+rate with its Wilson interval and the mean final distance with its two-level bootstrap interval
+in each lake, and P(other improves on base) on both metrics with its bootstrap interval (the
+statistics of the MAPPO-vs-PPO table). A metric has moved *beyond noise* when the whole interval
+of P(other better) lies on one side of 1/2. Only seeds present in both lakes are compared, and a
+cell with fewer than two is not judged: one training per lake cannot separate the factor from
+that training's luck.
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import polars as pl
+
+from softarm.atomic import atomic_write, write_text
+from softarm.config import ARCHS
+from softarm.report.data import seed_groups
+from softarm.report.figures import COLORS, LABELS, error_bars
+from softarm.report.tables import write_csv
+from softarm.stats import bootstrap_ci, probability_of_improvement, wilson_interval
+
+MIN_SEEDS = 2
+"""Seeds in both lakes below which a cell is not judged (its CI holds no training-to-training spread)."""
+LABEL = re.compile(r"[a-z][a-z0-9_]*")
+METRICS = (("success", "success", False), ("distance", "final_distance", True))
+"""(name in the table, episodes column, lower is better)."""
+
+
+def fields(base: str, other: str) -> tuple[str, ...]:
+    """The CSV columns of a comparison of lake ``base`` with lake ``other``."""
+    return (
+        "scenario",
+        "arch",
+        "n",
+        "seeds",
+        f"episodes_{base}",
+        f"episodes_{other}",
+        *(f"{m}_{lake}{s}" for m, _, _ in METRICS for lake in (base, other) for s in ("", "_low", "_high")),
+        *(f"p_{other}_better_{m}{s}" for m, _, _ in METRICS for s in ("", "_low", "_high")),
+        "verdict",
+    )
+
+
+def verdict(directions: list[int], seeds: int) -> str | None:
+    """Per metric +1 (better beyond noise), -1 (worse) or 0 -> better, worse, mixed, within noise;
+    None when the cell has fewer than MIN_SEEDS seeds."""
+    if seeds < MIN_SEEDS:
+        return None
+    up, down = 1 in directions, -1 in directions
+    return {(True, False): "better", (False, True): "worse", (True, True): "mixed"}.get((up, down), "within noise")
+
+
+def compare(episodes: dict[str, pl.DataFrame], base: str, other: str, n_boot: int = 1000) -> list[dict]:
+    """One row per learned (scenario, arch, n) present in both ``episodes[base]`` and
+    ``episodes[other]`` (final checkpoints), with the columns of ``fields``."""
+    rows = []
+    learned = {
+        lake: set(
+            episodes[lake].filter(pl.col("arch").is_in(ARCHS)).select("scenario", "arch", "n").unique().iter_rows()
+        )
+        for lake in (base, other)
+    }
+    cells = sorted(learned[base] & learned[other], key=lambda c: (c[0], ARCHS.index(c[1]), c[2]))
+    for scenario, arch, n in cells:
+        row: dict = {"scenario": scenario, "arch": arch, "n": int(n)}
+        parts = {
+            lake: episodes[lake].filter(
+                (pl.col("scenario") == scenario) & (pl.col("arch") == arch) & (pl.col("n") == n)
+            )
+            for lake in (base, other)
+        }
+        # Only seeds of both lakes: a seed's luck must not pass for the factor.
+        seeds = sorted(set(parts[base]["seed"].to_list()) & set(parts[other]["seed"].to_list()))
+        if not seeds:
+            continue
+        parts = {lake: part.filter(pl.col("seed").is_in(seeds)) for lake, part in parts.items()}
+        row["seeds"] = len(seeds)
+        for lake, part in parts.items():
+            success = part["success"].cast(pl.Float64).to_numpy()
+            low, high = wilson_interval(int(success.sum()), success.size)
+            row |= {
+                f"episodes_{lake}": part.height,
+                f"success_{lake}": 100 * success.mean(),
+                f"success_{lake}_low": 100 * float(low),
+                f"success_{lake}_high": 100 * float(high),
+            }
+            mean, low, high = bootstrap_ci(seed_groups(part, "final_distance"), n_boot=n_boot)
+            row |= {f"distance_{lake}": mean, f"distance_{lake}_low": low, f"distance_{lake}_high": high}
+        directions = []
+        for metric, column, lower in METRICS:
+            p, low, high = probability_of_improvement(
+                seed_groups(parts[other], column),
+                seed_groups(parts[base], column),
+                lower_is_better=lower,
+                n_boot=n_boot,
+            )
+            row |= {
+                f"p_{other}_better_{metric}": p,
+                f"p_{other}_better_{metric}_low": low,
+                f"p_{other}_better_{metric}_high": high,
+            }
+            directions.append(1 if low > 0.5 else -1 if high < 0.5 else 0)
+        row["verdict"] = verdict(directions, len(seeds))
+        rows.append(row)
+    return rows
+
+
+def _with_interval(row: dict, key: str, fmt: str) -> str:
+    return f"{row[key]:{fmt}} [{row[key + '_low']:{fmt}}, {row[key + '_high']:{fmt}}]"
+
+
+def write_markdown(rows: list[dict], path: Path, base: str, other: str, note: str = "") -> Path:
+    lines = [
+        f"**{base} vs {other}**, final checkpoints. Success: % [Wilson 95 % CI] over the pooled episodes; "
+        "final distance [m]: mean [95 % CI, two-level bootstrap over seeds and episodes]; "
+        f"P({other} better): rliable-style P(X > Y) over episodes [95 % bootstrap CI] "
+        "(final distance: lower is better). "
+        f"Verdict: {other} better or worse beyond noise when an interval of P({other} better) lies wholly above "
+        f"or below 1/2 (mixed: one metric each way); cells with fewer than {MIN_SEEDS} seeds in both lakes "
+        "are not judged.",
+        "",
+        f"| scenario | arch | n | seeds | success {base} | success {other} | distance {base} | distance {other} | "
+        f"P({other} better) success | P({other} better) distance | verdict |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ci = functools.partial(_with_interval, r)
+        lines.append(
+            f"| {r['scenario']} | {r['arch']} | {r['n']} | {r['seeds']} | {ci(f'success_{base}', '.1f')} | "
+            f"{ci(f'success_{other}', '.1f')} | {ci(f'distance_{base}', '.4f')} | {ci(f'distance_{other}', '.4f')} | "
+            f"{ci(f'p_{other}_better_success', '.3f')} | {ci(f'p_{other}_better_distance', '.3f')} | "
+            f"{r['verdict'] or 'not judged'} |"
+        )
+    if note:
+        lines += ["", note]
+    return write_text(path, "\n".join(lines) + "\n")
+
+
+def figure(rows: list[dict], out: Path, base: str, other: str) -> Path:
+    """Per scenario (a row of panels): success and final distance per n in both lakes, and
+    P(other better) per n, per arch."""
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    fig, axes = plt.subplots(len(scenarios), 3, figsize=(14, 3.8 * len(scenarios)), squeeze=False)
+    offsets = {base: -0.12, other: 0.12}
+    archs = list(dict.fromkeys(r["arch"] for r in rows))
+    shift = {arch: 0.08 * (i - (len(archs) - 1) / 2) for i, arch in enumerate(archs)}
+    ns = sorted({r["n"] for r in rows})
+    for scenario, (ax_success, ax_distance, ax_p) in zip(scenarios, axes, strict=True):
+        for arch in archs:
+            cell = [r for r in rows if r["arch"] == arch and r["scenario"] == scenario]
+            x = np.array([ns.index(r["n"]) for r in cell], dtype=float)
+            for lake in (base, other):
+                for ax, key in ((ax_success, "success"), (ax_distance, "distance")):
+                    est = [r[f"{key}_{lake}"] for r in cell]
+                    err = error_bars(
+                        est, [r[f"{key}_{lake}_low"] for r in cell], [r[f"{key}_{lake}_high"] for r in cell]
+                    )
+                    ax.errorbar(
+                        x + offsets[lake] + shift[arch],
+                        est,
+                        yerr=err,
+                        capsize=3,
+                        marker="o" if lake == base else "s",
+                        ls="none",
+                        color=COLORS.get(arch),
+                        mfc="white" if lake == other else COLORS.get(arch),
+                        label=f"{LABELS.get(arch, arch)}, {lake}",
+                    )
+            for metric, marker in (("success", "o"), ("distance", "s")):
+                key = f"p_{other}_better_{metric}"
+                est = [r[key] for r in cell]
+                err = error_bars(est, [r[f"{key}_low"] for r in cell], [r[f"{key}_high"] for r in cell])
+                ax_p.errorbar(
+                    x + (0.08 if metric == "distance" else -0.08) + shift[arch] / 2,
+                    est,
+                    yerr=err,
+                    capsize=3,
+                    marker=marker,
+                    ls="none",
+                    color=COLORS.get(arch),
+                    label=f"{LABELS.get(arch, arch)}, {metric}",
+                )
+        for ax in (ax_success, ax_distance, ax_p):
+            ax.set_xticks(range(len(ns)), [str(n) for n in ns])
+            ax.set_xlabel("sections n")
+        ax_success.set_ylabel(f"{scenario}: success (%)"), ax_distance.set_ylabel("final distance (m)")
+        ax_p.axhline(0.5, color="k", lw=0.8, ls=":"), ax_p.set_ylim(-0.02, 1.02)
+        ax_p.set_ylabel(f"P({other} better than {base})")
+    axes[0, 0].legend(fontsize=7), axes[0, 2].legend(fontsize=7)
+    fig.suptitle(f"{base} vs {other}: final checkpoints (95 % CIs)")
+    out = atomic_write(out, lambda handle: fig.savefig(handle, format="png", dpi=120, bbox_inches="tight"))
+    plt.close(fig)
+    return out
+
+
+def write_comparison(
+    rows: list[dict], out_stem: Path, figure_path: Path, base: str, other: str, note: str = ""
+) -> list[Path]:
+    out_stem.parent.mkdir(parents=True, exist_ok=True)
+    csv_path = out_stem.with_suffix(".csv")
+    write_csv(csv_path, rows, fields(base, other))
+    return [
+        write_markdown(rows, out_stem.with_suffix(".md"), base, other, note),
+        csv_path,
+        figure(rows, figure_path, base, other),
+    ]
