@@ -26,6 +26,19 @@ import yaml
 
 from softarm.config import EnvConfig, from_mapping
 
+SECTIONS = (
+    "budget",
+    "grid",
+    "env",
+    "train",
+    "budgets",
+    "evaluation",
+    "tracking",
+    "checkpoint_minutes",
+    "from_lake",
+    "report",
+)
+"""The top-level keys of ``config.yaml`` (workflow/schemas/config.schema.yaml describes each)."""
 _INT = re.compile(r"[-+]?[0-9][0-9_]*")
 _FLOAT = re.compile(r"[-+]?(\.[0-9]+|[0-9][0-9_]*(\.[0-9_]*)?)([eE][-+]?[0-9]+)?")
 _SPECIAL = {
@@ -65,7 +78,8 @@ def resolve_scalars(data: Any) -> Any:
 
 
 def load_config(path: str | Path | None) -> dict[str, Any]:
-    """The YAML mapping in ``path`` (numbers as :func:`resolve_scalars` reads them); an empty mapping for None."""
+    """The YAML mapping in ``path`` (numbers as :func:`resolve_scalars` reads them); an empty mapping for None.
+    Its top-level keys must be among SECTIONS."""
     if path is None:
         return {}
     path = Path(path)
@@ -79,6 +93,10 @@ def load_config(path: str | Path | None) -> dict[str, Any]:
         return {}
     if not isinstance(data, dict):
         raise ValueError(f"config file {path} must hold a mapping at top level")
+    unknown = sorted(set(data) - set(SECTIONS), key=str)
+    if unknown:
+        # A misplaced key (``precision: bf16`` outside ``train:``) would otherwise be ignored.
+        raise ValueError(f"config file {path}: unknown top-level key {unknown[0]!r} (allowed: {', '.join(SECTIONS)})")
     return resolve_scalars(data)
 
 

@@ -1,12 +1,22 @@
 """Frozen config dataclasses and their YAML overrides."""
 
 import math
+from pathlib import Path
 
 import pytest
 import yaml
 
 from softarm.config import EnvConfig, PhysicsParams, from_mapping, to_dict
-from softarm.configfile import env_config, load_config, resolve_scalar, resolve_scalars, validate_workflow_config
+from softarm.configfile import (
+    SECTIONS,
+    env_config,
+    load_config,
+    resolve_scalar,
+    resolve_scalars,
+    validate_workflow_config,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_defaults_are_the_paper_task():
@@ -54,6 +64,18 @@ def test_load_config_errors_name_the_file(tmp_path):
     bad.write_text("env: [unclosed\n")
     with pytest.raises(ValueError, match="bad.yaml"):
         load_config(bad)
+
+
+def test_load_config_refuses_a_key_outside_every_section(tmp_path):
+    misplaced = tmp_path / "misplaced.yaml"
+    misplaced.write_text("train: {ent_coef: 0.02}\nprecision: bf16\n")
+    with pytest.raises(ValueError, match=r"misplaced.yaml: unknown top-level key 'precision' \(allowed: budget, grid"):
+        load_config(misplaced)
+
+
+def test_sections_are_the_workflow_schemas_top_level_keys():
+    schema = yaml.safe_load((ROOT / "workflow/schemas/config.schema.yaml").read_text())
+    assert set(SECTIONS) == set(schema["properties"])
 
 
 @pytest.mark.parametrize(
