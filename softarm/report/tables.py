@@ -459,7 +459,8 @@ def write_training_cost(rows: list[dict], out_stem: Path) -> list[Path]:
     write_csv(csv_path, rows, COST_FIELDS)
     lines = [
         "**Training cost** per (arch, n), mean over seeds: the training's own timings "
-        "(train_summary.json) and the Snakemake benchmark of the job (start-up included).",
+        "(train_summary.json; Train wall sums every part of a resumed training) and the Snakemake "
+        "benchmark of the job (start-up included; of a resumed training, its last job only).",
         "",
         "| Arch | n | Seeds | Updates | Env steps | Train wall [s] | Env steps/s | Samples/s | Job wall [s] "
         "| Max RSS [MB] |",
