@@ -173,3 +173,37 @@ def test_workflow_config_checks_names_against_softarm(config, message):
     with pytest.raises(ValueError) as err:
         validate_workflow_config({**WORKFLOW, **config})
     assert str(err.value) == message
+
+
+OVERRIDES = sorted((ROOT / "workflow/overrides").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("override", OVERRIDES, ids=lambda p: p.stem)
+def test_every_shipped_override_is_a_valid_workflow_config(override):
+    from snakemake.utils import update_config, validate
+
+    config = yaml.safe_load((ROOT / "config.yaml").read_text())
+    update_config(config, load_config(override))
+    validate(config, schema=str(ROOT / "workflow/schemas/config.schema.yaml"))
+    validate_workflow_config(config)
+
+
+@pytest.mark.parametrize(
+    "stem, key, value",
+    [
+        ("stagger", "stagger_arms", True),
+        ("log_std_max", "log_std_max", 0.0),
+        ("entropy_per_dim", "entropy", "per_dim"),
+        ("entropy_squashed", "entropy", "squashed"),
+    ],
+)
+def test_a_remedy_override_changes_one_train_key_of_the_ablation_grid(stem, key, value):
+    """Its base is the ablation grid's ppo/mappo cells: same budget, precision, scenarios, seeds."""
+    ablation = load_config(ROOT / "workflow/overrides/ablation.yaml")
+    remedy = load_config(ROOT / f"workflow/overrides/{stem}.yaml")
+    assert remedy["train"] == {**ablation["train"], key: value}
+    assert remedy.get("budgets") == ablation.get("budgets") and "budget" not in remedy
+    grid, base = remedy["grid"], ablation["grid"]
+    assert set(grid["archs"]) == {"ppo", "mappo"} <= set(base["archs"])
+    assert set(grid["n"]) <= set(base["n"]) and set(grid["seeds"]) <= set(base["seeds"])
+    assert grid["scenarios"] == base["scenarios"]
