@@ -26,6 +26,7 @@ def test_unreachable_store_does_not_stop_training(tmp_path, monkeypatch, capsys)
     err = capsys.readouterr().err
     assert err.count("MLflow store") == 1 and "metrics.parquet" in err
     assert summary["mlflow_run_id"] is None and summary["updates"] == 3
+    assert summary["precision"] == spec.hparams.precision == "fp32"
     frame = pl.read_parquet(tmp_path / "run" / "metrics.parquet")
     assert frame.columns == list(METRIC_COLUMNS) and frame.height == 3
     assert frame.schema["update"] == pl.Int64 and frame.schema["entropy"] == pl.Float64

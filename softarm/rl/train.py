@@ -400,6 +400,7 @@ def train(
         "n": spec.n,
         "seed": spec.seed,
         "budget": spec.budget_name,
+        "precision": spec.hparams.precision,
         "updates": learner.update,
         "env_steps": learner.env_steps,
         "wall_time_s": rows[-1]["wall_time_s"] if rows else 0.0,
