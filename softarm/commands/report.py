@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from softarm.config import ARCHS
+
 FIGURES = ("metric-vs-n", "paper-comparison", "settling-time", "training-curves", "snapshots")
 
 
@@ -34,9 +36,17 @@ def register(subparsers) -> None:
     _filters(table)
     table.set_defaults(func=_table)
 
-    improvement = sub.add_parser("improvement", help="P(MAPPO beats PPO) per n and the crossover n")
+    improvement = sub.add_parser("improvement", help="P(X beats Y) per n, MAPPO vs PPO by default, and the crossover n")
     improvement.add_argument("--out", required=True, help="output stem: STEM.md, STEM.csv, STEM.json")
-    improvement.add_argument("--figure", required=True, help="PNG of P(MAPPO better) vs n")
+    improvement.add_argument("--figure", required=True, help="PNG of P(X better) vs n")
+    improvement.add_argument(
+        "--pair",
+        nargs=2,
+        metavar=("X", "Y"),
+        choices=ARCHS,
+        default=["mappo", "ppo"],
+        help="P(X beats Y) for two learners (default: %(default)s)",
+    )
     _filters(improvement)
     improvement.set_defaults(func=_improvement)
 
@@ -146,14 +156,17 @@ def _table(args) -> int:
 
 def _improvement(args) -> int:
     from softarm.report import figures
-    from softarm.report.tables import mappo_vs_ppo, write_mappo_vs_ppo
+    from softarm.report.tables import improvement, write_improvement
 
-    rows, crossings = mappo_vs_ppo(_final(args), n_boot=args.n_boot)
+    pair = tuple(args.pair)
+    if pair[0] == pair[1]:
+        raise ValueError(f"--pair needs two different learners; got {pair[0]!r} twice")
+    rows, crossings = improvement(_final(args), n_boot=args.n_boot, pair=pair)
     if not rows:
-        raise ValueError("the lake holds no (scenario, n) with both ppo and mappo evaluations")
-    for path in write_mappo_vs_ppo(rows, crossings, Path(args.out)):
+        raise ValueError(f"the lake holds no (scenario, n) with both {pair[0]} and {pair[1]} evaluations")
+    for path in write_improvement(rows, crossings, Path(args.out), pair):
         print(path)
-    print(figures.mappo_vs_ppo(rows, Path(args.figure)))
+    print(figures.improvement(rows, Path(args.figure), pair))
     return 0
 
 

@@ -286,8 +286,11 @@ def settling_time(episodes: pl.DataFrame, control_dt: float, out: Path) -> Path:
     return _save(fig, out)
 
 
-def mappo_vs_ppo(rows: list[dict], out: Path) -> Path:
-    """P(MAPPO improves on PPO) vs n per scenario, with 95 % bootstrap CIs."""
+def improvement(rows: list[dict], out: Path, pair: tuple[str, str] = ("mappo", "ppo")) -> Path:
+    """P(X improves on Y) vs n per scenario for ``pair`` = (X, Y), with 95 % bootstrap CIs."""
+    from softarm.report.tables import SHORT_NAMES
+
+    x_arch, y_arch = pair
     metrics = ("final_distance", "success_rate")
     fig, axes = plt.subplots(1, len(metrics), figsize=(10, 3.8), squeeze=False)
     for i, metric in enumerate(metrics):
@@ -299,12 +302,12 @@ def mappo_vs_ppo(rows: list[dict], out: Path) -> Path:
             if not cell:
                 continue
             x = np.array([r["n"] for r in cell])
-            p = np.array([r["p_mappo_better"] for r in cell])
+            p = np.array([r[f"p_{x_arch}_better"] for r in cell])
             err = error_bars(p, [r["ci_low"] for r in cell], [r["ci_high"] for r in cell])
             ax.errorbar(x, p, yerr=err, marker="o", capsize=3, label=SCENARIO_LABELS[scenario])
         ax.axhline(0.5, color="k", lw=0.8, ls=":")
         ax.set_ylim(-0.02, 1.02)
-        ax.set_xlabel("sections n"), ax.set_ylabel("P(MAPPO better than PPO)")
+        ax.set_xlabel("sections n"), ax.set_ylabel(f"P({SHORT_NAMES[x_arch]} better than {SHORT_NAMES[y_arch]})")
         ax.set_title(METRIC_LABELS[metric])
     axes[0, 0].legend(fontsize=8)
     return _save(fig, out)

@@ -254,45 +254,53 @@ def write_scenario_table(
     return paths
 
 
-IMPROVEMENT_FIELDS = (
-    "scenario",
-    "metric",
-    "n",
-    "p_mappo_better",
-    "ci_low",
-    "ci_high",
-    "episodes_ppo",
-    "episodes_mappo",
-)
+PAIR = ("mappo", "ppo")
+"""The default (X, Y) of :func:`improvement`: does distributed MAPPO improve on centralised PPO."""
+SHORT_NAMES = {"ppo": "PPO", "mappo": "MAPPO", "ippo": "IPPO", "mappo_nomsg": "MAPPO without messages"}
+DESCRIPTIONS = {
+    "ppo": "centralised PPO",
+    "mappo": "distributed MAPPO",
+    "ippo": "independent PPO (IPPO: local critics, no messages)",
+    "mappo_nomsg": "MAPPO without messages",
+}
 
 
-def mappo_vs_ppo(episodes: pl.DataFrame, n_boot: int = 1000) -> tuple[list[dict], list[dict]]:
-    """Per (scenario, n) P(MAPPO improves on PPO) on final distance and success, and the crossover n.
+def improvement_fields(x: str, y: str) -> tuple[str, ...]:
+    """The CSV columns of :func:`improvement` for the pair (X, Y) (for the default pair, p_mappo_better)."""
+    return ("scenario", "metric", "n", f"p_{x}_better", "ci_low", "ci_high", f"episodes_{y}", f"episodes_{x}")
+
+
+def improvement(
+    episodes: pl.DataFrame, n_boot: int = 1000, pair: tuple[str, str] = PAIR
+) -> tuple[list[dict], list[dict]]:
+    """Per (scenario, n) P(X improves on Y) on final distance and success, and the crossover n,
+    for ``pair`` = (X, Y), two learners of ``ARCHS``.
 
     The crossover is the smallest n from which P > 1/2 at every larger n; its uncertainty is the
     share of bootstrap draws giving each value.
     """
+    x_arch, y_arch = pair
     rows, crossings = [], []
-    for (scenario,), part in sorted(episodes.filter(pl.col("arch").is_in(ARCHS)).group_by(["scenario"])):
+    for (scenario,), part in sorted(episodes.filter(pl.col("arch").is_in(pair)).group_by(["scenario"])):
         for metric, column, lower in (("final_distance", "final_distance", True), ("success_rate", "success", False)):
             ns, xs, ys = [], [], []
             for n in sorted(part["n"].unique().to_list()):
-                mappo = part.filter((pl.col("n") == n) & (pl.col("arch") == "mappo"))
-                ppo = part.filter((pl.col("n") == n) & (pl.col("arch") == "ppo"))
-                if mappo.is_empty() or ppo.is_empty():
+                x_part = part.filter((pl.col("n") == n) & (pl.col("arch") == x_arch))
+                y_part = part.filter((pl.col("n") == n) & (pl.col("arch") == y_arch))
+                if x_part.is_empty() or y_part.is_empty():
                     continue
-                x, y = seed_groups(mappo, column), seed_groups(ppo, column)
+                x, y = seed_groups(x_part, column), seed_groups(y_part, column)
                 p, low, high = probability_of_improvement(x, y, lower_is_better=lower, n_boot=n_boot)
                 rows.append(
                     {
                         "scenario": scenario,
                         "metric": metric,
                         "n": int(n),
-                        "p_mappo_better": p,
+                        f"p_{x_arch}_better": p,
                         "ci_low": low,
                         "ci_high": high,
-                        "episodes_ppo": ppo.height,
-                        "episodes_mappo": mappo.height,
+                        f"episodes_{y_arch}": y_part.height,
+                        f"episodes_{x_arch}": x_part.height,
                     }
                 )
                 ns.append(int(n)), xs.append(x), ys.append(y)
@@ -309,25 +317,28 @@ def mappo_vs_ppo(episodes: pl.DataFrame, n_boot: int = 1000) -> tuple[list[dict]
     return rows, crossings
 
 
-def write_mappo_vs_ppo(rows: list[dict], crossings: list[dict], out_stem: Path) -> list[Path]:
+def write_improvement(
+    rows: list[dict], crossings: list[dict], out_stem: Path, pair: tuple[str, str] = PAIR
+) -> list[Path]:
+    x, y = pair
     out_stem.parent.mkdir(parents=True, exist_ok=True)
     md, csv_path = out_stem.with_suffix(".md"), out_stem.with_suffix(".csv")
-    write_csv(csv_path, rows, IMPROVEMENT_FIELDS)
+    write_csv(csv_path, rows, improvement_fields(x, y))
     lines = [
-        "**Probability that distributed MAPPO improves on centralised PPO** (rliable-style "
+        f"**Probability that {DESCRIPTIONS[x]} improves on {DESCRIPTIONS[y]}** (rliable-style "
         "P(X > Y) over episodes, [95 % CI] by the two-level bootstrap; final distance: lower is better).",
         "",
-        "| Scenario | Metric | n | P(MAPPO better) | 95 % CI |",
+        f"| Scenario | Metric | n | P({SHORT_NAMES[x]} better) | 95 % CI |",
         "|---|---|---|---|---|",
     ]
     lines += [
-        f"| {r['scenario']} | {r['metric']} | {r['n']} | {r['p_mappo_better']:.3f} | "
+        f"| {r['scenario']} | {r['metric']} | {r['n']} | {r[f'p_{x}_better']:.3f} | "
         f"[{r['ci_low']:.3f}, {r['ci_high']:.3f}] |"
         for r in rows
     ]
     lines += [
         "",
-        "**Crossover n** (smallest n from which MAPPO wins, P > 1/2, at every larger n; "
+        f"**Crossover n** (smallest n from which {SHORT_NAMES[x]} wins, P > 1/2, at every larger n; "
         "share of bootstrap draws per value).",
         "",
         "| Scenario | Metric | Crossover n | Bootstrap distribution |",

@@ -120,6 +120,38 @@ def test_improvement_and_crossover(synthetic_lake, tmp_path):
     assert (tmp_path / "imp.png").stat().st_size > 0
 
 
+def test_improvement_of_any_pair_is_the_default_one_relabelled(synthetic_lake, tmp_path):
+    """P(X > Y) depends on the episodes only: the MAPPO-vs-PPO rows, with the archs renamed to
+    mappo_nomsg and ippo, come back from ``pair=("mappo_nomsg", "ippo")`` value for value."""
+    from softarm.report.tables import improvement, write_improvement
+
+    episodes = final_episodes(synthetic_lake["lake"])
+    renamed = episodes.with_columns(pl.col("arch").replace({"mappo": "mappo_nomsg", "ppo": "ippo"}))
+    rows, crossings = improvement(episodes, n_boot=100)
+    pair_rows, pair_crossings = improvement(renamed, n_boot=100, pair=("mappo_nomsg", "ippo"))
+    assert len(rows) == len(pair_rows) == 3 * 2 * 3 and pair_crossings == crossings
+    for row, pair_row in zip(rows, pair_rows, strict=True):
+        assert pair_row["p_mappo_nomsg_better"] == row["p_mappo_better"]
+        assert (pair_row["episodes_ippo"], pair_row["episodes_mappo_nomsg"]) == (
+            row["episodes_ppo"],
+            row["episodes_mappo"],
+        )
+    assert improvement(renamed, n_boot=100) == ([], [])
+    md, csv_path, _ = write_improvement(pair_rows, pair_crossings, tmp_path / "imp", ("mappo_nomsg", "ippo"))
+    assert "MAPPO without messages improves on independent PPO" in md.read_text()
+    assert csv_path.read_text().splitlines()[0].split(",")[3] == "p_mappo_nomsg_better"
+
+
+def test_improvement_cli_refuses_a_pair_it_cannot_compare(synthetic_lake, tmp_path, capsys):
+    args = ["report", "improvement", "--lake", str(synthetic_lake["lake"]), "--out", str(tmp_path / "imp")]
+    args += ["--figure", str(tmp_path / "imp.png"), "--n-boot", "10"]
+    assert main([*args, "--pair", "mappo", "mappo"]) == 2
+    assert "--pair needs two different learners; got 'mappo' twice" in capsys.readouterr().err
+    assert main([*args, "--pair", "mappo", "ippo"]) == 2
+    assert "no (scenario, n) with both mappo and ippo evaluations" in capsys.readouterr().err
+    assert not (tmp_path / "imp.md").exists()
+
+
 @pytest.mark.parametrize("which", ["metric-vs-n", "paper-comparison", "settling-time", "training-curves", "snapshots"])
 def test_figures(synthetic_lake, tmp_path, which):
     out = tmp_path / f"{which}.png"
