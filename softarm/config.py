@@ -26,6 +26,16 @@ ARCHS = ("ppo", "mappo", "ippo", "mappo_nomsg")
 """The learners (softarm.rl.networks): centralised PPO and distributed MAPPO, the paper's two,
 and two ablations of MAPPO: IPPO (no messages, per-agent critics on o_i) and MAPPO without
 messages (c_i = 0, the centralised critic kept)."""
+ARCH_PAIRS = (
+    ("mappo", "ppo"),
+    ("mappo_nomsg", "ppo"),
+    ("mappo", "mappo_nomsg"),
+    ("mappo_nomsg", "ippo"),
+    ("mappo", "ippo"),
+)
+"""The (X, Y) whose P(X beats Y) the reports give when both are in the grid: the paper's comparison;
+the decentralised actors on per-agent rewards (without messages); the message channel; the
+centralised critic (docs/interpretation.md); and messages and critic at once."""
 PAPER_ARCHS = ("ppo", "mappo")
 """The paper's two learners: the default grid, and the learners the benchmarks project the paper's workflow for."""
 BASELINES = ("random", "scripted")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from softarm.config import ARCHS
+from softarm.config import ARCH_PAIRS, ARCHS
 
 FIGURES = ("metric-vs-n", "paper-comparison", "settling-time", "training-curves", "snapshots")
 
@@ -44,7 +44,7 @@ def register(subparsers) -> None:
         nargs=2,
         metavar=("X", "Y"),
         choices=ARCHS,
-        default=["mappo", "ppo"],
+        default=list(ARCH_PAIRS[0]),
         help="P(X beats Y) for two learners (default: %(default)s)",
     )
     _filters(improvement)

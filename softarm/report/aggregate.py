@@ -29,14 +29,10 @@ import numpy as np
 import polars as pl
 
 from softarm.atomic import write_text
-from softarm.config import ARCHS
+from softarm.config import ARCH_PAIRS, ARCHS
 
 METRICS = {"success_rate": ("success", 1.0), "final_distance": ("final_distance", -1.0)}
 """Score name -> (episode column, sign that makes higher better)."""
-
-PAIRS = (("mappo", "ppo"), ("mappo", "mappo_nomsg"), ("mappo_nomsg", "ippo"), ("mappo", "ippo"))
-"""P(X > Y) is reported for these (X, Y) when both are in the lake: the paper's comparison; the
-message channel; the centralised critic (docs/interpretation.md); and both at once."""
 
 
 @contextlib.contextmanager
@@ -117,7 +113,7 @@ def aggregates(scores: pl.DataFrame, n_boot: int, seed: int = 0) -> list[dict]:
 
 
 def improvements(
-    scores: pl.DataFrame, n_boot: int, seed: int = 0, pairs: Sequence[tuple[str, str]] = PAIRS
+    scores: pl.DataFrame, n_boot: int, seed: int = 0, pairs: Sequence[tuple[str, str]] = ARCH_PAIRS
 ) -> list[dict]:
     """Per (scenario, metric, (X, Y) in ``pairs``): rliable's P(X > Y) over tasks with its 95 % CI."""
     from rliable import library, metrics

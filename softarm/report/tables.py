@@ -18,7 +18,7 @@ import numpy as np
 import polars as pl
 
 from softarm.atomic import write_text
-from softarm.config import ARCHS
+from softarm.config import ARCH_PAIRS, ARCHS
 from softarm.lake.query import summarize, unique_episodes
 from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_LABELS, POLICY_OF_ARCH
 from softarm.report.data import seed_groups
@@ -254,7 +254,7 @@ def write_scenario_table(
     return paths
 
 
-PAIR = ("mappo", "ppo")
+PAIR = ARCH_PAIRS[0]
 """The default (X, Y) of :func:`improvement`: does distributed MAPPO improve on centralised PPO."""
 SHORT_NAMES = {"ppo": "PPO", "mappo": "MAPPO", "ippo": "IPPO", "mappo_nomsg": "MAPPO without messages"}
 DESCRIPTIONS = {

@@ -2,6 +2,7 @@
 
 import re
 
+from softarm.config import ARCH_PAIRS
 from tests.workflow.workflow_helpers import job_counts, snakemake
 
 SETUP = {"mlflow_init": 1, "train_config": 1, "env_config": 1}
@@ -91,6 +92,8 @@ def test_ablation_override_adds_the_two_ablations_as_archs(workdir):
     trainings = 4 * 4 * 5  # (arch, n, seed)
     assert counts["train"] == trainings and counts["evaluate"] == 3 * trainings
     assert counts["evaluate_curve"] == trainings and counts["evaluate_baseline"] == 2 * 4 * 3
-    assert counts["mappo_vs_ppo"] == 1 and counts["render"] == 4
+    assert counts["improvement"] == len(ARCH_PAIRS) == 5 and counts["render"] == 4
     for arch in ("ippo", "mappo_nomsg"):
         assert f"results/runs/{arch}/n12/seed4/checkpoints/update_00300.pt" in result.stdout + result.stderr
+    for x, y in ARCH_PAIRS:
+        assert f"results/tables/{x}_vs_{y}.md" in result.stdout + result.stderr

@@ -3,7 +3,7 @@ import json
 import os
 
 from softarm.budgets import resolve_preset
-from softarm.config import ARCHS as ALL_ARCHS, BASELINES as ALL_BASELINES, SCENARIOS as ALL_SCENARIOS, to_dict
+from softarm.config import ARCH_PAIRS, ARCHS as ALL_ARCHS, BASELINES as ALL_BASELINES, SCENARIOS as ALL_SCENARIOS, to_dict
 from softarm.configfile import validate_workflow_config
 from softarm.rl.rundir import WORKFLOW_RUNS, RunDir
 
@@ -56,6 +56,8 @@ wildcard_constraints:
     n=r"\d+",
     seed=r"\d+",
     scenario="|".join(ALL_SCENARIOS),
+    x="|".join(ALL_ARCHS),
+    y="|".join(ALL_ARCHS),
 
 
 def run_dir(wildcards):
@@ -155,6 +157,7 @@ def all_targets():
         targets += expand(f"{TABLES}/scenario2_3.{{ext}}", ext=("md", "tex", "csv"))
     if "disturbance" in SCENARIOS:
         targets.append(f"{FIGURES}/settling_time.png")
-    if {"ppo", "mappo"} <= set(ARCHS):
-        targets += [f"{TABLES}/mappo_vs_ppo.md", f"{FIGURES}/mappo_vs_ppo.png"]
+    for x, y in ARCH_PAIRS:
+        if {x, y} <= set(ARCHS):
+            targets += [f"{TABLES}/{x}_vs_{y}.md", f"{FIGURES}/{x}_vs_{y}.png"]
     return targets

@@ -65,19 +65,20 @@ rule table_scenario2_3:
         "{params.grid} --n-boot {params.n_boot} > {log} 2>&1"
 
 
-rule mappo_vs_ppo:
+rule improvement:
     localrule: True
+    # P(X beats Y) per (scenario, n) for one pair of ARCH_PAIRS, e.g. mappo_vs_ppo (the paper's).
     input:
         episodes=final_evals(baselines=False),
     output:
-        md=report(f"{TABLES}/mappo_vs_ppo.md", caption="../report/mappo_vs_ppo.rst", category="Tables"),
-        csv=f"{TABLES}/mappo_vs_ppo.csv",
-        crossover=f"{TABLES}/mappo_vs_ppo.json",
-        figure=report(f"{FIGURES}/mappo_vs_ppo.png", caption="../report/mappo_vs_ppo.rst", category="Figures"),
+        md=report(f"{TABLES}/{{x}}_vs_{{y}}.md", caption="../report/improvement.rst", category="Tables"),
+        csv=f"{TABLES}/{{x}}_vs_{{y}}.csv",
+        crossover=f"{TABLES}/{{x}}_vs_{{y}}.json",
+        figure=report(f"{FIGURES}/{{x}}_vs_{{y}}.png", caption="../report/improvement.rst", category="Figures"),
     log:
-        "logs/tables/mappo_vs_ppo.log",
+        "logs/tables/{x}_vs_{y}.log",
     benchmark:
-        "benchmarks/tables/mappo_vs_ppo.tsv"
+        "benchmarks/tables/{x}_vs_{y}.tsv"
     params:
         lake=input_lake,
         stem=output_stem,
@@ -90,7 +91,7 @@ rule mappo_vs_ppo:
     conda:
         "../../envs/softarm.yaml"
     shell:
-        "softarm report improvement --lake {params.lake} --out {params.stem} "
+        "softarm report improvement --lake {params.lake} --pair {wildcards.x} {wildcards.y} --out {params.stem} "
         "--figure {output.figure} {params.grid} --n-boot {params.n_boot} > {log} 2>&1"
 
 
