@@ -6,7 +6,8 @@ training run (:func:`log_cell_summary`, :func:`log_evaluation`). The store defau
 ``MLFLOW_TRACKING_URI`` overrides it; on a cluster, ``http://HOST:PORT`` of an ``mlflow server``.
 Every store call runs in a helper thread and is retried with backoff for at most ``timeout_s``
 (two jobs on one SQLite file lock each other briefly, but MLflow waits 20 s per statement on a
-held lock and an HTTP store may not answer at all); if the store stays unusable,
+held lock and an HTTP store may not answer at all; opening a SQLite store holds ``<file>.lock``,
+so two jobs never build its tables at once); if the store stays unusable,
 :class:`Tracker` prints one warning and turns itself off; the caller's Parquet files keep the
 metrics, and ``softarm lake log-mlflow`` logs them later (:func:`ensure_training_run`).
 """
@@ -14,6 +15,7 @@ metrics, and ``softarm lake log-mlflow`` logs them later (:func:`ensure_training
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import math
 import os
 import random
@@ -121,13 +123,47 @@ def _reason(err: Exception) -> str:
     return first if len(first) <= 240 else first[:240].rsplit(" ", 1)[0] + " ..."
 
 
-def _may_create_schema(uri: str) -> bool:
-    """Whether opening ``uri`` may first build MLflow's tables (12 s for a new SQLite file here)."""
+def _sqlite_path(uri: str) -> str | None:
+    """The file of a ``sqlite:///`` store; None for any other store or an in-memory one."""
+    if uri.split(":", 1)[0].lower() != "sqlite":
+        return None
+    path = uri.removeprefix("sqlite:///")
+    return None if not path or path == ":memory:" else path
+
+
+def _slow_to_open(uri: str) -> bool:
+    """Whether opening ``uri`` is slow work that is sure to end: building a database's tables, or any
+    SQLite file (its schema check takes 3-4 s under load here, building it a minute)."""
     scheme = uri.split(":", 1)[0].split("+", 1)[0].lower()
-    if scheme == "sqlite":
-        path = uri.removeprefix("sqlite:///")
-        return not path or path == ":memory:" or not Path(path).exists()
-    return scheme in ("postgresql", "mysql", "mssql")
+    return scheme in ("sqlite", "postgresql", "mysql", "mssql")
+
+
+@contextlib.contextmanager
+def _opening(uri: str, seconds: float) -> Iterator[None]:
+    """Hold ``<file>.lock`` while this process opens a SQLite store; other stores need no lock.
+
+    MLflow builds and migrates a new file's tables with no lock of its own, and two jobs doing it
+    at once leave one with "duplicate column name" (it takes a minute under load here). ``flock``
+    never meets SQLite's own ``fcntl`` locks. Waiting is bounded by ``seconds`` (then :class:`_NoAnswer`).
+    """
+    path = _sqlite_path(uri)
+    if path is None:
+        yield
+        return
+    with open(f"{path}.lock", "a") as handle:
+        deadline = time.monotonic() + seconds
+        while True:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() >= deadline:
+                    raise _NoAnswer(f"another job has been opening it for over {seconds:.0f} s") from None
+                time.sleep(0.05)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 class Tracker:
@@ -152,7 +188,7 @@ class Tracker:
         self.timeout_s = timeout_s
         """Most seconds one store call (its retries included) may take."""
         self.open_timeout_s = open_timeout_s
-        """Most seconds opening a store that may first create its tables may take."""
+        """Most seconds opening a SQLite or database store may take (waiting for another job's opening included)."""
         self.run_id: str | None = None
         self.enabled = True
         self._client = None
@@ -166,11 +202,20 @@ class Tracker:
     def _call(self, what: str, fn: Callable[[], T]) -> T | None:
         if not self.enabled:
             return None
+        if self._client is not None:
+            return self._retried(what, fn, self.timeout_s)
+        try:
+            with _opening(self.uri, self.open_timeout_s):
+                bound = self.open_timeout_s if _slow_to_open(self.uri) else self.timeout_s
+                return self._retried(what, fn, bound)
+        except (OSError, _NoAnswer) as err:  # the lock file: no folder for it, or held too long
+            return self._give_up(what, err)
+
+    def _retried(self, what: str, fn: Callable[[], T], bound: float) -> T | None:
+        """``fn()`` (the client opened first if need be), retried with backoff for at most ``bound`` seconds."""
         from mlflow.exceptions import MlflowException  # imported outside the time bound
         from mlflow.tracking import MlflowClient
 
-        opening = self._client is None
-        bound = self.open_timeout_s if opening and _may_create_schema(self.uri) else self.timeout_s
         deadline = time.monotonic() + bound
         for attempt in range(self.attempts):
             try:
@@ -191,15 +236,17 @@ class Tracker:
                     or attempt == self.attempts - 1
                     or time.monotonic() + pause >= deadline
                 ):
-                    reason = _reason(err)
-                    print(
-                        f"softarm: warning: MLflow store {self.uri} unusable ({what}: {reason}); {self.fallback}",
-                        file=sys.stderr,
-                    )
-                    self.enabled = False
-                    return None
+                    return self._give_up(what, err)
                 time.sleep(pause)
         return None
+
+    def _give_up(self, what: str, err: Exception) -> None:
+        """The one warning; tracking is off from here on."""
+        print(
+            f"softarm: warning: MLflow store {self.uri} unusable ({what}: {_reason(err)}); {self.fallback}",
+            file=sys.stderr,
+        )
+        self.enabled = False
 
     def _get_client(self):
         """The store's client; only inside a function given to :meth:`_call`, which opens it."""

@@ -64,6 +64,27 @@ def test_two_trainings_share_one_sqlite_store(tmp_path):
         assert len(client.get_metric_history(run_id, "entropy")) == 3
 
 
+def test_opening_a_sqlite_store_waits_for_another_job_building_it(tmp_path, capsys):
+    """The race the test above meets under load: a second job must not migrate a file the first is building."""
+    import fcntl
+    import threading
+
+    uri = f"sqlite:///{tmp_path / 'new.db'}"
+    with open(tmp_path / "new.db.lock", "a") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)  # another job opening the store
+        assert Tracker(uri, open_timeout_s=0.3).open_experiment() is None
+        assert "another job has been opening it" in capsys.readouterr().err
+        assert not (tmp_path / "new.db").exists()
+        opened: list[str | None] = []
+        waiter = threading.Thread(target=lambda: opened.append(Tracker(uri).open_experiment()))
+        waiter.start()
+        waiter.join(1.0)
+        assert waiter.is_alive() and not (tmp_path / "new.db").exists()
+        fcntl.flock(held, fcntl.LOCK_UN)
+        waiter.join(120)
+    assert opened and opened[0] is not None and "unusable" not in capsys.readouterr().err
+
+
 def test_tracker_sends_metrics_periodically_and_skips_nan(tmp_path):
     import mlflow
 
@@ -154,7 +175,8 @@ def test_held_sqlite_lock_costs_a_training_seconds_not_minutes(tmp_path, capsys)
     with sqlite3.connect(tmp_path / "m.db", isolation_level=None) as lock:
         lock.execute("BEGIN EXCLUSIVE")  # another process holding the store (MLflow waits 20 s per statement)
         start = time.monotonic()
-        summary = train(spec, tmp_path / "run", progress=False, tracker=Tracker(uri, timeout_s=3))
+        tracker = Tracker(uri, timeout_s=3, open_timeout_s=3)
+        summary = train(spec, tmp_path / "run", progress=False, tracker=tracker)
         elapsed = time.monotonic() - start
         lock.execute("ROLLBACK")
     err = capsys.readouterr().err
