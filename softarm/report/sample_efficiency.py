@@ -5,7 +5,9 @@ each, every ``curve_every`` updates); the training lake gives each update's cumu
 steps, so every architecture is compared at the same number of samples. A training that never
 reaches the level is *censored* at its budget: it enters the statistics as "not before the
 budget" (infinity), never as the budget itself, so a median or a CI bound past the budget reads
-as such instead of as a number that was not measured.
+as such instead of as a number that was not measured. Which architecture learns faster is
+:func:`sooner`: the chance that a training of one reaches the level before a training of the
+other at the same n, pooled over n.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 import polars as pl
 
 from softarm.atomic import write_text
-from softarm.config import ARCHS
+from softarm.config import ARCH_PAIRS, ARCHS
 
 KEYS = ["arch", "n", "seed", "update"]
 
@@ -96,6 +98,60 @@ def level_table(per_seed: pl.DataFrame, level: float, n_boot: int, seed: int = 0
     return rows
 
 
+def sooner(per_seed: pl.DataFrame, x: str, y: str, n_boot: int, seed: int = 0) -> dict:
+    """P(a training of ``x`` reaches the level in fewer env steps than one of ``y`` at the same n),
+    averaged over the n both have, and its 95 % stratified-bootstrap CI (seeds resampled within
+    each (arch, n)). A tie, the same checkpoint or neither reaching the level, counts 1/2, so
+    P(x sooner) + P(y sooner) = 1.
+    """
+    rng = np.random.default_rng(seed)
+    ns = sorted(set(per_seed.filter(pl.col("arch") == x)["n"]) & set(per_seed.filter(pl.col("arch") == y)["n"]))
+    if not ns:
+        raise ValueError(f"no n has trainings of both {x} and {y}")
+    point, draws = [], []
+    for n in ns:
+        xs, ys = (
+            per_seed.filter((pl.col("arch") == arch) & (pl.col("n") == n))["steps_to_level"]
+            .cast(pl.Float64)
+            .fill_null(math.inf)
+            .to_numpy()
+            for arch in (x, y)
+        )
+        point.append(_p_sooner(xs[None, :], ys[None, :])[0])
+        draws.append(_p_sooner(rng.choice(xs, (n_boot, xs.size)), rng.choice(ys, (n_boot, ys.size))))
+    pooled = np.mean(draws, axis=0)
+    return {
+        "x": x,
+        "y": y,
+        "p_x_sooner": float(np.mean(point)),
+        "ci_low": float(np.quantile(pooled, 0.025)),
+        "ci_high": float(np.quantile(pooled, 0.975)),
+        "ns": len(ns),
+    }
+
+
+def _p_sooner(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """Per row b: the share of pairs (i, j) with xs[b, i] < ys[b, j], ties 1/2. xs: (B, I), ys: (B, J)."""
+    a, b = xs[:, :, None], ys[:, None, :]
+    return ((a < b) + 0.5 * (a == b)).mean(axis=(1, 2))
+
+
+def sooner_markdown(rows: list[dict], level: float) -> str:
+    lines = [
+        f"**Which learns faster per sample.** P(X reaches {100 * level:.0f} % in fewer env steps than Y): "
+        "over every pair of an X and a Y training at the same n (a tie, the same checkpoint or neither "
+        "reaching it, counts 1/2), averaged over n, [95 % stratified-bootstrap CI, seeds resampled within each n].",
+        "",
+        "| X | Y | P(X sooner) [95 % CI] | n |",
+        "|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r['x']} | {r['y']} | {r['p_x_sooner']:.2f} [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | {r['ns']} |"
+        for r in rows
+    ]
+    return "\n".join(lines) + "\n"
+
+
 FIELDS = ("arch", "n", "level", "seeds", "reached", "median_steps", "ci_low", "ci_high", "budget_steps")
 
 
@@ -125,7 +181,8 @@ def level_markdown(rows: list[dict]) -> str:
 def write_sample_efficiency(
     curves: pl.DataFrame, training: pl.DataFrame, out_stem: Path, figure: Path, level: float, n_boot: int
 ) -> list[Path]:
-    """STEM.md and STEM.csv (env steps to ``level``) and the curves figure."""
+    """STEM.md (env steps to ``level`` per (arch, n), then :func:`sooner` for each pair of
+    ``ARCH_PAIRS`` in the lake), STEM.csv (the first table) and the curves figure."""
     from softarm.report.figures import sample_efficiency_figure
     from softarm.report.tables import write_csv
 
@@ -134,8 +191,11 @@ def write_sample_efficiency(
     scores = checkpoint_scores(curves, training)
     if scores.is_empty():
         raise ValueError("the curves lake holds no nominal learner evaluations")
-    rows = level_table(steps_to_level(scores, level), level, n_boot)
+    per_seed = steps_to_level(scores, level)
+    rows = level_table(per_seed, level, n_boot)
+    archs = set(per_seed["arch"])
+    pairs = [sooner(per_seed, x, y, n_boot) for x, y in ARCH_PAIRS if {x, y} <= archs]
     md, csv_path = out_stem.with_suffix(".md"), out_stem.with_suffix(".csv")
-    write_text(md, level_markdown(rows))
+    write_text(md, level_markdown(rows) + ("\n" + sooner_markdown(pairs, level) if pairs else ""))
     write_csv(csv_path, rows, FIELDS)
     return [md, csv_path, sample_efficiency_figure(scores, level, figure)]
