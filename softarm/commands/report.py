@@ -104,6 +104,13 @@ def register(subparsers) -> None:
     compare.add_argument("--figure", required=True, help="PNG path")
     compare.add_argument("--note", default="", help="a line appended to the Markdown table (how it was run)")
     compare.add_argument("--n-boot", type=int, default=1000, help="bootstrap draws (default: %(default)s)")
+    compare.add_argument(
+        "--curves",
+        nargs=2,
+        metavar=("BASE_CURVES", "OTHER_CURVES"),
+        help="both lakes' curves (results/curves): adds P(other reaches --level sooner) per arch",
+    )
+    compare.add_argument("--level", type=float, default=0.9, help="success level of --curves (default: %(default)s)")
     compare.set_defaults(func=_compare)
 
     cost = sub.add_parser("training-cost", help="wall time, env steps/s, samples/s per (arch, n)")
@@ -275,9 +282,32 @@ def _compare(args) -> int:
     rows = compare(episodes, base, other, n_boot=args.n_boot)
     if not rows:
         raise ValueError(f"the two lakes share no learned (arch, n, seed) cell in scenarios {args.scenario}")
-    for path in write_comparison(rows, Path(args.out), Path(args.figure), base, other, args.note):
+    extra = _sooner_section(args, {base: base_lake, other: other_lake}, base, other) if args.curves else ""
+    for path in write_comparison(rows, Path(args.out), Path(args.figure), base, other, args.note, extra):
         print(path)
     return 0
+
+
+def _sooner_section(args, lakes: dict, base: str, other: str) -> str:
+    """The sample-efficiency part of ``report compare`` (its --curves, each beside its lake's training table)."""
+    from softarm.report.compare import MIN_SEEDS, compare_sooner, sooner_markdown
+    from softarm.report.data import read_table
+    from softarm.report.sample_efficiency import checkpoint_scores, steps_to_level
+
+    if not 0.0 < args.level <= 1.0:
+        raise ValueError(f"--level must be in (0, 1], got {args.level}")
+    per_seed = {}
+    for (label, lake), curves in zip(lakes.items(), args.curves):
+        if not Path(curves).is_dir():
+            raise FileNotFoundError(f"--curves {curves} does not exist")
+        scores = checkpoint_scores(read_table(curves, "episodes"), read_table(lake, "training"))
+        per_seed[label] = steps_to_level(scores, args.level)
+    rows = compare_sooner(per_seed, base, other, n_boot=args.n_boot)
+    if not rows:
+        raise ValueError(
+            f"the curves {args.curves[0]} and {args.curves[1]} share no arch with {MIN_SEEDS} seeds or more at one n"
+        )
+    return sooner_markdown(rows, base, other, args.level)
 
 
 def _training_cost(args) -> int:

@@ -7,7 +7,9 @@ in each lake, and P(other improves on base) on both metrics with its bootstrap i
 statistics of the MAPPO-vs-PPO table). A metric has moved *beyond noise* when the whole interval
 of P(other better) lies on one side of 1/2. Only seeds present in both lakes are compared, and a
 cell with fewer than two is not judged: one training per lake cannot separate the factor from
-that training's luck.
+that training's luck. Given both lakes' curves, :func:`compare_sooner` adds the sample
+efficiency: per arch, P(a training of the other lake reaches a success level before one of the
+base lake), on the same seeds.
 """
 
 from __future__ import annotations
@@ -116,11 +118,55 @@ def compare(episodes: dict[str, pl.DataFrame], base: str, other: str, n_boot: in
     return rows
 
 
+def compare_sooner(per_seed: dict[str, pl.DataFrame], base: str, other: str, n_boot: int = 1000) -> list[dict]:
+    """Per arch of both lakes: P(a training of ``other`` reaches the level in fewer env steps than
+    one of ``base`` at the same n), pooled over the n where the lakes share at least MIN_SEEDS
+    seeds, on those seeds only. ``per_seed``: label -> ``sample_efficiency.steps_to_level``."""
+    from softarm.report.sample_efficiency import sooner
+
+    rows = []
+    for arch in ARCHS:
+        parts = {label: per_seed[label].filter(pl.col("arch") == arch) for label in (base, other)}
+        kept, seeds_per_n = [], {}
+        for n in sorted(set(parts[base]["n"]) & set(parts[other]["n"])):
+            cells = {label: part.filter(pl.col("n") == n) for label, part in parts.items()}
+            seeds = set(cells[base]["seed"]) & set(cells[other]["seed"])
+            if len(seeds) >= MIN_SEEDS:
+                seeds_per_n[int(n)] = len(seeds)
+                kept += [
+                    cell.filter(pl.col("seed").is_in(seeds)).with_columns(arch=pl.lit(label))
+                    for label, cell in cells.items()
+                ]
+        if kept:
+            row = sooner(pl.concat(kept), other, base, n_boot)
+            rows.append(
+                {"arch": arch, "p_sooner": row["p_x_sooner"], "low": row["ci_low"], "high": row["ci_high"]}
+                | {"seeds_per_n": seeds_per_n}
+            )
+    return rows
+
+
+def sooner_markdown(rows: list[dict], base: str, other: str, level: float) -> str:
+    lines = [
+        f"**Sample efficiency, {base} vs {other}** (nominal curves). P({other} sooner): the chance that a training of "
+        f"{other} reaches {100 * level:.0f} % success in fewer env steps than one of {base} at the same n (ties, the "
+        "same checkpoint or neither reaching it, 1/2), pooled over n, [95 % stratified-bootstrap CI over seeds]; "
+        f"only seeds of both lakes, and n with at least {MIN_SEEDS} of them.",
+        "",
+        f"| arch | P({other} sooner) [95 % CI] | n (seeds) |",
+        "|---|---|---|",
+    ]
+    for r in rows:
+        ns = ", ".join(f"{n} ({k})" for n, k in r["seeds_per_n"].items())
+        lines.append(f"| {r['arch']} | {r['p_sooner']:.2f} [{r['low']:.2f}, {r['high']:.2f}] | {ns} |")
+    return "\n".join(lines) + "\n"
+
+
 def _with_interval(row: dict, key: str, fmt: str) -> str:
     return f"{row[key]:{fmt}} [{row[key + '_low']:{fmt}}, {row[key + '_high']:{fmt}}]"
 
 
-def write_markdown(rows: list[dict], path: Path, base: str, other: str, note: str = "") -> Path:
+def write_markdown(rows: list[dict], path: Path, base: str, other: str, note: str = "", extra: str = "") -> Path:
     lines = [
         f"**{base} vs {other}**, final checkpoints. Success: % [Wilson 95 % CI] over the pooled episodes; "
         "final distance [m]: mean [95 % CI, two-level bootstrap over seeds and episodes]; "
@@ -144,7 +190,7 @@ def write_markdown(rows: list[dict], path: Path, base: str, other: str, note: st
         )
     if note:
         lines += ["", note]
-    return write_text(path, "\n".join(lines) + "\n")
+    return write_text(path, "\n".join(lines) + "\n" + ("\n" + extra if extra else ""))
 
 
 def figure(rows: list[dict], out: Path, base: str, other: str) -> Path:
@@ -205,13 +251,14 @@ def figure(rows: list[dict], out: Path, base: str, other: str) -> Path:
 
 
 def write_comparison(
-    rows: list[dict], out_stem: Path, figure_path: Path, base: str, other: str, note: str = ""
+    rows: list[dict], out_stem: Path, figure_path: Path, base: str, other: str, note: str = "", extra: str = ""
 ) -> list[Path]:
+    """STEM.csv and STEM.md (``extra``, e.g. :func:`sooner_markdown`, after the table) and the figure."""
     out_stem.parent.mkdir(parents=True, exist_ok=True)
     csv_path = out_stem.with_suffix(".csv")
     write_csv(csv_path, rows, fields(base, other))
     return [
-        write_markdown(rows, out_stem.with_suffix(".md"), base, other, note),
+        write_markdown(rows, out_stem.with_suffix(".md"), base, other, note, extra),
         csv_path,
         figure(rows, figure_path, base, other),
     ]
