@@ -6,8 +6,8 @@ training run (:func:`log_cell_summary`, :func:`log_evaluation`). The store defau
 ``MLFLOW_TRACKING_URI`` overrides it; on a cluster, ``http://HOST:PORT`` of an ``mlflow server``.
 Every store call runs in a helper thread and is retried with backoff for at most ``timeout_s``
 (two jobs on one SQLite file lock each other briefly, but MLflow waits 20 s per statement on a
-held lock and an HTTP store may not answer at all; opening a SQLite store holds ``<file>.lock``,
-so two jobs never build its tables at once); if the store stays unusable,
+held lock and an HTTP store may not answer at all; opening a SQLite store that is not built yet
+holds ``<file>.lock``, so two jobs never build its tables at once); if the store stays unusable,
 :class:`Tracker` prints one warning and turns itself off; the caller's Parquet files keep the
 metrics, and ``softarm lake log-mlflow`` logs them later (:func:`ensure_training_run`).
 """
@@ -140,11 +140,15 @@ def _slow_to_open(uri: str) -> bool:
 
 @contextlib.contextmanager
 def _opening(uri: str, seconds: float) -> Iterator[None]:
-    """Hold ``<file>.lock`` while this process opens a SQLite store; other stores need no lock.
+    """While this process opens a SQLite store, hold ``<file>.lock`` if the file is not built yet;
+    other stores need no lock.
 
     MLflow builds and migrates a new file's tables with no lock of its own, and two jobs doing it
-    at once leave one with "duplicate column name" (it takes a minute under load here). ``flock``
-    never meets SQLite's own ``fcntl`` locks. Waiting is bounded by ``seconds`` (then :class:`_NoAnswer`).
+    at once leave one with "duplicate column name" (it takes a minute under load here). So every
+    opening first takes the lock (it waits while another job builds the file), and keeps it only
+    to build a file that is missing or empty; the openings of a built store (3-4 s each under
+    load) then run side by side. ``flock`` never meets SQLite's own ``fcntl`` locks. Waiting is
+    bounded by ``seconds`` (then :class:`_NoAnswer`).
     """
     path = _sqlite_path(uri)
     if path is None:
@@ -161,6 +165,8 @@ def _opening(uri: str, seconds: float) -> Iterator[None]:
                     raise _NoAnswer(f"another job has been opening it for over {seconds:.0f} s") from None
                 time.sleep(0.05)
         try:
+            if Path(path).is_file() and Path(path).stat().st_size > 0:  # built, by a job before this one
+                fcntl.flock(handle, fcntl.LOCK_UN)
             yield
         finally:
             fcntl.flock(handle, fcntl.LOCK_UN)

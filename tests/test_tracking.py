@@ -11,7 +11,7 @@ import polars as pl
 import pytest
 
 from softarm.rl.train import METRIC_COLUMNS, resolve_spec, train
-from softarm.tracking import EXPERIMENT, Tracker
+from softarm.tracking import EXPERIMENT, Tracker, ensure_experiment
 from tests.rl.rl_helpers import ROOT, train_command, write_config
 
 TINY = {"updates": 3, "rollout_steps": 64, "num_arms": 4, "checkpoint_every": 2}
@@ -83,6 +83,21 @@ def test_opening_a_sqlite_store_waits_for_another_job_building_it(tmp_path, caps
         fcntl.flock(held, fcntl.LOCK_UN)
         waiter.join(120)
     assert opened and opened[0] is not None and "unusable" not in capsys.readouterr().err
+
+    def lock_is_held() -> bool:
+        with open(tmp_path / "other.db.lock", "a") as probe:
+            try:
+                fcntl.flock(probe, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                return True
+            fcntl.flock(probe, fcntl.LOCK_UN)
+            return False
+
+    other = f"sqlite:///{tmp_path / 'other.db'}"
+    # Held while the first opening builds the file; free while a later one opens the built file.
+    first = Tracker(other)
+    assert first._call("probe", lambda: (ensure_experiment(first._get_client()), lock_is_held())[1]) is True
+    assert Tracker(other)._call("probe", lock_is_held) is False
 
 
 def test_tracker_sends_metrics_periodically_and_skips_nan(tmp_path):
