@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import polars as pl
 import pyarrow as pa
 import pytest
 
@@ -13,6 +14,17 @@ from softarm.lake.schema import EPISODES, STEPS, TRAINING
 
 NS = (2, 4, 8)
 SCENARIOS = ("nominal", "disturbance", "actuator_failure")
+
+
+def steps_to_level_rows(steps: dict[tuple[str, int], list[float | None]]) -> pl.DataFrame:
+    """Rows of ``sample_efficiency.steps_to_level``: (arch, n) -> each seed's env steps to the level
+    (None: censored), a budget of 100."""
+    rows = [
+        {"arch": arch, "n": n, "seed": seed, "steps_to_level": value, "budget_steps": 100}
+        for (arch, n), values in steps.items()
+        for seed, value in enumerate(values)
+    ]
+    return pl.DataFrame(rows, schema_overrides={"steps_to_level": pl.Float64})
 
 
 def episodes_table(rng, count, p_success, distance, scenario):

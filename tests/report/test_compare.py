@@ -9,7 +9,7 @@ from softarm.lake.io import write_table
 from softarm.lake.schema import EPISODES
 from softarm.report.compare import compare, compare_sooner, verdict
 from softarm.report.data import final_episodes
-from tests.report.conftest import episodes_table
+from tests.report.conftest import episodes_table, steps_to_level_rows
 
 
 def _copy_with(synthetic_lake, tmp_path, name, p_success, distance):
@@ -113,21 +113,9 @@ def test_only_seeds_of_both_lakes_are_compared_and_one_seed_is_not_judged(synthe
     assert compare({"fp32": one, "bf16": other}, "fp32", "bf16") == []
 
 
-def _steps(rows: dict[tuple[str, int], list[float | None]]) -> pl.DataFrame:
-    """steps_to_level rows: (arch, n) -> each seed's env steps to the level (None: censored)."""
-    return pl.DataFrame(
-        [
-            {"arch": arch, "n": n, "seed": seed, "steps_to_level": steps, "budget_steps": 100}
-            for (arch, n), values in rows.items()
-            for seed, steps in enumerate(values)
-        ],
-        schema_overrides={"steps_to_level": pl.Float64},
-    )
-
-
 def test_sample_efficiency_compares_the_seeds_of_both_lakes_per_arch():
-    base = _steps({("ppo", 2): [40.0, 60.0, 80.0, 10.0], ("ppo", 8): [50.0], ("mappo", 2): [20.0, 20.0]})
-    other = _steps({("ppo", 2): [20.0, 30.0, None], ("ppo", 8): [10.0], ("ippo", 2): [5.0, 5.0]})
+    base = steps_to_level_rows({("ppo", 2): [40.0, 60.0, 80.0, 10.0], ("ppo", 8): [50.0], ("mappo", 2): [20.0, 20.0]})
+    other = steps_to_level_rows({("ppo", 2): [20.0, 30.0, None], ("ppo", 8): [10.0], ("ippo", 2): [5.0, 5.0]})
     rows = compare_sooner({"grid": base, "stagger": other}, "grid", "stagger", n_boot=200)
     # ppo n=2 on seeds 0-2 only (seed 3 is in the base lake alone): 20 < 40, 60, 80; 30 < 40, 60, 80;
     # censored > all three: 6 of 9 pairs. n=8 has one shared seed: not pooled. No other arch is in both.

@@ -8,6 +8,7 @@ import pytest
 
 from softarm.cli import main
 from softarm.report.sample_efficiency import checkpoint_scores, level_table, median_with_ci, sooner, steps_to_level
+from tests.report.conftest import steps_to_level_rows
 
 STEPS_PER_UPDATE = 2016
 # success per checkpoint update (25, 50, 75, 100) of each training seed
@@ -66,17 +67,8 @@ def test_median_of_censored_values_uses_order_statistics():
     assert median_with_ci(np.array([5.0, 5.0]), n_boot=50, seed=1) == (5.0, 5.0, 5.0)
 
 
-def per_seed(steps: dict[tuple[str, int], list[float | None]]) -> pl.DataFrame:
-    rows = [
-        {"arch": arch, "n": n, "seed": seed, "steps_to_level": value, "budget_steps": 100}
-        for (arch, n), values in steps.items()
-        for seed, value in enumerate(values)
-    ]
-    return pl.DataFrame(rows, schema_overrides={"steps_to_level": pl.Float64})
-
-
 def test_sooner_pools_pairs_per_n_with_ties_and_censoring_as_halves():
-    table = per_seed(
+    table = steps_to_level_rows(
         {
             ("mappo", 2): [10.0, 20.0],
             ("ppo", 2): [30.0, None],  # every MAPPO training is sooner: P = 1 at n = 2
@@ -89,7 +81,8 @@ def test_sooner_pools_pairs_per_n_with_ties_and_censoring_as_halves():
     assert row["p_x_sooner"] == pytest.approx(0.75) and row["ns"] == 2
     assert 0.5 <= row["ci_low"] <= 0.75 <= row["ci_high"] <= 1.0
     assert sooner(table, "ppo", "mappo", n_boot=500)["p_x_sooner"] == pytest.approx(0.25)
-    dominated = sooner(per_seed({("mappo", 2): [1.0, 2.0], ("ppo", 2): [3.0, None]}), "mappo", "ppo", n_boot=200)
+    strict = steps_to_level_rows({("mappo", 2): [1.0, 2.0], ("ppo", 2): [3.0, None]})
+    dominated = sooner(strict, "mappo", "ppo", n_boot=200)
     assert (dominated["p_x_sooner"], dominated["ci_low"], dominated["ci_high"]) == (1.0, 1.0, 1.0)
     with pytest.raises(ValueError, match="no n has trainings of both mappo and ippo"):
         sooner(table, "mappo", "ippo", n_boot=10)
