@@ -11,13 +11,13 @@ import argparse
 import dataclasses
 
 from softarm.config import ARCHS
-from softarm.rl.hparams import PRECISIONS
+from softarm.rl.precision import PRECISIONS, cpu_capability
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--arch", default="mappo", choices=ARCHS)
     parser.add_argument("--n", type=int, default=12, help="sections (default 12)")
-    parser.add_argument("--precision", default="bf16", choices=PRECISIONS)
+    parser.add_argument("--precision", default="auto", choices=PRECISIONS)
     parser.add_argument("--top", type=int, default=12, help="operators listed (default 12)")
 
 
@@ -33,15 +33,15 @@ def run(args: argparse.Namespace) -> dict:
     torch.set_num_threads(1)
     spec = resolve_spec(args.arch, args.n, 0, "paper")
     spec = dataclasses.replace(spec, hparams=dataclasses.replace(spec.hparams, precision=args.precision))
-    learner = Learner(spec)
+    learner = Learner(spec)  # learner.hparams: the precision resolved for this CPU
     rollout, _, _ = learner.collect()
 
     def update() -> None:
         ppo_update(
             learner.agent,
             learner.optimizer,
-            make_batch(learner.agent, rollout, spec.hparams),
-            spec.hparams,
+            make_batch(learner.agent, rollout, learner.hparams),
+            learner.hparams,
             learner.generator,
         )
 
@@ -63,7 +63,8 @@ def run(args: argparse.Namespace) -> dict:
         "table": rows,
         "arch": args.arch,
         "n": args.n,
-        "precision": args.precision,
+        "precision": learner.hparams.precision,
+        "cpu_capability": cpu_capability(),
         "update_self_ms": round(total / 1e3, 1),
         "samples": rollout.obs.shape[0] * rollout.obs.shape[1],
     }

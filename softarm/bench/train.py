@@ -26,7 +26,7 @@ from softarm.bench import MACHINE_CORES, pinned_core
 from softarm.budgets import resolve_preset
 from softarm.config import PAPER_ARCHS
 from softarm.configfile import load_config
-from softarm.rl.hparams import PRECISIONS
+from softarm.rl.precision import PRECISIONS, cpu_capability, resolve_precision
 
 GRID_N = (2, 3, 4, 6, 8, 12)
 OLD_PATH = "fp32"
@@ -35,7 +35,12 @@ OLD_PATH = "fp32"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--n", type=int, nargs="+", default=[2, 8, 12], help="sections to measure")
     parser.add_argument("--updates", type=int, default=4, help="timed updates per (arch, n, path), after one warm-up")
-    parser.add_argument("--precision", default="bf16", choices=PRECISIONS, help="the new path's train.precision")
+    parser.add_argument(
+        "--precision",
+        default="auto",
+        choices=PRECISIONS,
+        help="the new path's train.precision (auto: bf16 where this CPU has native bf16, else fp32 alone)",
+    )
     parser.add_argument("--config", default=None, help="config.yaml (budgets.paper.train, train)")
     parser.add_argument("--cores", type=int, default=os.cpu_count() or 1, help="cores for the projection")
 
@@ -147,19 +152,22 @@ def run(args: argparse.Namespace) -> dict:
 
     torch.set_num_threads(1)
     config = load_config(args.config)
+    precision = resolve_precision(args.precision).effective
     paper = resolve_preset(config, "paper").train
-    table = [measure(arch, n, args.updates, config, args.precision) for arch in PAPER_ARCHS for n in sorted(args.n)]
+    table = [measure(arch, n, args.updates, config, precision) for arch in PAPER_ARCHS for n in sorted(args.n)]
     hours = {
         path: {
             f"{a}-n{n}": s * paper.updates / 3600
             for (a, n), s in per_update_seconds(table, f"s_per_update_{path}").items()
         }
-        for path in dict.fromkeys((OLD_PATH, args.precision))
+        for path in dict.fromkeys((OLD_PATH, precision))
     }
-    projection = hours[args.precision]
+    projection = hours[precision]
     return {
         "table": table,
-        "precision": args.precision,
+        "precision": precision,
+        "precision_requested": args.precision,
+        "cpu_capability": cpu_capability(),
         "projected_paper_hours": round(sum(projection.values()) / args.cores, 2),
         "projected_paper_hours_fp32": round(sum(hours[OLD_PATH].values()) / args.cores, 2),
         "speedup_vs_fp32": round(sum(hours[OLD_PATH].values()) / sum(projection.values()), 2),

@@ -39,7 +39,7 @@ from softarm.bench import train as bench_train
 from softarm.budgets import resolve_preset
 from softarm.config import PAPER_ARCHS, SCENARIOS, EnvConfig
 from softarm.configfile import load_config
-from softarm.rl.hparams import PRECISIONS
+from softarm.rl.precision import PRECISIONS, cpu_capability, resolve_precision
 
 AGGREGATE_JOBS = 16
 """Jobs after the evaluations that cost about a start-up each (tables, figures, MLflow, report)."""
@@ -50,7 +50,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--n", type=int, nargs="+", default=[2, 8, 12], help="sections to measure (others interpolated)"
     )
     parser.add_argument("--updates", type=int, default=3, help="timed training updates per (arch, n, path)")
-    parser.add_argument("--precision", default="bf16", choices=PRECISIONS, help="the new path's train.precision")
+    parser.add_argument(
+        "--precision",
+        default="auto",
+        choices=PRECISIONS,
+        help="the new path's train.precision (auto: bf16 where this CPU has native bf16, else fp32 alone)",
+    )
     parser.add_argument(
         "--learned-episode-steps",
         type=int,
@@ -195,21 +200,22 @@ def run(args: argparse.Namespace) -> dict:
     if learned_steps < 1:
         raise ValueError(f"--learned-episode-steps must be >= 1, got {learned_steps}")
     ns = sorted(args.n)
-    table = [bench_train.measure(arch, n, args.updates, config, args.precision) for arch in PAPER_ARCHS for n in ns]
+    precision = resolve_precision(args.precision).effective
+    table = [bench_train.measure(arch, n, args.updates, config, precision) for arch in PAPER_ARCHS for n in ns]
     eval_s = evaluation_costs(ns, env)
     scripted = {n: scripted_episode(n, env) for n in ns}
     startup = startup_seconds()
     contention = [
-        bench_train.side_by_side(arch, ns[-1], args.updates, config, args.precision, args.cores)
+        bench_train.side_by_side(arch, ns[-1], args.updates, config, precision, args.cores)
         for arch in (PAPER_ARCHS if args.cores > 1 else ())
     ]
     slowdown = {row["arch"]: row["slowdown"] for row in contention} or None
     hours = {}
-    for path in dict.fromkeys((bench_train.OLD_PATH, args.precision)):
+    for path in dict.fromkeys((bench_train.OLD_PATH, precision)):
         train_s = bench_train.per_update_seconds(table, f"s_per_update_{path}")
         jobs = workflow_jobs(train_s, eval_s, scripted, startup, config, learned_steps, slowdown)
         hours[path] = schedule(jobs, args.cores) / 3600
-        if path == args.precision:
+        if path == precision:
             alone = schedule(workflow_jobs(train_s, eval_s, scripted, startup, config, learned_steps), args.cores)
             core_hours = {
                 kind: sum(j.seconds for j in jobs if j.name.startswith(kind)) / 3600
@@ -218,12 +224,14 @@ def run(args: argparse.Namespace) -> dict:
     rows = [{"jobs": kind, "core_hours": round(h, 2)} for kind, h in core_hours.items()]
     return {
         "table": rows,
-        "precision": args.precision,
-        "projected_paper_hours": round(hours[args.precision], 2),
+        "precision": precision,
+        "precision_requested": args.precision,
+        "cpu_capability": cpu_capability(),
+        "projected_paper_hours": round(hours[precision], 2),
         "projected_paper_hours_alone": round(alone / 3600, 2),
         "side_by_side": contention,
         "projected_paper_hours_fp32": round(hours[bench_train.OLD_PATH], 2),
-        "speedup_vs_fp32": round(hours[bench_train.OLD_PATH] / hours[args.precision], 2),
+        "speedup_vs_fp32": round(hours[bench_train.OLD_PATH] / hours[precision], 2),
         "learned_episode_steps": learned_steps,
         "eval_us_per_arm_step": {k: {n: round(v * 1e6, 2) for n, v in per_n.items()} for k, per_n in eval_s.items()},
         "scripted_episode_steps": {n: v[1] for n, v in scripted.items()},

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from softarm.config import from_mapping
+from softarm.rl.precision import PRECISIONS
 
-PRECISIONS = ("fp32", "bf16")
 ENTROPIES = ("gaussian", "per_dim", "squashed")
 
 
@@ -74,8 +74,9 @@ class Hyperparams:
     run's seed), so that the arms' episodes are out of phase from the first update instead of
     starting, and truncating, in lockstep (docs/interpretation.md)."""
     precision: str = "fp32"
-    """Networks' forward passes in the rollout and the update: fp32, or bf16 autocast (fp32 master
-    weights, optimiser, log-probabilities, losses and GAE; docs/interpretation.md)."""
+    """Networks' forward passes in the update: fp32; bf16 autocast (fp32 master weights, optimiser,
+    log-probabilities, losses and GAE; docs/interpretation.md); or auto, bf16 only where the CPU
+    has native bf16 kernels (:mod:`softarm.rl.precision`)."""
 
     def __post_init__(self) -> None:
         for name in ("gamma", "gae_lambda"):

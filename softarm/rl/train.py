@@ -15,7 +15,7 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +31,7 @@ from softarm.rl.checkpoint import link_checkpoint, save_checkpoint
 from softarm.rl.hparams import Hyperparams, resolve_hparams
 from softarm.rl.networks import build_agent
 from softarm.rl.ppo import make_batch, make_optimizer, ppo_update
+from softarm.rl.precision import Precision, resolve_precision, warn_if_emulated
 from softarm.rl.rollout import EpisodeStats, Rollout, RunningNorm, collect_rollout
 from softarm.rl.rundir import RunDir
 from softarm.tracking import Tracker, flatten
@@ -94,6 +95,7 @@ class Learner:
         torch.manual_seed(spec.seed)
         np.random.seed(spec.seed)
         self.spec = spec
+        self.set_precision(resolve_precision(spec.hparams.precision))
         self.env = ArmBatch(spec.n, spec.budget.num_arms, "nominal", spec.env)
         self.agent = build_agent(spec.arch, spec.n, spec.hparams)
         self.optimizer = make_optimizer(self.agent, spec.hparams)
@@ -124,12 +126,11 @@ class Learner:
 
     def step(self) -> dict[str, float]:
         """One update: a rollout of every arm, GAE, the clipped update. Returns the update's metrics."""
-        spec = self.spec
         t0 = time.perf_counter()
         rollout, self.state, episodes = self.collect()
         t1 = time.perf_counter()
-        batch = make_batch(self.agent, rollout, spec.hparams)
-        stats = ppo_update(self.agent, self.optimizer, batch, spec.hparams, self.generator)
+        batch = make_batch(self.agent, rollout, self.hparams)
+        stats = ppo_update(self.agent, self.optimizer, batch, self.hparams, self.generator)
         t2 = time.perf_counter()
         samples = batch.obs.shape[0]
         self.update += 1
@@ -142,6 +143,11 @@ class Learner:
             "samples_per_s": samples / (t2 - t1),
         }
 
+    def set_precision(self, precision: Precision) -> None:
+        """Run the updates in ``precision.effective``: :attr:`hparams` is the spec's with it resolved."""
+        self.precision = precision
+        self.hparams = replace(self.spec.hparams, precision=precision.effective)
+
     def payload(self) -> dict[str, Any]:
         """The checkpoint: tensors and primitive containers only (``torch.load(weights_only=True)``)."""
         legacy = np.random.get_state()
@@ -152,6 +158,7 @@ class Learner:
             "update": self.update,
             "env_steps": self.env_steps,
             "config": self.spec.resolved(),
+            "precision": self.precision.effective,
             "model": self.agent.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "normalizer": self.norm.state_dict(),
@@ -166,6 +173,12 @@ class Learner:
         }
 
     def load(self, payload: dict[str, Any]) -> None:
+        # A run keeps its own precision: ``auto`` may resolve otherwise on the CPU it resumes on.
+        # Checkpoints older than ``auto`` hold an explicit fp32 or bf16 in their config.
+        began_in = payload.get("precision", payload["config"]["train"].get("precision", "fp32"))
+        if began_in != self.precision.effective:
+            resumed = Precision(self.spec.hparams.precision, began_in, f"resumed: the run began in {began_in}")
+            self.set_precision(resumed)
         self.agent.load_state_dict(payload["model"])
         self.optimizer.load_state_dict(payload["optimizer"])
         self.norm.load_state_dict(payload["normalizer"])
@@ -278,13 +291,14 @@ def restored_rows(run: RunDir, learner: Learner) -> list[dict[str, float]]:
     return rows
 
 
-def open_tracking(run: RunDir, spec: RunSpec, tracker: Tracker, commit: str | None) -> str | None:
-    """Start the run's MLflow run, or reopen the one ``tracking.json`` names if it is in the same store."""
+def open_tracking(run: RunDir, spec: RunSpec, tracker: Tracker, commit: str | None, precision: Precision) -> str | None:
+    """Start the run's MLflow run, or reopen the one ``tracking.json`` names if it is in the same store;
+    its params are the resolved spec and the precision the updates run in."""
     previous = run.read_tracking()
     previous_run = previous.get("run_id") if previous.get("tracking_uri") == tracker.uri else None
     run_id = tracker.start(
         run_name=f"{spec.arch}-n{spec.n}-s{spec.seed}",
-        params=spec.resolved(),
+        params=spec.resolved() | {"precision_effective": precision.effective},
         tags={
             "git_commit": commit or "unknown",
             "config_hash": spec.config_hash(),
@@ -328,6 +342,12 @@ def train(
         if payload is not None:
             learner.load(payload)
             print(f"softarm train: resuming {run} from update {learner.update}", file=sys.stderr)
+        print(
+            f"softarm train: precision {learner.precision.requested} -> {learner.precision.effective} "
+            f"({learner.precision.reason})",
+            file=sys.stderr,
+        )
+        warn_if_emulated(learner.precision)
         run.checkpoint_dir.mkdir(parents=True, exist_ok=True)
         run.remove_stale_temp_files()
         rows = restored_rows(run, learner)
@@ -335,7 +355,7 @@ def train(
 
         commit = git_commit()
         tracker = tracker or Tracker()
-        run_id = open_tracking(run, spec, tracker, commit)
+        run_id = open_tracking(run, spec, tracker, commit, learner.precision)
 
         saved = learner.update  # the newest update on disk
         last_save = time.monotonic()
@@ -401,6 +421,8 @@ def train(
         "seed": spec.seed,
         "budget": spec.budget_name,
         "precision": spec.hparams.precision,
+        "precision_effective": learner.precision.effective,
+        "precision_reason": learner.precision.reason,
         "updates": learner.update,
         "env_steps": learner.env_steps,
         "wall_time_s": rows[-1]["wall_time_s"] if rows else 0.0,

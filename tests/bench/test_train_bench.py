@@ -1,12 +1,15 @@
 import argparse
 
+import pytest
+
 import softarm.bench.train as bench
+from softarm.rl import precision
 
 
 def test_bench_train_compares_the_fp32_path_with_bf16_and_projects():
     parser = argparse.ArgumentParser()
     bench.add_arguments(parser)
-    result = bench.run(parser.parse_args(["--n", "2", "3", "--updates", "1", "--cores", "2"]))
+    result = bench.run(parser.parse_args(["--n", "2", "3", "--updates", "1", "--cores", "2", "--precision", "bf16"]))
     rows = result["table"]
     assert [(r["arch"], r["n"]) for r in rows] == [("ppo", 2), ("ppo", 3), ("mappo", 2), ("mappo", 3)]
     for r in rows:
@@ -21,6 +24,18 @@ def test_bench_train_compares_the_fp32_path_with_bf16_and_projects():
     assert abs(result["projected_paper_hours"] - total) <= 12 * 0.005 / 2 + 1e-9
     ratio = result["projected_paper_hours_fp32"] / result["projected_paper_hours"]
     assert abs(result["speedup_vs_fp32"] - ratio) < 0.05 + 0.01 * ratio
+
+
+@pytest.mark.parametrize(("native", "paths"), [(False, {"fp32"}), (True, {"fp32", "bf16"})])
+def test_bench_train_by_default_measures_the_precisions_that_make_sense_on_this_cpu(monkeypatch, native, paths):
+    monkeypatch.setattr(precision, "native_bf16", lambda: native)
+    parser = argparse.ArgumentParser()
+    bench.add_arguments(parser)
+    result = bench.run(parser.parse_args(["--n", "2", "--updates", "1", "--cores", "1"]))
+    assert result["precision_requested"] == "auto" and result["precision"] == ("bf16" if native else "fp32")
+    assert result["cpu_capability"].endswith("native bf16") and ("no native" in result["cpu_capability"]) != native
+    measured = {key.removeprefix("s_per_update_") for key in result["table"][0] if key.startswith("s_per_update_")}
+    assert measured == paths
 
 
 def test_bench_profile_lists_the_update_operators_by_cost():

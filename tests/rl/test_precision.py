@@ -1,4 +1,7 @@
-"""train.precision: validated, bf16 only inside the update's forward passes, and resumable bit for bit."""
+"""train.precision: validated, resolved for the CPU (auto), bf16 only inside the update's forward
+passes, and resumable bit for bit."""
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -6,6 +9,7 @@ import torch
 
 from softarm.config import EnvConfig, TaskParams
 from softarm.envs.core import ArmBatch, state_dim
+from softarm.rl import precision
 from softarm.rl.checkpoint import save_checkpoint
 from softarm.rl.hparams import Hyperparams
 from softarm.rl.networks import build_agent, forward_precision
@@ -18,7 +22,7 @@ from tests.rl.rl_helpers import write_config
 
 @pytest.mark.parametrize("bad", ["fp16", "BF16", "", 16])
 def test_precision_is_validated_by_name(bad):
-    with pytest.raises(ValueError, match="train.precision must be one of fp32, bf16"):
+    with pytest.raises(ValueError, match="train.precision must be one of auto, fp32, bf16"):
         Hyperparams(precision=bad)
 
 
@@ -100,3 +104,58 @@ def test_bench_precision_compares_every_update_tensor(tmp_path):
     assert set(rows) == {"value", "advantage", "mean", "log_prob"}
     assert all(0 < float(r["mean_abs_diff"]) <= float(r["max_abs_diff"]) for r in rows.values())
     assert 0.5 < result["advantage_correlation"] <= 1.0
+
+
+@pytest.mark.parametrize(("native", "effective"), [(True, "bf16"), (False, "fp32")])
+def test_auto_takes_bf16_only_where_the_cpu_has_native_kernels(monkeypatch, native, effective):
+    monkeypatch.setattr(precision, "native_bf16", lambda: native)
+    assert precision.resolve_precision("auto").effective == effective
+    assert precision.resolve_precision("fp32").effective == "fp32"
+    assert precision.resolve_precision("bf16").effective == "bf16"
+    learner = Learner(resolve_spec("ppo", 2, 0, "smoke", None))
+    assert learner.hparams.precision == "fp32"  # the default config says fp32 on any CPU
+    spec = dataclasses.replace(learner.spec, hparams=Hyperparams(precision="auto"))
+    assert Learner(spec).hparams.precision == effective
+
+
+def _auto_spec(tmp_path):
+    budget = {"updates": 2, "rollout_steps": 128, "num_arms": 4, "checkpoint_every": 1}
+    config = write_config(tmp_path / "c.yaml", budget=budget, train={"precision": "auto"})
+    return resolve_spec("ppo", 2, 0, "smoke", config)
+
+
+@pytest.mark.parametrize(("native", "effective"), [(True, "bf16"), (False, "fp32")])
+def test_auto_is_recorded_in_the_summary_and_said_once_in_the_log(tmp_path, monkeypatch, capsys, native, effective):
+    monkeypatch.setattr(precision, "native_bf16", lambda: native)
+    summary = train(_auto_spec(tmp_path), tmp_path / "run", progress=False)
+    assert summary["precision"] == "auto" and summary["precision_effective"] == effective
+    native_text = "has native" if native else "has no native"
+    assert native_text in summary["precision_reason"]
+    said = [line for line in capsys.readouterr().err.splitlines() if "precision auto ->" in line]
+    assert said == [f"softarm train: precision auto -> {effective} (auto: this CPU {native_text} bf16 kernels)"]
+
+
+def test_a_run_resumed_on_another_cpu_keeps_the_precision_it_began_in(tmp_path, monkeypatch):
+    spec = _auto_spec(tmp_path)
+    monkeypatch.setattr(precision, "native_bf16", lambda: True)
+    began = Learner(spec)
+    began.step()
+    assert began.payload()["precision"] == "bf16"
+    save_checkpoint(RunDir(tmp_path / "run").checkpoint(1), began.payload())
+    monkeypatch.setattr(precision, "native_bf16", lambda: False)  # resumed where auto means fp32
+    summary = train(spec, tmp_path / "run", progress=False)
+    assert summary["precision_effective"] == "bf16" and summary["precision_reason"].startswith("resumed")
+
+
+@pytest.mark.parametrize(("native", "warned"), [(False, True), (True, False)])
+def test_explicit_bf16_warns_once_where_it_is_emulated(monkeypatch, capsys, native, warned):
+    monkeypatch.setattr(precision, "_warned", set())
+    bf16 = precision.resolve_precision("bf16", native=native)
+    for _ in range(3):
+        precision.warn_if_emulated(bf16, native=native)
+    lines = [line for line in capsys.readouterr().err.splitlines() if "emulated" in line]
+    assert len(lines) == (1 if warned else 0)
+    if warned:
+        assert precision.EMULATED_BF16_PENALTY in lines[0]
+    precision.warn_if_emulated(precision.resolve_precision("fp32", native=False), native=False)
+    assert "emulated" not in capsys.readouterr().err

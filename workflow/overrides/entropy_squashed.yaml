@@ -1,6 +1,6 @@
 # Issue 10 item 6 (docs/results/ablation.md): the entropy bonus on the tanh-squashed
 # distribution, which falls as the actions saturate.
-# Base: the ablation grid's ppo/mappo cells (same budget, bf16, seeds). Run it in its own
+# Base: the ablation grid's ppo/mappo cells (same budget, precision and seeds). Run it in its own
 # directory, e.g.
 #   snakemake --cores 2 --snakefile $PWD/Snakefile --directory remedies/entropy_squashed \
 #     --configfile config.yaml workflow/overrides/entropy_squashed.yaml
@@ -10,4 +10,4 @@ grid:
   seeds: [0, 1, 2]
   scenarios: [nominal, disturbance, actuator_failure]
   baselines: []
-train: {precision: bf16, entropy: squashed}
+train: {precision: auto, entropy: squashed}
