@@ -65,6 +65,52 @@ def bootstrap_ci(
     return estimate, float(min(low, estimate)), float(max(high, estimate))
 
 
+def mean_difference(
+    x_groups: Sequence[np.ndarray],
+    y_groups: Sequence[np.ndarray],
+    n_boot: int = 1000,
+    level: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float, float]:
+    """(estimate, low, high) of mean(X) - mean(Y) over the pooled episodes, in their unit; X and Y
+    resampled independently by the two-level bootstrap (the effect size beside a probability)."""
+    xs, ys = _check_groups(x_groups), _check_groups(y_groups)
+    rng = np.random.default_rng(seed)
+    estimate = float(np.concatenate(xs).mean() - np.concatenate(ys).mean())
+    draws = np.array([_resample(xs, rng).mean() - _resample(ys, rng).mean() for _ in range(n_boot)])
+    alpha = (1 - level) / 2
+    low, high = np.quantile(draws, [alpha, 1 - alpha])
+    return estimate, float(min(low, estimate)), float(max(high, estimate))
+
+
+def run_mean_difference(
+    x: np.ndarray, y: np.ndarray, n_boot: int = 1000, level: float = 0.95, seed: int = 0, y_fixed: bool = False
+) -> tuple[float, float | None, float | None]:
+    """Mean over tasks of (mean over X's runs - mean over Y's runs) for score matrices x [runs_x,
+    tasks] and y [runs_y, tasks], with a 95 % stratified-bootstrap CI (runs resampled within each
+    task, X and Y independently). The interval is the spread between trainings, so it is None
+    when a trained side has a single run per task: there is no such spread to measure.
+    ``y_fixed``: Y is a controller without training (the scripted one), whose one run is exact."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if x.ndim != 2 or y.ndim != 2 or x.shape[1] != y.shape[1] or 0 in x.shape or 0 in y.shape:
+        raise ValueError(
+            f"run_mean_difference needs [runs, tasks] matrices over the same tasks, got {x.shape}, {y.shape}"
+        )
+    estimate = float((x.mean(axis=0) - y.mean(axis=0)).mean())
+    if x.shape[0] < 2 or (y.shape[0] < 2 and not y_fixed):
+        return estimate, None, None
+    rng = np.random.default_rng(seed)
+
+    def resampled_means(m: np.ndarray) -> np.ndarray:  # [n_boot, tasks]
+        picks = rng.integers(0, m.shape[0], size=(n_boot, *m.shape))
+        return np.take_along_axis(m[None].repeat(n_boot, 0), picks, axis=1).mean(axis=1)
+
+    draws = (resampled_means(x) - resampled_means(y)).mean(axis=1)
+    alpha = (1 - level) / 2
+    low, high = np.quantile(draws, [alpha, 1 - alpha])
+    return estimate, float(min(low, estimate)), float(max(high, estimate))
+
+
 def prob_greater(x: np.ndarray, y: np.ndarray) -> float:
     """P(X > Y) + P(X = Y) / 2 over all pairs (the Mann-Whitney statistic over nx * ny), in O(N log N)."""
     x = np.asarray(x, dtype=float)

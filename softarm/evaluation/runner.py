@@ -21,6 +21,9 @@ from softarm.evaluation import noise
 from softarm.evaluation.policies import Controller
 from softarm.lake.evaluation import EpisodeRows, StepRows, episodes_table, steps_table
 
+SATURATED = 0.99
+"""A force component counts as saturated at |f| >= SATURATED * f_max (tanh never reaches 1)."""
+
 
 class EpisodeAccumulator:
     """Per-slot running metrics of the episodes in B slots; pure numpy, no env.
@@ -35,16 +38,20 @@ class EpisodeAccumulator:
         self.onset_step = onset_step
         self.ret = np.zeros(num_slots)
         self.action_sum = np.zeros(num_slots)
+        self.saturated_sum = np.zeros(num_slots)
         self.min_distance = np.full(num_slots, np.inf)
 
     def start(self, slots: np.ndarray) -> None:
         self.ret[slots] = 0.0
         self.action_sum[slots] = 0.0
+        self.saturated_sum[slots] = 0.0
         self.min_distance[slots] = np.inf
 
-    def observe(self, result: StepResult, active: np.ndarray) -> None:
-        """Add one step of ``result`` to the slots where ``active`` (bool [B]) holds."""
+    def observe(self, result: StepResult, active: np.ndarray, saturated: np.ndarray) -> None:
+        """Add one step of ``result`` to the slots where ``active`` (bool [B]) holds; ``saturated``
+        [B] is the step's fraction of saturated force components."""
         self.ret += np.where(active, result.reward, 0.0)
+        self.saturated_sum += np.where(active, saturated, 0.0)
         self.action_sum += np.where(active, result.action_norm, 0.0)
         self.min_distance = np.where(active, np.minimum(self.min_distance, result.tip_distance), self.min_distance)
 
@@ -66,6 +73,7 @@ class EpisodeAccumulator:
             mean_action_magnitude=self.action_sum[slots] / length,
             episode_return=self.ret[slots].copy(),
             settling_time=settling,
+            saturation=self.saturated_sum[slots] / length,
         )
 
 
@@ -182,10 +190,12 @@ def run_episodes(
             break
         actions = np.asarray(policy.act(env.state(), noise.draw(policy.noise, keys, slot_step, dim)), dtype=np.float64)
         actions[~active] = 0.0
+        applied = env.applied_forces(actions)
+        saturated = (np.abs(applied) >= SATURATED * config.task.f_max).reshape(slots_n, -1).mean(axis=1)
         result = env.step(actions)
         slot_step = result.episode_step.copy()
         control_steps += int(active.sum())
-        acc.observe(result, active)
+        acc.observe(result, active, saturated)
         rec = np.flatnonzero(active & (slot_episode < step_episodes))
         if rec.size:
             record(

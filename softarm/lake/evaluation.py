@@ -35,6 +35,8 @@ class EpisodeRows(NamedTuple):
     settling_time: np.ndarray | None
     """Control steps from the disturbance onset to success, -1 where undefined; None outside the
     disturbance scenario."""
+    saturation: np.ndarray
+    """Fraction of the episode's applied force components at the box's edge, |f| >= 0.99 f_max."""
 
 
 class StepRows(NamedTuple):
@@ -96,6 +98,7 @@ def episodes_table(
                 ),
                 "failed_actuator": constant(failed_actuator),
                 "failure_step": constant(None if failed_actuator is None else failure_step),
+                "saturation": pa.array(rows.saturation, pa.float64()),
             }
         ),
     )

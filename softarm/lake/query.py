@@ -61,8 +61,13 @@ def scan(lake: str | Path, table: str) -> pl.LazyFrame:
     """``table`` of the lake at ``lake`` as a LazyFrame; FileNotFoundError when it has no file."""
     if not table_files(lake, table):
         raise FileNotFoundError(f"lake table {Path(lake) / table} has no Parquet files")
-    hive = pl.from_arrow(partition_schema(TABLES[table]).empty_table()).schema
-    return pl.scan_parquet(Path(lake) / table, hive_partitioning=True, hive_schema=hive)
+    spec = TABLES[table]
+    hive = pl.from_arrow(partition_schema(spec).empty_table()).schema
+    columns = pl.from_arrow(spec.schema.empty_table()).schema
+    # The full schema, so files older than a column of ``spec.added`` read it as nulls.
+    return pl.scan_parquet(
+        Path(lake) / table, hive_partitioning=True, hive_schema=hive, schema=columns, missing_columns="insert"
+    )
 
 
 def unique_episodes(episodes: pl.DataFrame | pl.LazyFrame) -> pl.DataFrame | pl.LazyFrame:
@@ -80,6 +85,7 @@ _MEAN_SD = (
     ("episode_length", "episode_length"),
     ("mean_action_magnitude", "action_magnitude"),
     ("settling_time", "settling_time"),
+    ("saturation", "saturation"),
 )
 """Episode columns summarised by mean and sd, and their names in the summary."""
 
@@ -90,7 +96,9 @@ def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY
     Columns: the ``by`` keys present, ``episodes``, ``success_rate`` with its Wilson 95 %
     interval ``success_low``/``success_high``, ``final_distance_mean``/``_sd`` [m],
     ``episode_length_mean``/``_sd`` [steps], ``action_magnitude_mean``/``_sd`` [N],
-    ``settling_time_mean``/``_sd`` [steps] over the episodes that settled, ``settled``
+    ``settling_time_mean``/``_sd`` [steps] over the episodes that settled, ``saturation_mean``/``_sd``
+    (fraction of force components at the box's edge; null for episodes evaluated before it was
+    recorded), ``settled``
     (their count), ``unstable_rate``, ``return_mean``, and ``seeds`` (distinct trainings) where
     a group pools seeds. Standard deviations are sample ones (ddof=1). Episodes repeated by
     overlapping evaluations count once (:func:`unique_episodes`).
@@ -148,6 +156,8 @@ def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY
         "action_magnitude_sd",
         "settling_time_mean",
         "settling_time_sd",
+        "saturation_mean",
+        "saturation_sd",
         "settled",
         "unstable_rate",
         "return_mean",

@@ -19,6 +19,8 @@ class TableSpec:
     partition_keys: tuple[str, ...]
     schema: pa.Schema
     """Columns stored in each file (the partition keys excluded)."""
+    added: tuple[str, ...] = ()
+    """Nullable columns that files written before they existed lack; readers see nulls there."""
 
     def partition_dir(self, **values: object) -> str:
         """Relative directory ``name/k1=v1/k2=v2/...`` of one partition; every key is required."""
@@ -60,8 +62,10 @@ EPISODES = TableSpec(
             pa.field("settling_time", pa.int64()),
             pa.field("failed_actuator", pa.int64()),
             pa.field("failure_step", pa.int64()),
+            pa.field("saturation", pa.float64()),
         ]
     ),
+    added=("saturation",),
 )
 
 STEPS = TableSpec(
@@ -135,11 +139,13 @@ def partition_schema(spec: TableSpec) -> pa.Schema:
 def schema_mismatch(spec: TableSpec, schema: pa.Schema) -> str | None:
     """Why a file's ``schema`` is not ``spec``'s (names and types; order aside), or None."""
     names = schema.names
-    missing = [f.name for f in spec.schema if f.name not in names]
+    missing = [f.name for f in spec.schema if f.name not in names and f.name not in spec.added]
     extra = [c for c in names if c not in spec.schema.names]
     if missing or extra:
         return f"{spec.name} table: missing columns {missing}, unexpected columns {extra}"
     for field in spec.schema:
+        if field.name not in names:
+            continue
         got = schema.field(field.name).type
         if got != field.type:
             return f"{spec.name}.{field.name} must be {field.type}, got {got}"
@@ -149,11 +155,15 @@ def schema_mismatch(spec: TableSpec, schema: pa.Schema) -> str | None:
 def check_table(spec: TableSpec, table: pa.Table) -> pa.Table:
     """``table`` with its columns in ``spec`` order; ValueError naming the first mismatch.
 
-    Types must match exactly (no silent casts), and non-nullable columns must hold no nulls.
+    Types must match exactly (no silent casts), and non-nullable columns must hold no nulls; a
+    column of ``spec.added`` that ``table`` lacks is written as nulls.
     """
     problem = schema_mismatch(spec, table.schema)
     if problem:
         raise ValueError(problem)
+    for name in spec.added:
+        if name not in table.column_names:
+            table = table.append_column(spec.schema.field(name), pa.nulls(table.num_rows, spec.schema.field(name).type))
     for field in spec.schema:
         column = table.column(field.name)
         if not field.nullable and column.null_count:

@@ -15,11 +15,12 @@ import numpy as np
 import polars as pl
 
 from softarm.atomic import write_text
+from softarm.evaluation.runner import SATURATED
 from softarm.rl.checkpoint import load_checkpoint
 from softarm.rl.rundir import RunDir
 
-SATURATION_U = float(np.arctanh(0.99))
-"""|u| past which the force f_max tanh(u) is within 1 % of f_max."""
+SATURATION_U = float(np.arctanh(SATURATED))
+"""|u| past which the force f_max tanh(u) counts as saturated (the evaluation's threshold)."""
 
 
 def log_std_rows(runs: list[Path]) -> pl.DataFrame:

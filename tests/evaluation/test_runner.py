@@ -38,14 +38,15 @@ def test_metrics_of_a_hand_made_episode():
     acc = EpisodeAccumulator(1, onset_step=1)
     acc.start(np.array([0]))
     steps = [_step(1.0, 0.5, 2.0, 1), _step(2.0, 0.2, 4.0, 2), _step(3.0, 0.025, 6.0, 3, success=True)]
-    for s in steps:
-        acc.observe(s, np.array([True]))
+    for s, saturated in zip(steps, (0.0, 0.5, 1.0)):
+        acc.observe(s, np.array([True]), np.array([saturated]))
     m = acc.finish(steps[-1], np.array([0]), np.array([4]))
     assert m.episode.tolist() == [4]
     assert m.success.tolist() == [True] and m.truncated.tolist() == [False]
     assert m.episode_length.tolist() == [3]
     assert m.final_distance.tolist() == [0.025] and m.min_distance.tolist() == [0.025]
     assert m.mean_action_magnitude.tolist() == [4.0]
+    assert m.saturation.tolist() == [0.5]
     assert m.episode_return.tolist() == [6.0]
     # Impulse during step index 1 (the 2nd step): steps 2 and 3 count, so settling time 2.
     assert m.settling_time.tolist() == [2]
@@ -53,20 +54,21 @@ def test_metrics_of_a_hand_made_episode():
     # A failure keeps its minimum distance; an inactive slot does not accumulate.
     acc = EpisodeAccumulator(1, onset_step=1)
     acc.start(np.array([0]))
-    acc.observe(_step(1.0, 0.3, 5.0, 1), np.array([True]))
-    acc.observe(_step(9.0, 0.0, 99.0, 1), np.array([False]))
+    acc.observe(_step(1.0, 0.3, 5.0, 1), np.array([True]), np.array([1.0]))
+    acc.observe(_step(9.0, 0.0, 99.0, 1), np.array([False]), np.array([1.0]))
     end = _step(-0.5, 0.4, 1.0, 2, truncated=True)
-    acc.observe(end, np.array([True]))
+    acc.observe(end, np.array([True]), np.array([0.0]))
     m = acc.finish(end, np.array([0]), np.array([4]))
     assert m.min_distance.tolist() == [0.3] and m.final_distance.tolist() == [0.4]
     assert m.episode_return.tolist() == [0.5] and m.mean_action_magnitude.tolist() == [3.0]
+    assert m.saturation.tolist() == [0.5]
     assert m.settling_time.tolist() == [-1]  # null in the lake
 
     # Success before the onset: no settling time.
     acc = EpisodeAccumulator(1, onset_step=5)
     acc.start(np.array([0]))
     end = _step(1.0, 0.01, 1.0, 1, success=True)
-    acc.observe(end, np.array([True]))
+    acc.observe(end, np.array([True]), np.array([0.0]))
     assert acc.finish(end, np.array([0]), np.array([4])).settling_time.tolist() == [-1]
 
 
@@ -134,3 +136,30 @@ def test_scenario_columns_and_steps_sample():
     assert [(r["failed_actuator"], r["failure_step"], r["onset_step"]) for r in fail] == [(1, 0, None)] * 2
     nominal = run_episodes(scripted, 4, "nominal", 2, 0, config=config).episodes.to_pylist()
     assert all(r["settling_time"] is None and r["failed_actuator"] is None for r in nominal)
+
+
+def test_saturation_counts_the_applied_force_components_at_the_box_edge():
+    """Random forces are uniform in the box: a fraction 0.01 of components lies within 1 % of f_max.
+    The scripted controller at its clip saturates; an actuator failure zeroes (never saturates)."""
+    f_max = SHORT.task.f_max
+    random = run_episodes(RandomPolicy(2, SHORT), 2, "nominal", 20, 0, config=SHORT).episodes
+    saturation = random.column("saturation").to_numpy()
+    assert ((saturation >= 0) & (saturation <= 0.2)).all() and 0.002 < saturation.mean() < 0.03
+    bang = ConstantPolicy(np.full(6, 10 * f_max))
+    ends = run_episodes(bang, 2, "nominal", 2, 0, config=SHORT).episodes.column("saturation").to_numpy()
+    assert ends.tolist() == [1.0, 1.0]
+    failed = run_episodes(bang, 2, "actuator_failure", 1, 0, config=SHORT).episodes
+    length, onset = failed.column("episode_length").to_numpy()[0], SHORT.failure.step
+    assert length > onset  # the failure acted: after it, one actuator's 3 of the 6 components are 0
+    expected = (onset + (length - onset) * 3 / 6) / length
+    assert failed.column("saturation").to_numpy()[0] == pytest.approx(expected)
+
+
+class ConstantPolicy:
+    noise = None
+
+    def __init__(self, action):
+        self.action = action
+
+    def act(self, state, noise):
+        return np.tile(self.action, (state.shape[0], 1))

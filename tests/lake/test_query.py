@@ -10,7 +10,7 @@ import pytest
 
 from softarm import cli
 from softarm.lake.io import write_table
-from softarm.lake.query import lake_summary, sql, summarize
+from softarm.lake.query import lake_summary, sql, summarize, table_files
 from softarm.lake.schema import EPISODES, STEPS, TRAINING
 from softarm.stats import wilson_interval
 
@@ -244,3 +244,22 @@ def test_summary_does_not_depend_on_how_the_rows_are_chunked():
     assert chunked.n_chunks() > 1
     for by in (("arch", "n", "scenario"), ("arch", "n", "seed", "scenario")):
         assert summarize(frame, by=by).equals(summarize(chunked, by=by))
+
+
+def test_files_older_than_an_added_column_read_it_as_nulls(lake):
+    """A lake written before ``saturation`` existed (the published ones) stays readable beside new files."""
+    from softarm.report.data import read_table
+
+    old = table_of(EPISODES, 2).drop_columns(["saturation"])
+    directory = lake / EPISODES.partition_dir(**{**CELL, "seed": 1})
+    directory.mkdir(parents=True)
+    pq.write_table(old, directory / "part-0.parquet")
+    frame = read_table(lake, "episodes")
+    assert frame.height == 10
+    assert frame.filter(pl.col("seed") == 1)["saturation"].null_count() == 2
+    assert frame.filter(pl.col("seed") == 0)["saturation"].to_list() == [0.5] * 8
+    counted = sql(lake, "SELECT count(saturation) AS k, count(*) AS total FROM episodes")
+    assert counted.row(0) == (8, 10)
+    pq.write_table(old.drop_columns(["return"]), directory / "part-0.parquet")  # a column that is not optional
+    with pytest.raises(ValueError, match="missing columns \\['return'\\]"):
+        table_files(lake, "episodes")

@@ -55,6 +55,7 @@ def episodes_table(rng, count, p_success, distance, scenario):
             ),
             "failed_actuator": pa.array(np.zeros(count, dtype=np.int64), pa.int64(), mask=np.ones(count, dtype=bool)),
             "failure_step": pa.array(np.zeros(count, dtype=np.int64), pa.int64(), mask=np.ones(count, dtype=bool)),
+            "saturation": pa.array(0.5 * rng.random(count)),
         }
     )
 

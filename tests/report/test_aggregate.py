@@ -6,7 +6,14 @@ import pytest
 import scipy.stats
 
 from softarm.cli import main
-from softarm.report.aggregate import aggregates, improvements, performance_profiles, run_scores, score_matrices
+from softarm.report.aggregate import (
+    aggregate_markdown,
+    aggregates,
+    improvements,
+    performance_profiles,
+    run_scores,
+    score_matrices,
+)
 
 
 def scores_frame(values: dict[str, np.ndarray], scenario: str = "nominal") -> pl.DataFrame:
@@ -38,7 +45,11 @@ def test_run_scores_are_each_trainings_mean(synthetic_lake):
     episodes = final_episodes(synthetic_lake["lake"])
     scores = run_scores(episodes)
     learners = episodes.filter(pl.col("arch").is_in(["ppo", "mappo"]))
-    assert scores.height == learners.select("scenario", "arch", "n", "seed").unique().height
+    scored = scores.filter(pl.col("arch").is_in(["ppo", "mappo"]))
+    assert scored.height == learners.select("scenario", "arch", "n", "seed").unique().height
+    reference = episodes.filter(pl.col("arch") == "scripted").select("scenario", "n", "seed").unique()
+    assert scores.filter(pl.col("arch") == "scripted").height == reference.height > 0
+    assert set(scores["arch"]) == {"ppo", "mappo", "scripted"}  # the random baseline ranks nothing
     cell = learners.filter((pl.col("arch") == "mappo") & (pl.col("n") == 4) & (pl.col("seed") == 1))
     row = scores.filter((pl.col("arch") == "mappo") & (pl.col("n") == 4) & (pl.col("seed") == 1))
     assert row.filter(pl.col("scenario") == "nominal")["success_rate"][0] == pytest.approx(
@@ -95,6 +106,33 @@ def test_cli_writes_tables_and_profiles(synthetic_lake, tmp_path):
     md = (tmp_path / "aggregate.md").read_text()
     assert "| nominal | success (%) | mappo |" in md and "| nominal | success (%) | mappo | ppo |" in md
     table = pl.read_csv(tmp_path / "aggregate.csv")
-    assert table.height == 3 * 2 * 2 and set(table["runs"]) == {2}
-    assert pl.read_csv(tmp_path / "aggregate_improvement.csv").height == 3 * 2
+    # 3 scenarios x 3 metrics x (ppo, mappo, and the scripted reference with its one exact run per n)
+    assert table.height == 3 * 3 * 3
+    assert set(table.filter(pl.col("arch") != "scripted")["runs"]) == {2}
+    assert set(table.filter(pl.col("arch") == "scripted")["runs"]) == {1}
+    pairs = pl.read_csv(tmp_path / "aggregate_improvement.csv")
+    assert pairs.height == 3 * 3 * 3  # mappo vs ppo, and each learner vs the reference
+    assert set(zip(pairs["x"], pairs["y"])) == {("mappo", "ppo"), ("ppo", "scripted"), ("mappo", "scripted")}
+    assert "| nominal | final distance (mm) | mappo | scripted |" in md and " mm |" in md
     assert (tmp_path / "profiles.png").stat().st_size > 10_000
+
+
+def test_the_effect_size_is_the_difference_of_run_means_in_the_metrics_unit():
+    scores = scores_frame({"mappo": MAPPO, "ppo": PPO})
+    rows = {r["metric"]: r for r in improvements(scores, n_boot=300)}
+    success = rows["success_rate"]
+    assert success["difference"] == pytest.approx(100 * (MAPPO.mean(axis=0) - PPO.mean(axis=0)).mean())
+    assert success["difference_low"] < success["difference"] < success["difference_high"]
+    distance = rows["final_distance"]  # final distance = 1 - success (m): MAPPO lower, in mm
+    assert distance["difference"] == pytest.approx(-1000 * (MAPPO.mean(axis=0) - PPO.mean(axis=0)).mean())
+
+
+def test_one_training_per_cell_prints_no_interval_and_says_so():
+    one = scores_frame({"mappo": MAPPO[:1], "ppo": PPO[:1]})
+    rows, pairs = aggregates(one, n_boot=100), improvements(one, n_boot=100)
+    assert all(r["ci_low"] is None and r["difference_low"] is None for r in pairs)
+    md = aggregate_markdown(rows, pairs)
+    assert "One training per cell: no interval is printed" in md
+    assert not any("[" in line for line in md.splitlines() if line.startswith("|"))
+    several = aggregate_markdown(aggregates(scores_frame({"mappo": MAPPO, "ppo": PPO}), n_boot=100), [])
+    assert "One training per cell" not in several and "stratified-bootstrap CI] over training runs" in several
