@@ -19,6 +19,7 @@ METRIC_LABELS = {
     "final_distance": "Mean Final Distance",
     "episode_length": "Mean Episode Length",
     "success_rate": "Success Rate (%)",
+    "saturation": "Force Saturation (%)",  # ours: the paper reports none
 }
 POLICY_OF_ARCH = {"ppo": "centralised", "mappo": "distributed"}
 """The paper's name for each of its learners: centralised PPO, distributed MAPPO."""
@@ -27,6 +28,7 @@ POLICY_LABELS = {
     "distributed": "Distributed",
     "ippo": "IPPO",
     "mappo_nomsg": "MAPPO, no msg",
+    "scripted": "Scripted (reference)",
 }
 """Row labels of the tables, by ``POLICY_OF_ARCH.get(arch, arch)`` (the ablations by arch)."""
 PAPER_N = (2, 3, 4, 6, 8, 12)

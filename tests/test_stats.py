@@ -77,3 +77,30 @@ def test_crossover():
     ys = [[rng.normal(0.5, 0.1, 100)] for _ in range(3)]
     point, dist = crossover_distribution([2, 4, 8], xs, ys, n_boot=50)
     assert point == 4 and dist == {4: 1.0}
+
+
+def test_mean_difference_is_in_the_values_unit_and_holds_its_estimate():
+    from softarm.stats import mean_difference
+
+    rng = np.random.default_rng(0)
+    x = [rng.normal(0.030, 0.002, 500), rng.normal(0.031, 0.002, 500)]
+    y = [rng.normal(0.028, 0.002, 500)]
+    diff, low, high = mean_difference(x, y, n_boot=300)
+    assert diff == pytest.approx(np.concatenate(x).mean() - y[0].mean())
+    assert low <= diff <= high and low > 0  # 2.5 mm apart, well resolved
+
+
+def test_run_mean_difference_has_no_interval_without_several_trainings():
+    from softarm.stats import run_mean_difference
+
+    x = np.array([[0.9, 1.0], [0.8, 0.95], [1.0, 0.9]])  # [runs, tasks]
+    y = np.array([[0.5, 0.6], [0.55, 0.4], [0.6, 0.5]])
+    diff, low, high = run_mean_difference(x, y, n_boot=500)
+    assert diff == pytest.approx((x.mean(axis=0) - y.mean(axis=0)).mean())
+    assert low <= diff <= high and low > 0
+    assert run_mean_difference(x[:1], y[:1]) == (pytest.approx((x[0] - y[0]).mean()), None, None)
+    assert run_mean_difference(x, y[:1])[1] is None  # a trained Y with one run: no spread to show
+    fixed = run_mean_difference(x, y[:1], n_boot=500, y_fixed=True)  # the scripted controller
+    assert fixed[1] is not None and fixed[1] <= fixed[0] <= fixed[2]
+    with pytest.raises(ValueError, match="same tasks"):
+        run_mean_difference(x, y[:, :1])

@@ -2,7 +2,9 @@
 
 Each summary row is one (scenario, metric, policy, n) cell: the mean, the sd over episodes
 (what the paper prints after ±), and a 95 % interval (two-level bootstrap over seeds and
-episodes; Wilson for success rates, which are in percent as in the paper).
+episodes; Wilson for success rates, which are in percent as in the paper). Beside the paper's
+metrics the tables give the force saturation (the share of applied force components at the
+box's edge) and rank the learners against the scripted controller.
 """
 
 from __future__ import annotations
@@ -22,7 +24,13 @@ from softarm.config import ARCH_PAIRS, ARCHS
 from softarm.lake.query import summarize, unique_episodes
 from softarm.paper_data import METRIC_LABELS, METRICS, POLICY_LABELS, POLICY_OF_ARCH
 from softarm.report.data import seed_groups
-from softarm.stats import bootstrap_ci, crossover_distribution, probability_of_improvement, wilson_interval
+from softarm.stats import (
+    bootstrap_ci,
+    crossover_distribution,
+    mean_difference,
+    probability_of_improvement,
+    wilson_interval,
+)
 
 COLUMN_OF_METRIC = {
     "action_magnitude": "mean_action_magnitude",
@@ -30,8 +38,12 @@ COLUMN_OF_METRIC = {
     "episode_length": "episode_length",
     "success_rate": "success",
 }
-DECIMALS = {"action_magnitude": 2, "final_distance": 4, "episode_length": 1, "success_rate": 2}
-"""Digits the paper prints for each metric."""
+DECIMALS = {"action_magnitude": 2, "final_distance": 4, "episode_length": 1, "success_rate": 2, "saturation": 1}
+"""Digits the paper prints for each metric (saturation, ours: one)."""
+TABLE_METRICS = (*METRICS, "saturation")
+"""The tables' rows: the paper's, then the force saturation beside the action magnitude's scale."""
+REFERENCE = "scripted"
+"""The controller the tables rank the learners against (a row under theirs)."""
 SUMMARY_FIELDS = (
     "scenario",
     "metric",
@@ -62,10 +74,19 @@ def summarise(episodes: pl.DataFrame, n_boot: int = 1000) -> list[dict]:
     for summary in cells:
         scenario, arch, n = summary["scenario"], summary["arch"], summary["n"]
         cell = groups[(scenario, arch, n)]
-        for metric in METRICS:
+        for metric in TABLE_METRICS:
+            episodes_used, seeds_used = summary["episodes"], summary["seeds"]
             if metric == "success_rate":
                 mean, sd, method = 100 * summary["success_rate"], None, "wilson"
                 low, high = 100 * summary["success_low"], 100 * summary["success_high"]
+            elif metric == "saturation":  # recorded since a later version: old episodes have none
+                known = cell.filter(pl.col("saturation").is_not_null())
+                if known.is_empty():
+                    continue
+                percent = [100 * g for g in seed_groups(known, "saturation")]
+                mean, low, high = bootstrap_ci(percent, n_boot=n_boot)
+                sd, method = float(np.concatenate(percent).std(ddof=1)) if known.height > 1 else None, "bootstrap"
+                episodes_used, seeds_used = known.height, len(percent)
             else:
                 column = COLUMN_OF_METRIC[metric]
                 _, low, high = bootstrap_ci(seed_groups(cell, column), n_boot=n_boot)
@@ -82,8 +103,8 @@ def summarise(episodes: pl.DataFrame, n_boot: int = 1000) -> list[dict]:
                     "ci_low": float(low),
                     "ci_high": float(high),
                     "ci_method": method,
-                    "episodes": summary["episodes"],
-                    "seeds": summary["seeds"],
+                    "episodes": episodes_used,
+                    "seeds": seeds_used,
                 }
             )
     return rows
@@ -94,7 +115,7 @@ def _cell_text(row: dict | None, metric: str, with_ci: bool = True) -> str:
         return "–"
     d = DECIMALS[metric]
     text = f"{row['mean']:.{d}f}"
-    if row["sd"] is not None and metric in ("final_distance", "episode_length"):
+    if row["sd"] is not None and metric in ("final_distance", "episode_length", "saturation"):
         text += f" ± {row['sd']:.{d}f}"
     if with_ci:
         text += f" [{row['ci_low']:.{d}f}, {row['ci_high']:.{d}f}]"
@@ -106,11 +127,15 @@ def _index(rows: list[dict]) -> dict[tuple, dict]:
 
 
 def table_layout(rows: list[dict], columns: list[tuple[str, int]]) -> list[list[str]]:
-    """The paper's body: per metric a Centralised and a Distributed line; one column per (scenario, n)."""
+    """The paper's body: per metric a Centralised and a Distributed line, then the scripted
+    reference's; one column per (scenario, n). A metric no cell has (saturation in a lake that
+    predates it) has no lines."""
     index = _index(rows)
-    archs = [arch for arch in ARCHS if any(r["arch"] == arch for r in rows)]
+    archs = [arch for arch in (*ARCHS, REFERENCE) if any(r["arch"] == arch for r in rows)]
     body = []
-    for metric in METRICS:
+    for metric in TABLE_METRICS:
+        if not any(r["metric"] == metric for r in rows):
+            continue
         for arch in archs:
             body.append(
                 [METRIC_LABELS[metric], POLICY_LABELS[POLICY_OF_ARCH.get(arch, arch)]]
@@ -122,11 +147,31 @@ def table_layout(rows: list[dict], columns: list[tuple[str, int]]) -> list[list[
 SCENARIO_TITLES = {"nominal": "Scenario 1", "disturbance": "Scenario 2", "actuator_failure": "Scenario 3"}
 
 
-def write_markdown(path: Path, title: str, columns: list[tuple[str, int]], body: list[list[str]]) -> None:
+def table_caption(rows: list[dict]) -> str:
+    """What the cells hold, and what their intervals measure, for the learner rows ``rows``."""
+    learners = [r for r in rows if r["arch"] in ARCHS and r["metric"] == "success_rate"]
+    seeds = sorted({r["seeds"] for r in learners})
+    if seeds == [1]:
+        spread = (
+            "One training per cell: the intervals hold the spread of that training's episodes only, "
+            "not the spread between trainings, which is far larger (docs/results/precision.md)."
+        )
+    else:
+        spread = f"Trainings per cell: {', '.join(map(str, seeds))}; episodes pooled over them."
+    return (
+        "Mean over episodes, ± sd over episodes for final distance, episode length and force saturation, "
+        "[95 % CI] (two-level bootstrap over training seeds and their episodes; Wilson for success rates). "
+        "Force saturation: the share of applied force components at |f| >= 0.99 f_max. The scripted "
+        f"controller is the reference (no training). {spread}"
+    )
+
+
+def write_markdown(
+    path: Path, title: str, columns: list[tuple[str, int]], body: list[list[str]], caption: str = ""
+) -> None:
     header = ["Metric", "Policy"] + [f"{SCENARIO_TITLES[s]} n={n}" for s, n in columns]
     lines = [
-        f"**{title}** Mean ± sd over episodes, [95 % CI] (bootstrap over seeds and episodes; "
-        "Wilson for success rates).",
+        f"**{title}** {caption}".rstrip(),
         "",
         "| " + " | ".join(header) + " |",
         "|" + "---|" * len(header),
@@ -248,7 +293,7 @@ def write_scenario_table(
         rows = rows + mean_action
     out_stem.parent.mkdir(parents=True, exist_ok=True)
     paths = [out_stem.with_suffix(s) for s in (".md", ".tex", ".csv")]
-    write_markdown(paths[0], caption, columns, body)
+    write_markdown(paths[0], caption, columns, body, table_caption([r for r in rows if r["scenario"] in scenarios]))
     write_latex(paths[1], caption, columns, body)
     write_csv(paths[2], [r for r in rows if r["scenario"] in scenarios])
     return paths
@@ -265,19 +310,55 @@ DESCRIPTIONS = {
 }
 
 
+SUCCESS_TIE_PP = 1.0
+"""Success-rate differences below this many percentage points count as ties."""
+EFFECT_UNITS = {"final_distance": ("mm", 1000.0), "success_rate": ("pp", 100.0)}
+"""The unit of each episode-level difference, and its factor from the lake's (metres, a rate)."""
+
+
 def improvement_fields(x: str, y: str) -> tuple[str, ...]:
     """The CSV columns of :func:`improvement` for the pair (X, Y) (for the default pair, p_mappo_better)."""
-    return ("scenario", "metric", "n", f"p_{x}_better", "ci_low", "ci_high", f"episodes_{y}", f"episodes_{x}")
+    return (
+        "scenario",
+        "metric",
+        "n",
+        f"p_{x}_better",
+        "ci_low",
+        "ci_high",
+        "difference",
+        "difference_low",
+        "difference_high",
+        "unit",
+        "verdict",
+        f"episodes_{y}",
+        f"episodes_{x}",
+        f"seeds_{y}",
+        f"seeds_{x}",
+    )
+
+
+def effect_verdict(metric: str, difference: float, low: float, high: float) -> str:
+    """What the difference X - Y says: ``X better``, ``Y better``, ``tie`` (a success difference
+    below SUCCESS_TIE_PP) or ``unresolved`` (its interval holds 0)."""
+    if metric == "success_rate" and abs(difference) < SUCCESS_TIE_PP:
+        return "tie"
+    if low <= 0.0 <= high:
+        return "unresolved"
+    better = difference > 0 if metric == "success_rate" else difference < 0
+    return "X better" if better else "Y better"
 
 
 def improvement(
     episodes: pl.DataFrame, n_boot: int = 1000, pair: tuple[str, str] = PAIR
 ) -> tuple[list[dict], list[dict]]:
-    """Per (scenario, n) P(X improves on Y) on final distance and success, and the crossover n,
-    for ``pair`` = (X, Y), two learners of ``ARCHS``.
+    """Per (scenario, n), for ``pair`` = (X, Y), two learners of ``ARCHS``: the episode-level
+    P(an episode of X ends closer than, or succeeds where, an episode of Y does; ties 1/2), the
+    difference of the means X - Y in mm or percentage points with its verdict
+    (:func:`effect_verdict`), and the crossover n.
 
-    The crossover is the smallest n from which P > 1/2 at every larger n; its uncertainty is the
-    share of bootstrap draws giving each value.
+    Intervals are two-level bootstraps (training seeds, then their episodes): with one training
+    per cell they hold that training's episode spread only. The crossover is the smallest n from
+    which P > 1/2 at every larger n; its uncertainty is the share of bootstrap draws per value.
     """
     x_arch, y_arch = pair
     rows, crossings = [], []
@@ -291,6 +372,8 @@ def improvement(
                     continue
                 x, y = seed_groups(x_part, column), seed_groups(y_part, column)
                 p, low, high = probability_of_improvement(x, y, lower_is_better=lower, n_boot=n_boot)
+                unit, factor = EFFECT_UNITS[metric]
+                diff, diff_low, diff_high = (factor * v for v in mean_difference(x, y, n_boot=n_boot))
                 rows.append(
                     {
                         "scenario": scenario,
@@ -299,8 +382,15 @@ def improvement(
                         f"p_{x_arch}_better": p,
                         "ci_low": low,
                         "ci_high": high,
+                        "difference": diff,
+                        "difference_low": diff_low,
+                        "difference_high": diff_high,
+                        "unit": unit,
+                        "verdict": effect_verdict(metric, diff, diff_low, diff_high),
                         f"episodes_{y_arch}": y_part.height,
                         f"episodes_{x_arch}": x_part.height,
+                        f"seeds_{y_arch}": len(y),
+                        f"seeds_{x_arch}": len(x),
                     }
                 )
                 ns.append(int(n)), xs.append(x), ys.append(y)
@@ -324,16 +414,28 @@ def write_improvement(
     out_stem.parent.mkdir(parents=True, exist_ok=True)
     md, csv_path = out_stem.with_suffix(".md"), out_stem.with_suffix(".csv")
     write_csv(csv_path, rows, improvement_fields(x, y))
+    one_training = all(r[f"seeds_{x}"] == 1 and r[f"seeds_{y}"] == 1 for r in rows)
+    spread = (
+        "One training each: every interval holds the spread of these two trainings' episodes, not the "
+        "spread between trainings, which is far larger (docs/results/precision.md)."
+        if one_training
+        else "Intervals: 95 %, two-level bootstrap (training seeds, then their episodes)."
+    )
     lines = [
-        f"**Probability that {DESCRIPTIONS[x]} improves on {DESCRIPTIONS[y]}** (rliable-style "
-        "P(X > Y) over episodes, [95 % CI] by the two-level bootstrap; final distance: lower is better).",
+        f"**Episode-level comparison of {DESCRIPTIONS[x]} (X) with {DESCRIPTIONS[y]} (Y).** "
+        "P(X better): the probability that an episode of X ends closer to the target than an episode "
+        "of Y (final distance), or succeeds where it fails (success), a tie counting 1/2: the "
+        "Mann-Whitney statistic over all pairs of their episodes. Difference: mean of X - mean of Y, "
+        f"in mm or percentage points; a success difference below {SUCCESS_TIE_PP:g} pp is a tie, and "
+        f"'unresolved' means its interval holds 0. {spread}",
         "",
-        f"| Scenario | Metric | n | P({SHORT_NAMES[x]} better) | 95 % CI |",
-        "|---|---|---|---|---|",
+        f"| Scenario | Metric | n | P({SHORT_NAMES[x]} better) [95 % CI] | difference X - Y [95 % CI] | verdict |",
+        "|---|---|---|---|---|---|",
     ]
     lines += [
-        f"| {r['scenario']} | {r['metric']} | {r['n']} | {r[f'p_{x}_better']:.3f} | "
-        f"[{r['ci_low']:.3f}, {r['ci_high']:.3f}] |"
+        f"| {r['scenario']} | {r['metric']} | {r['n']} | {r[f'p_{x}_better']:.3f} "
+        f"[{r['ci_low']:.3f}, {r['ci_high']:.3f}] | {r['difference']:+.2f} "
+        f"[{r['difference_low']:+.2f}, {r['difference_high']:+.2f}] {r['unit']} | {r['verdict']} |"
         for r in rows
     ]
     lines += [

@@ -9,7 +9,10 @@ from softarm.paper_data import METRIC_LABELS, paper_tables
 from softarm.report.data import final_episodes
 from softarm.report.tables import summarise, table_layout
 
-PAPER_ROWS = [(METRIC_LABELS[m], p) for m in METRIC_LABELS for p in ("Centralised", "Distributed")]
+PAPER_ROWS = [
+    (METRIC_LABELS[m], p) for m in METRIC_LABELS for p in ("Centralised", "Distributed", "Scripted (reference)")
+]
+"""The paper's rows, then the force saturation, each with the scripted reference under the learners."""
 
 
 def test_paper_data_is_complete():
@@ -59,9 +62,12 @@ def test_table_cli_writes_the_paper_layout(synthetic_lake, tmp_path):
     ]
     body = [[c.strip() for c in line.strip("|").split("|")] for line in md[4:]]
     assert [tuple(r[:2]) for r in body] == PAPER_ROWS
-    assert "±" in body[2][2] and "[" in body[2][2]
+    assert "±" in body[3][2] and "[" in body[3][2]
     tex = (tmp_path / "scenario2_3.tex").read_text()
-    assert r"\begin{tabular}{|c|c|ccc|ccc|}" in tex and tex.count(r"\hline") == 6
+    assert r"\begin{tabular}{|c|c|ccc|ccc|}" in tex and tex.count(r"\hline") == 7
+    caption = md[0]
+    assert "Trainings per cell: 2" in caption and "One training per cell" not in caption
+    assert "± sd over episodes for final distance, episode length and force saturation" in caption
     with open(tmp_path / "scenario2_3.csv") as handle:
         rows = list(csv.DictReader(handle))
     assert {r["scenario"] for r in rows} == {"disturbance", "actuator_failure"}
@@ -93,6 +99,19 @@ def test_filters_restrict_to_the_grid(synthetic_lake, tmp_path):
         rows = list(csv.DictReader(handle))
     assert {int(r["n"]) for r in rows} == {2, 8}
     assert {int(r["seeds"]) for r in rows if r["arch"] == "ppo"} == {1}
+    caption = (tmp_path / "scenario1.md").read_text().splitlines()[0]
+    assert "One training per cell: the intervals hold the spread of that training's episodes only" in caption
+
+
+def test_saturation_rows_are_left_out_where_no_episode_recorded_it(synthetic_lake):
+    episodes = final_episodes(synthetic_lake["lake"])
+    rows = summarise(episodes, n_boot=50)
+    saturation = [r for r in rows if r["metric"] == "saturation"]
+    assert saturation and all(0 <= r["ci_low"] <= r["mean"] <= r["ci_high"] <= 50 for r in saturation)
+    old = summarise(episodes.with_columns(pl.lit(None, pl.Float64).alias("saturation")), n_boot=50)
+    assert not any(r["metric"] == "saturation" for r in old)
+    body = table_layout(old, [("nominal", 2)])
+    assert METRIC_LABELS["saturation"] not in {r[0] for r in body}
 
 
 def test_improvement_and_crossover(synthetic_lake, tmp_path):
@@ -116,8 +135,35 @@ def test_improvement_and_crossover(synthetic_lake, tmp_path):
     with open(tmp_path / "imp.csv") as handle:
         rows = {(r["scenario"], r["metric"], int(r["n"])): float(r["p_mappo_better"]) for r in csv.DictReader(handle)}
     assert rows[("nominal", "success_rate", 2)] < 0.5 < rows[("nominal", "success_rate", 8)]
-    assert "| nominal | success_rate | 4 |" in (tmp_path / "imp.md").read_text()
+    md = (tmp_path / "imp.md").read_text()
+    assert "| nominal | success_rate | 4 |" in md and "Mann-Whitney" in md and " pp |" in md and " mm |" in md
     assert (tmp_path / "imp.png").stat().st_size > 0
+
+
+def test_improvement_pairs_each_probability_with_the_difference_in_units(synthetic_lake):
+    from softarm.report.tables import improvement
+
+    episodes = final_episodes(synthetic_lake["lake"])
+    rows, _ = improvement(episodes, n_boot=100)
+    for r in rows:
+        cell = episodes.filter((pl.col("scenario") == r["scenario"]) & (pl.col("n") == r["n"]))
+        column, factor = ("final_distance", 1000) if r["metric"] == "final_distance" else ("success", 100)
+        means = {a: cell.filter(pl.col("arch") == a)[column].cast(pl.Float64).mean() for a in ("mappo", "ppo")}
+        assert r["difference"] == pytest.approx(factor * (means["mappo"] - means["ppo"]))
+        assert r["difference_low"] <= r["difference"] <= r["difference_high"]
+        assert r["unit"] == ("mm" if r["metric"] == "final_distance" else "pp")
+        if r["metric"] == "success_rate" and abs(r["difference"]) < 1.0:
+            assert r["verdict"] == "tie"
+
+
+def test_effect_verdict_counts_small_success_differences_as_ties():
+    from softarm.report.tables import effect_verdict
+
+    assert effect_verdict("success_rate", 0.4, 0.1, 0.7) == "tie"
+    assert effect_verdict("success_rate", 5.0, 2.0, 8.0) == "X better"
+    assert effect_verdict("success_rate", -5.0, -8.0, -2.0) == "Y better"
+    assert effect_verdict("final_distance", -2.2, -2.5, -1.9) == "X better"  # X ends 2.2 mm closer
+    assert effect_verdict("final_distance", 0.3, -0.1, 0.7) == "unresolved"
 
 
 def test_improvement_of_any_pair_is_the_default_one_relabelled(synthetic_lake, tmp_path):
@@ -138,7 +184,7 @@ def test_improvement_of_any_pair_is_the_default_one_relabelled(synthetic_lake, t
         )
     assert improvement(renamed, n_boot=100) == ([], [])
     md, csv_path, _ = write_improvement(pair_rows, pair_crossings, tmp_path / "imp", ("mappo_nomsg", "ippo"))
-    assert "MAPPO without messages improves on independent PPO" in md.read_text()
+    assert "comparison of MAPPO without messages (X) with independent PPO" in md.read_text()
     assert csv_path.read_text().splitlines()[0].split(",")[3] == "p_mappo_nomsg_better"
 
 
@@ -260,7 +306,7 @@ def test_ablation_archs_get_their_own_rows_after_the_papers_two(synthetic_lake):
     rows = summarise(pl.concat([ablation, episodes]), n_boot=20)
     body = table_layout(rows, [("nominal", n) for n in (2, 4, 8)])
     labels = [r[1] for r in body if r[0] == METRIC_LABELS["success_rate"]]
-    assert labels == ["Centralised", "Distributed", "IPPO"]
+    assert labels == ["Centralised", "Distributed", "IPPO", "Scripted (reference)"]
     ippo = next(r for r in body if r[:2] == [METRIC_LABELS["success_rate"], "IPPO"])
     mappo = next(r for r in body if r[:2] == [METRIC_LABELS["success_rate"], "Distributed"])
     assert ippo[2:] == mappo[2:]  # the same episodes under another label
@@ -304,4 +350,5 @@ def test_latex_groups_any_number_of_archs_per_metric(synthetic_lake, tmp_path):
         summarise(pl.concat([episodes, *ablations]), n_boot=20), "scenario1", tmp_path / "t"
     )
     text = tex.read_text()
-    assert text.count(r"\multirow{4}{*}") == 4 and text.count(r"\hline") == 2 + 4
+    # four learners and the scripted reference per metric; the paper's four metrics and the saturation
+    assert text.count(r"\multirow{5}{*}") == 5 and text.count(r"\hline") == 2 + 5
