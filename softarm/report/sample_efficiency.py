@@ -136,19 +136,24 @@ def _p_sooner(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
     return ((a < b) + 0.5 * (a == b)).mean(axis=(1, 2))
 
 
-def sooner_markdown(rows: list[dict], level: float) -> str:
+def sooner_markdown(rows: list[dict], level: float, one_training: bool = False) -> str:
+    spread = (
+        "One training per cell: P is the share of n at which X's training got there first, and no "
+        "interval is printed (one training has no spread between trainings)."
+        if one_training
+        else "[95 % stratified-bootstrap CI, seeds resampled within each n]."
+    )
     lines = [
         f"**Which learns faster per sample.** P(X reaches {100 * level:.0f} % in fewer env steps than Y): "
         "over every pair of an X and a Y training at the same n (a tie, the same checkpoint or neither "
-        "reaching it, counts 1/2), averaged over n, [95 % stratified-bootstrap CI, seeds resampled within each n].",
+        f"reaching it, counts 1/2), averaged over n. {spread}",
         "",
-        "| X | Y | P(X sooner) [95 % CI] | n |",
+        "| X | Y | P(X sooner) | n |",
         "|---|---|---|---|",
     ]
-    lines += [
-        f"| {r['x']} | {r['y']} | {r['p_x_sooner']:.2f} [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | {r['ns']} |"
-        for r in rows
-    ]
+    for r in rows:
+        interval = "" if one_training else f" [{r['ci_low']:.2f}, {r['ci_high']:.2f}]"
+        lines.append(f"| {r['x']} | {r['y']} | {r['p_x_sooner']:.2f}{interval} | {r['ns']} |")
     return "\n".join(lines) + "\n"
 
 
@@ -161,20 +166,25 @@ def _steps_text(value: float, budget: int) -> str:
 
 def level_markdown(rows: list[dict]) -> str:
     level = rows[0]["level"] if rows else 0.9
+    one_training = bool(rows) and all(r["seeds"] == 1 for r in rows)
+    spread = (
+        "One training per cell: its env steps, with no interval (one training has no spread between trainings)."
+        if one_training
+        else "Median over training seeds, [95 % bootstrap CI over seeds]."
+    )
     lines = [
         f"**Env steps to {100 * level:.0f} % success** (nominal; a checkpoint's success over its curve "
-        "episodes). Median over training seeds, [95 % bootstrap CI over seeds]; a training that never "
-        "reached the level counts as censored at its budget.",
+        f"episodes). {spread} A training that never reached the level counts as censored at its budget.",
         "",
-        "| arch | n | seeds | reached | median env steps | 95 % CI |",
-        "|---|---|---|---|---|---|",
+        "| arch | n | seeds | reached | " + ("env steps |" if one_training else "median env steps | 95 % CI |"),
+        "|---|---|---|---|---|" + ("" if one_training else "---|"),
     ]
     for r in rows:
         budget = r["budget_steps"]
-        lines.append(
-            f"| {r['arch']} | {r['n']} | {r['seeds']} | {r['reached']} | {_steps_text(r['median_steps'], budget)} | "
-            f"[{_steps_text(r['ci_low'], budget)}, {_steps_text(r['ci_high'], budget)}] |"
-        )
+        cells = f"| {r['arch']} | {r['n']} | {r['seeds']} | {r['reached']} | {_steps_text(r['median_steps'], budget)} |"
+        if not one_training:
+            cells += f" [{_steps_text(r['ci_low'], budget)}, {_steps_text(r['ci_high'], budget)}] |"
+        lines.append(cells)
     return "\n".join(lines) + "\n"
 
 
@@ -196,6 +206,7 @@ def write_sample_efficiency(
     archs = set(per_seed["arch"])
     pairs = [sooner(per_seed, x, y, n_boot) for x, y in ARCH_PAIRS if {x, y} <= archs]
     md, csv_path = out_stem.with_suffix(".md"), out_stem.with_suffix(".csv")
-    write_text(md, level_markdown(rows) + ("\n" + sooner_markdown(pairs, level) if pairs else ""))
+    one_training = per_seed.group_by(["arch", "n"]).len()["len"].max() == 1
+    write_text(md, level_markdown(rows) + ("\n" + sooner_markdown(pairs, level, one_training) if pairs else ""))
     write_csv(csv_path, rows, FIELDS)
     return [md, csv_path, sample_efficiency_figure(scores, level, figure)]

@@ -111,3 +111,20 @@ def test_cli_on_the_synthetic_lakes(synthetic_lake, tmp_path):
     assert (tmp_path / "se.png").stat().st_size > 10_000
     assert main([*args, "--out", str(tmp_path / "x"), "--figure", str(tmp_path / "x.png"), "--level", "1.5"]) == 2
     assert not (tmp_path / "x.md").exists()
+
+
+def test_one_training_per_cell_prints_no_interval_over_seeds(tmp_path):
+    from softarm.report.sample_efficiency import write_sample_efficiency
+
+    curves, training = lakes()
+    for frame_name in ("several", "one"):
+        keep = (pl.col("seed") >= 0) if frame_name == "several" else (pl.col("seed") == 1)
+        paths = write_sample_efficiency(
+            curves.filter(keep), training.filter(keep), tmp_path / frame_name, tmp_path / f"{frame_name}.png", 0.9, 50
+        )
+        text = paths[0].read_text()
+        rows = [line for line in text.splitlines() if line.startswith("| mappo") or line.startswith("| ppo")]
+        if frame_name == "one":
+            assert "One training per cell" in text and not any("[" in line for line in rows)
+        else:
+            assert "One training per cell" not in text and all("[" in line for line in rows)
