@@ -348,20 +348,27 @@ def per_seed(rows: list[dict], out: Path) -> Path:
 
 
 def training_cost(rows: list[dict], out: Path) -> Path:
-    """Wall time, env steps/s and learner samples/s per (arch, n)."""
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    """Wall time, env steps/s and learner samples/s per (arch, n): bars of the archs in ``rows`` only.
+    The three panels are different quantities, each on its own y-axis."""
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), layout="constrained")  # room for each y-label
     ns = sorted({r["n"] for r in rows})
-    width = 0.38
-    for k, arch in enumerate(ARCHS):
+    present = {r["arch"] for r in rows}
+    archs = [a for a in ARCHS if a in present] + sorted(present - set(ARCHS))
+    width = 0.8 / max(1, len(archs))
+    for k, arch in enumerate(archs):
         cell = {r["n"]: r for r in rows if r["arch"] == arch}
-        pos = np.arange(len(ns)) + (k - 0.5) * width
+        pos = np.arange(len(ns)) + (k - (len(archs) - 1) / 2) * width
         for ax, key, label in zip(
             axes,
             ("wall_time_s", "env_steps_per_s", "samples_per_s"),
             ("training wall time [s]", "env steps / s", "learner samples / s"),
         ):
             ax.bar(
-                pos, [cell[n][key] if n in cell else np.nan for n in ns], width, color=COLORS[arch], label=LABELS[arch]
+                pos,
+                [cell[n][key] if n in cell else np.nan for n in ns],
+                width,
+                color=COLORS.get(arch),
+                label=LABELS.get(arch, arch),
             )
             ax.set_ylabel(label)
     for ax in axes:

@@ -222,3 +222,26 @@ def test_seed_band_of_one_seed_is_the_curve_itself():
     frame = pl.DataFrame({"update": [3, 1, 2], "mean_return": [0.3, 0.1, 0.2]})
     updates, means, lows, highs = _seed_band(frame, "mean_return")
     assert updates.tolist() == [1, 2, 3] and means.tolist() == lows.tolist() == highs.tolist() == [0.1, 0.2, 0.3]
+
+
+def _legend(ax):
+    return [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+@pytest.mark.parametrize("archs", [("ppo", "mappo"), ("mappo",)])
+def test_training_cost_legend_lists_only_the_archs_run(synthetic_lake, drawn, tmp_path, archs):
+    from matplotlib.patches import Rectangle
+
+    from softarm.report import figures
+    from softarm.report.tables import training_cost
+
+    rows = [r for r in training_cost(synthetic_lake["summaries"], synthetic_lake["benchmarks"]) if r["arch"] in archs]
+    figures.training_cost(rows, tmp_path / "c.png")
+    [fig] = drawn
+    assert _legend(fig.axes[0]) == [figures.LABELS[a] for a in archs]
+    ns = sorted({r["n"] for r in rows})
+    for ax in fig.axes:
+        bars = [p for p in ax.patches if isinstance(p, Rectangle)]
+        assert len(bars) == len(archs) * len(ns)  # no empty series of learners not run
+        centres = sorted(b.get_x() + b.get_width() / 2 for b in bars)
+        assert np.mean(centres) == pytest.approx(np.mean(range(len(ns))))  # the bars of an n centred on it
