@@ -84,10 +84,11 @@ def smoothing_window(updates: int) -> int:
 def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: Path) -> Path:
     """Fig. 4: mean return, entropy (training metrics) and checkpoint success vs update, per n.
     Each seed's return and entropy are first smoothed by a trailing rolling mean of
-    :func:`smoothing_window` updates (the title says how many)."""
+    :func:`smoothing_window` updates (the title says how many). The panels of a row share their
+    y-axis."""
     ns = sorted(set(training["n"].to_list()) | set(curve_episodes["n"].to_list()))
     window = smoothing_window(int(training["update"].max() or 0))  # an empty table has no max: 1
-    fig, axes = plt.subplots(3, len(ns), figsize=(3.2 * len(ns), 8), squeeze=False, sharex="col")
+    fig, axes = plt.subplots(3, len(ns), figsize=(3.2 * len(ns), 8), squeeze=False, sharex="col", sharey="row")
     for j, n in enumerate(ns):
         for arch in ARCHS:
             color = COLORS[arch]
@@ -114,6 +115,7 @@ def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: P
             axes[2, j].fill_between(x, 100 * band[:, 0], 100 * band[:, 1], color=color, alpha=0.2)
         axes[0, j].set_title(f"n = {n}")
         axes[2, j].set_xlabel("update")
+    axes[2, 0].set_ylim(-3, 103)  # shared by the row: a rate in %
     for i, label in enumerate(("mean return", "policy entropy", "checkpoint success (%)")):
         axes[i, 0].set_ylabel(label)
     axes[0, 0].legend(fontsize=8)
@@ -123,9 +125,11 @@ def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: P
 
 
 def metric_vs_n(rows: list[dict], out: Path) -> Path:
-    """Each metric vs n per scenario, with 95 % CIs, learners and baselines."""
+    """Each metric vs n per scenario, with 95 % CIs, learners and baselines; a metric's row shares its y-axis."""
     scenarios = [s for s in SCENARIO_LABELS if any(r["scenario"] == s for r in rows)]
-    fig, axes = plt.subplots(len(METRICS), len(scenarios), figsize=(4 * len(scenarios), 11), squeeze=False)
+    fig, axes = plt.subplots(
+        len(METRICS), len(scenarios), figsize=(4 * len(scenarios), 11), squeeze=False, sharey="row"
+    )
     for j, scenario in enumerate(scenarios):
         for i, metric in enumerate(METRICS):
             ax = axes[i, j]
@@ -281,6 +285,7 @@ def settling_time(episodes: pl.DataFrame, control_dt: float, out: Path) -> Path:
         )
     ax.set_xlabel("sections n"), ax.set_ylabel("settling time after impulse [s]")
     ax2.set_xlabel("sections n"), ax2.set_ylabel("episodes that settle (%)")
+    ax2.set_ylim(-3, 103)
     ax.legend(fontsize=8)
     fig.suptitle("Scenario 2: recovery from the mid-span impulse (95 % CI)")
     return _save(fig, out)
@@ -292,7 +297,7 @@ def improvement(rows: list[dict], out: Path, pair: tuple[str, str] = ("mappo", "
 
     x_arch, y_arch = pair
     metrics = ("final_distance", "success_rate")
-    fig, axes = plt.subplots(1, len(metrics), figsize=(10, 3.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(metrics), figsize=(10, 3.8), squeeze=False, sharey=True)
     for i, metric in enumerate(metrics):
         ax = axes[0, i]
         for scenario in SCENARIO_LABELS:
@@ -307,14 +312,16 @@ def improvement(rows: list[dict], out: Path, pair: tuple[str, str] = ("mappo", "
             ax.errorbar(x, p, yerr=err, marker="o", capsize=3, label=SCENARIO_LABELS[scenario])
         ax.axhline(0.5, color="k", lw=0.8, ls=":")
         ax.set_ylim(-0.02, 1.02)
-        ax.set_xlabel("sections n"), ax.set_ylabel(f"P({SHORT_NAMES[x_arch]} better than {SHORT_NAMES[y_arch]})")
+        ax.set_xlabel("sections n")
         ax.set_title(METRIC_LABELS[metric])
+    axes[0, 0].set_ylabel(f"P({SHORT_NAMES[x_arch]} better than {SHORT_NAMES[y_arch]})")
     axes[0, 0].legend(fontsize=8)
     return _save(fig, out)
 
 
 def per_seed(rows: list[dict], out: Path) -> Path:
-    """Each training seed's success vs n, one strip per arch, one panel per scenario (seaborn)."""
+    """Each training seed's success vs n, one strip per arch, one panel per scenario (seaborn); the
+    panels share their y-axis."""
     import seaborn as sns
 
     frame = pl.DataFrame(rows).with_columns(pl.col("arch").replace_strict(LABELS).alias("policy")).to_pandas()
@@ -388,7 +395,7 @@ def performance_profiles_figure(
     scenarios = [s for s in SCENARIO_LABELS if any(key[0] == s for key in profiles)]
     metrics = list(taus)
     fig, axes = plt.subplots(
-        len(metrics), len(scenarios), figsize=(4 * len(scenarios), 3.4 * len(metrics)), squeeze=False
+        len(metrics), len(scenarios), figsize=(4 * len(scenarios), 3.4 * len(metrics)), squeeze=False, sharey="row"
     )
     for j, scenario in enumerate(scenarios):
         for i, metric in enumerate(metrics):
@@ -414,9 +421,9 @@ def performance_profiles_figure(
 
 def sample_efficiency_figure(scores: pl.DataFrame, level: float, out: Path) -> Path:
     """Checkpoint success and final distance against env steps, per n (columns) and arch, with
-    95 % bootstrap bands over training seeds (softarm.report.sample_efficiency)."""
+    95 % bootstrap bands over training seeds (softarm.report.sample_efficiency). A row shares its y-axis."""
     ns = sorted(set(scores["n"].to_list()))
-    fig, axes = plt.subplots(2, len(ns), figsize=(3.2 * len(ns), 6), squeeze=False, sharex="col")
+    fig, axes = plt.subplots(2, len(ns), figsize=(3.2 * len(ns), 6), squeeze=False, sharex="col", sharey="row")
     for j, n in enumerate(ns):
         for arch in ARCHS:
             cell = scores.filter((pl.col("n") == n) & (pl.col("arch") == arch))
@@ -429,6 +436,7 @@ def sample_efficiency_figure(scores: pl.DataFrame, level: float, out: Path) -> P
         axes[0, j].axhline(100 * level, color="0.6", linestyle=":", linewidth=1)
         axes[0, j].set_title(f"n = {n}")
         axes[1, j].set_xlabel("env steps (millions)")
+    axes[0, 0].set_ylim(-3, 103)  # shared by the row: a rate in %
     axes[0, 0].set_ylabel("checkpoint success (%)")
     axes[1, 0].set_ylabel("final distance (m)")
     axes[0, 0].legend(fontsize=8)

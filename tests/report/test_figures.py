@@ -224,6 +224,109 @@ def test_seed_band_of_one_seed_is_the_curve_itself():
     assert updates.tolist() == [1, 2, 3] and means.tolist() == lows.tolist() == highs.tolist() == [0.1, 0.2, 0.3]
 
 
+def _grid(fig, rows):
+    """The figure's axes as (rows, columns), in the order plt.subplots made them."""
+    return np.array(fig.axes).reshape(rows, -1)
+
+
+def _assert_rows_share_y(grid):
+    """Within each row every panel is joined to the first and has its y-limits; rows are not joined."""
+    for row in grid:
+        for ax in row[1:]:
+            assert row[0].get_shared_y_axes().joined(row[0], ax)
+            assert ax.get_ylim() == row[0].get_ylim()
+    for upper, lower in zip(grid[:-1, 0], grid[1:, 0]):
+        assert not upper.get_shared_y_axes().joined(upper, lower)  # each row keeps its own units
+
+
+def _curves(synthetic_lake, seeds=(0, 1)):
+    from softarm.report.data import read_table
+
+    training = read_table(synthetic_lake["lake"], "training").filter(pl.col("seed").is_in(seeds))
+    curves = read_table(synthetic_lake["curves"], "episodes").filter(pl.col("seed").is_in(seeds))
+    return training, curves
+
+
+def _scores(synthetic_lake, seeds=(0, 1)):
+    from softarm.report.sample_efficiency import checkpoint_scores
+
+    return checkpoint_scores(*_curves(synthetic_lake, seeds)[::-1])
+
+
+def test_training_curves_rows_share_their_y_axis(synthetic_lake, drawn, tmp_path):
+    from softarm.report import figures
+
+    figures.training_curves(*_curves(synthetic_lake), tmp_path / "t.png")
+    [fig] = drawn
+    grid = _grid(fig, 3)
+    _assert_rows_share_y(grid)
+    assert grid[2, 0].get_ylim() == (-3, 103)
+
+
+def test_metric_vs_n_rows_share_their_y_axis(synthetic_lake, drawn, tmp_path):
+    from softarm.report import figures
+
+    figures.metric_vs_n(summarise(final_episodes(synthetic_lake["lake"]), n_boot=20), tmp_path / "m.png")
+    [fig] = drawn
+    _assert_rows_share_y(_grid(fig, len(METRICS)))
+
+
+def test_sample_efficiency_rows_share_their_y_axis(synthetic_lake, drawn, tmp_path):
+    from softarm.report import figures
+
+    figures.sample_efficiency_figure(_scores(synthetic_lake), 0.9, tmp_path / "s.png")
+    [fig] = drawn
+    grid = _grid(fig, 2)
+    _assert_rows_share_y(grid)
+    assert grid[0, 0].get_ylim() == (-3, 103)
+
+
+def test_performance_profiles_rows_share_their_y_axis(drawn, tmp_path):
+    from softarm.report import figures
+
+    taus = {"success_rate": np.linspace(0, 1, 5), "final_distance": np.linspace(0, 0.5, 5)}
+    profile = np.linspace(1, 0, 5)
+    profiles = {
+        (scenario, metric): {"ppo": (profile, profile - 0.1, profile + 0.1), "mappo": (profile**2, profile, profile)}
+        for scenario in ("nominal", "disturbance")
+        for metric in taus
+    }
+    figures.performance_profiles_figure(profiles, taus, tmp_path / "p.png")
+    [fig] = drawn
+    _assert_rows_share_y(_grid(fig, 2))
+
+
+def test_one_row_figures_share_their_y_axis(synthetic_lake, drawn, tmp_path):
+    from softarm.report import figures
+    from softarm.report.tables import improvement, per_seed
+
+    episodes = final_episodes(synthetic_lake["lake"])
+    figures.per_seed(per_seed(episodes), tmp_path / "s.png")
+    figures.improvement(improvement(episodes, n_boot=20)[0], tmp_path / "i.png")
+    rows = pl.DataFrame(
+        [
+            {"arch": arch, "n": n, "seed": 0, "update": u, "dim": d, "log_std": float(n * d - u), "p_saturated": 0.0}
+            for arch in ("ppo", "mappo")
+            for n in (2, 4)
+            for u in (0, 5)
+            for d in range(n)
+        ]
+    )
+    figures.log_std_figure(rows, tmp_path / "l.png")
+    for fig in drawn:
+        _assert_rows_share_y(_grid(fig, 1))
+
+
+def test_settling_time_shares_on_a_fixed_percent_scale(synthetic_lake, drawn, tmp_path):
+    from softarm.report import figures
+
+    figures.settling_time(final_episodes(synthetic_lake["lake"]), 0.01, tmp_path / "s.png")
+    [fig] = drawn
+    time, share = fig.axes
+    assert share.get_ylim() == (-3, 103)  # seconds and % are two quantities: two y-axes
+    assert not time.get_shared_y_axes().joined(time, share)
+
+
 def _legend(ax):
     return [t.get_text() for t in ax.get_legend().get_texts()]
 
