@@ -71,6 +71,28 @@ def _seed_band(
     return updates, means, lows, highs
 
 
+def _seeds_per_cell(frame: pl.DataFrame, keys: tuple[str, ...] = ("arch", "n")) -> dict[tuple, int]:
+    """Training seeds of each cell of ``frame`` (a band over seeds needs two or more)."""
+    if frame.is_empty():
+        return {}
+    counts = frame.group_by(list(keys)).agg(pl.col("seed").n_unique().alias("_seeds"))
+    return {tuple(row[k] for k in keys): row["_seeds"] for row in counts.iter_rows(named=True)}
+
+
+def seed_band_note(counts) -> str:
+    """What a figure's title says of its bands over seeds, from its cells' seed counts."""
+    counts = sorted(set(counts))
+    if not counts or counts[-1] < 2:
+        return "one training per cell: no band between trainings"
+    if counts[0] == counts[-1]:
+        return f"bands: 95 % CI over {counts[0]} seeds"
+    many = [c for c in counts if c >= 2]
+    spread = f"{many[0]} seeds" if many[0] == many[-1] else f"{many[0]}-{many[-1]} seeds"
+    if counts[0] < 2:
+        return f"bands: 95 % CI over {spread}; none where a cell has one training"
+    return f"bands: 95 % CI over {spread}"
+
+
 SMOOTHING_FRACTION = 0.01
 """The training panels' rolling mean spans this fraction of the longest training's updates
 (100 of the paper's 10,000; none at the default 300): per-update returns are rollout noise."""
@@ -85,9 +107,11 @@ def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: P
     """Fig. 4: mean return, entropy (training metrics) and checkpoint success vs update, per n.
     Each seed's return and entropy are first smoothed by a trailing rolling mean of
     :func:`smoothing_window` updates (the title says how many). The panels of a row share their
-    y-axis."""
+    y-axis. Return and entropy get a 95 % band over seeds only in cells of two or more seeds (the
+    title says which); checkpoint success a Wilson band over the episodes pooled across seeds."""
     ns = sorted(set(training["n"].to_list()) | set(curve_episodes["n"].to_list()))
     window = smoothing_window(int(training["update"].max() or 0))  # an empty table has no max: 1
+    seeds = _seeds_per_cell(training)
     fig, axes = plt.subplots(3, len(ns), figsize=(3.2 * len(ns), 8), squeeze=False, sharex="col", sharey="row")
     for j, n in enumerate(ns):
         for arch in ARCHS:
@@ -101,7 +125,8 @@ def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: P
                 smooth = train.with_columns(values.rolling_mean(window, min_samples=1).over("seed"))
                 x, m, lo, hi = _seed_band(smooth, column)
                 axes[i, j].plot(x, m, color=color, label=LABELS[arch])
-                axes[i, j].fill_between(x, lo, hi, color=color, alpha=0.2)
+                if seeds[(arch, n)] >= 2:  # one seed has no spread between trainings to draw
+                    axes[i, j].fill_between(x, lo, hi, color=color, alpha=0.2)
             curve = curve_episodes.filter((pl.col("n") == n) & (pl.col("arch") == arch))
             if curve.is_empty():
                 continue
@@ -120,7 +145,8 @@ def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: P
         axes[i, 0].set_ylabel(label)
     axes[0, 0].legend(fontsize=8)
     smoothed = f"\nreturn, entropy: trailing mean of {window} updates" if window > 1 else ""
-    fig.suptitle(f"Training curves (bands: 95 % CI over seeds; success: Wilson){smoothed}")
+    note = seed_band_note(seeds.values())
+    fig.suptitle(f"Training curves ({note}; success: Wilson 95 % over the pooled episodes){smoothed}")
     return _save(fig, out)
 
 
@@ -420,9 +446,11 @@ def performance_profiles_figure(
 
 
 def sample_efficiency_figure(scores: pl.DataFrame, level: float, out: Path) -> Path:
-    """Checkpoint success and final distance against env steps, per n (columns) and arch, with
-    95 % bootstrap bands over training seeds (softarm.report.sample_efficiency). A row shares its y-axis."""
+    """Checkpoint success and final distance against env steps, per n (columns) and arch, the
+    mean over training seeds with a 95 % bootstrap band over them in cells of two or more seeds
+    (the title says which; softarm.report.sample_efficiency). A row shares its y-axis."""
     ns = sorted(set(scores["n"].to_list()))
+    seeds = _seeds_per_cell(scores)
     fig, axes = plt.subplots(2, len(ns), figsize=(3.2 * len(ns), 6), squeeze=False, sharex="col", sharey="row")
     for j, n in enumerate(ns):
         for arch in ARCHS:
@@ -432,7 +460,8 @@ def sample_efficiency_figure(scores: pl.DataFrame, level: float, out: Path) -> P
             for i, (column, scale) in enumerate((("success_rate", 100.0), ("final_distance", 1.0))):
                 x, m, lo, hi = _seed_band(cell, column, by="env_steps")
                 axes[i, j].plot(x / 1e6, scale * m, "o-", ms=2.5, color=COLORS[arch], label=LABELS[arch])
-                axes[i, j].fill_between(x / 1e6, scale * lo, scale * hi, color=COLORS[arch], alpha=0.2)
+                if seeds[(arch, n)] >= 2:  # one seed has no spread between trainings to draw
+                    axes[i, j].fill_between(x / 1e6, scale * lo, scale * hi, color=COLORS[arch], alpha=0.2)
         axes[0, j].axhline(100 * level, color="0.6", linestyle=":", linewidth=1)
         axes[0, j].set_title(f"n = {n}")
         axes[1, j].set_xlabel("env steps (millions)")
@@ -440,7 +469,8 @@ def sample_efficiency_figure(scores: pl.DataFrame, level: float, out: Path) -> P
     axes[0, 0].set_ylabel("checkpoint success (%)")
     axes[1, 0].set_ylabel("final distance (m)")
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle(f"Sample efficiency, nominal (dotted: {100 * level:.0f} %; bands: 95 % CI over seeds)")
+    note = seed_band_note(seeds.values())
+    fig.suptitle(f"Sample efficiency, nominal (dotted: {100 * level:.0f} %; {note})")
     return _save(fig, out)
 
 

@@ -239,6 +239,13 @@ def _assert_rows_share_y(grid):
         assert not upper.get_shared_y_axes().joined(upper, lower)  # each row keeps its own units
 
 
+def _bands(ax):
+    """The filled bands (fill_between's PolyCollections) of an axes."""
+    from matplotlib.collections import PolyCollection
+
+    return [c for c in ax.collections if isinstance(c, PolyCollection)]
+
+
 def _curves(synthetic_lake, seeds=(0, 1)):
     from softarm.report.data import read_table
 
@@ -325,6 +332,48 @@ def test_settling_time_shares_on_a_fixed_percent_scale(synthetic_lake, drawn, tm
     time, share = fig.axes
     assert share.get_ylim() == (-3, 103)  # seconds and % are two quantities: two y-axes
     assert not time.get_shared_y_axes().joined(time, share)
+
+
+@pytest.mark.parametrize("seeds", [(0,), (0, 1)], ids=["one seed", "two seeds"])
+def test_training_curves_draw_seed_bands_only_between_several_trainings(synthetic_lake, drawn, tmp_path, seeds):
+    from softarm.report import figures
+
+    figures.training_curves(*_curves(synthetic_lake, seeds), tmp_path / "t.png")
+    [fig] = drawn
+    grid = _grid(fig, 3)
+    title = fig._suptitle.get_text()
+    bands = [len(_bands(ax)) for ax in grid[:2].ravel()]  # return and entropy
+    if len(seeds) == 1:
+        assert bands == [0] * len(bands)
+        assert "one training per cell: no band between trainings" in title and "over seeds" not in title
+    else:
+        assert bands == [2] * len(bands)  # one per learner
+        assert "bands: 95 % CI over 2 seeds" in title and "no band" not in title
+    assert all(len(_bands(ax)) == 2 for ax in grid[2])  # success: Wilson over episodes, either way
+    assert "Wilson 95 % over the pooled episodes" in title
+
+
+@pytest.mark.parametrize("seeds", [(0,), (0, 1)], ids=["one seed", "two seeds"])
+def test_sample_efficiency_draws_seed_bands_only_between_several_trainings(synthetic_lake, drawn, tmp_path, seeds):
+    from softarm.report import figures
+
+    figures.sample_efficiency_figure(_scores(synthetic_lake, seeds), 0.9, tmp_path / "s.png")
+    [fig] = drawn
+    bands = {len(_bands(ax)) for ax in fig.axes}
+    title = fig._suptitle.get_text()
+    if len(seeds) == 1:
+        assert bands == {0} and "one training per cell: no band between trainings" in title
+    else:
+        assert bands == {2} and "bands: 95 % CI over 2 seeds" in title
+
+
+def test_seed_band_note_says_how_many_seeds():
+    from softarm.report.figures import seed_band_note
+
+    assert seed_band_note([]) == seed_band_note([1, 1]) == "one training per cell: no band between trainings"
+    assert seed_band_note([3, 3]) == "bands: 95 % CI over 3 seeds"
+    assert seed_band_note([2, 5]) == "bands: 95 % CI over 2-5 seeds"
+    assert seed_band_note([1, 3]) == "bands: 95 % CI over 3 seeds; none where a cell has one training"
 
 
 def _legend(ax):
