@@ -240,7 +240,7 @@ def _figure(args) -> int:
     elif args.which == "training-curves":
         training = _restrict(read_table(args.lake, "training"), args)
         curves = _restrict(read_table(args.curves, "episodes"), args)
-        path = figures.training_curves(training, curves, out)
+        path = figures.training_curves(training, curves, out, scripted=_scripted_episodes(args))
     else:
         steps = _restrict(read_table(args.lake, "steps"), args)
         steps = steps.filter((pl.col("scenario") == "nominal") & pl.col("arch").is_in(ARCHS))
@@ -253,6 +253,27 @@ def _figure(args) -> int:
         path = figures.snapshots(last, env.task.target, out)
     print(path)
     return 0
+
+
+def _scripted_episodes(args):
+    """The lake's final scripted nominal episodes at the requested n, or None where it has none
+    (no episodes table, or no scripted cell): the training-curves figure then draws no reference."""
+    import polars as pl
+
+    from softarm.report.data import final_episodes
+    from softarm.report.figures import REFERENCE
+
+    if args.archs and REFERENCE not in args.archs:
+        return None
+    try:
+        episodes = final_episodes(args.lake)
+    except FileNotFoundError:
+        return None
+    keep = (pl.col("arch") == REFERENCE) & (pl.col("scenario") == "nominal")
+    if args.n:
+        keep &= pl.col("n").is_in(args.n)
+    scripted = episodes.filter(keep)
+    return None if scripted.is_empty() else scripted
 
 
 def _labelled_lake(option: str, value: str) -> tuple[str, Path]:

@@ -93,6 +93,42 @@ def seed_band_note(counts) -> str:
     return f"bands: 95 % CI over {spread}"
 
 
+REFERENCE = "scripted"
+REFERENCE_LABEL = "Scripted (reference)"
+
+
+def scripted_success(episodes: pl.DataFrame | None, scenario: str = "nominal") -> dict[int, float]:
+    """Success (%) of the scripted controller per n in ``scenario`` (its final episodes; empty
+    when ``episodes`` is None or holds none): the reference line of the figures that rank learners."""
+    if episodes is None or episodes.is_empty():
+        return {}
+    part = episodes.filter((pl.col("arch") == REFERENCE) & (pl.col("scenario") == scenario))
+    rates = part.group_by("n").agg(pl.col("success").cast(pl.Float64).mean())
+    return {int(n): 100.0 * float(rate) for n, rate in rates.iter_rows()}
+
+
+def scripted_reference(episodes: pl.DataFrame | None) -> dict[tuple[str, int], float]:
+    """(scenario, n) -> the scripted controller's success (%) in its final episodes: the
+    ``reference`` of :func:`per_seed` (empty when the episodes hold no scripted ones)."""
+    if episodes is None or episodes.is_empty():
+        return {}
+    return {
+        (scenario, n): value
+        for scenario in sorted(set(episodes["scenario"].to_list()))
+        for n, value in scripted_success(episodes, scenario).items()
+    }
+
+
+def _reference_line(ax, y: float, x0: float | None = None, x1: float | None = None, label: bool = True) -> None:
+    """The scripted controller's value as a dashed line across ``ax`` (or from x0 to x1)."""
+    style = {"color": COLORS[REFERENCE], "linestyle": "--", "linewidth": 1.2, "zorder": 1}
+    name = REFERENCE_LABEL if label else "_nolegend_"
+    if x0 is None:
+        ax.axhline(y, label=name, **style)
+    else:
+        ax.plot([x0, x1], [y, y], label=name, **style)
+
+
 SMOOTHING_FRACTION = 0.01
 """The training panels' rolling mean spans this fraction of the longest training's updates
 (100 of the paper's 10,000; none at the default 300): per-update returns are rollout noise."""
@@ -103,15 +139,20 @@ def smoothing_window(updates: int) -> int:
     return max(1, round(SMOOTHING_FRACTION * updates))
 
 
-def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: Path) -> Path:
+def training_curves(
+    training: pl.DataFrame, curve_episodes: pl.DataFrame, out: Path, scripted: pl.DataFrame | None = None
+) -> Path:
     """Fig. 4: mean return, entropy (training metrics) and checkpoint success vs update, per n.
     Each seed's return and entropy are first smoothed by a trailing rolling mean of
     :func:`smoothing_window` updates (the title says how many). The panels of a row share their
     y-axis. Return and entropy get a 95 % band over seeds only in cells of two or more seeds (the
-    title says which); checkpoint success a Wilson band over the episodes pooled across seeds."""
+    title says which); checkpoint success a Wilson band over the episodes pooled across seeds.
+    ``scripted``: episodes of the lake (any archs; its scripted nominal ones are used), drawn as a
+    dashed reference on the success row per n; None or none there: no reference."""
     ns = sorted(set(training["n"].to_list()) | set(curve_episodes["n"].to_list()))
     window = smoothing_window(int(training["update"].max() or 0))  # an empty table has no max: 1
     seeds = _seeds_per_cell(training)
+    reference = scripted_success(scripted)
     fig, axes = plt.subplots(3, len(ns), figsize=(3.2 * len(ns), 8), squeeze=False, sharex="col", sharey="row")
     for j, n in enumerate(ns):
         for arch in ARCHS:
@@ -138,15 +179,20 @@ def training_curves(training: pl.DataFrame, curve_episodes: pl.DataFrame, out: P
             x = per_update["update"].to_numpy()
             axes[2, j].plot(x, 100 * rate, "o-", color=color, label=LABELS[arch], ms=3)
             axes[2, j].fill_between(x, 100 * band[:, 0], 100 * band[:, 1], color=color, alpha=0.2)
+        if n in reference:
+            _reference_line(axes[2, j], reference[n])
         axes[0, j].set_title(f"n = {n}")
         axes[2, j].set_xlabel("update")
     axes[2, 0].set_ylim(-3, 103)  # shared by the row: a rate in %
     for i, label in enumerate(("mean return", "policy entropy", "checkpoint success (%)")):
         axes[i, 0].set_ylabel(label)
     axes[0, 0].legend(fontsize=8)
+    if reference:
+        axes[2, 0].legend(fontsize=8)
     smoothed = f"\nreturn, entropy: trailing mean of {window} updates" if window > 1 else ""
+    dashed = "; dashed: scripted controller" if reference else ""
     note = seed_band_note(seeds.values())
-    fig.suptitle(f"Training curves ({note}; success: Wilson 95 % over the pooled episodes){smoothed}")
+    fig.suptitle(f"Training curves ({note}; success: Wilson 95 % over the pooled episodes{dashed}){smoothed}")
     return _save(fig, out)
 
 
@@ -345,15 +391,18 @@ def improvement(rows: list[dict], out: Path, pair: tuple[str, str] = ("mappo", "
     return _save(fig, out)
 
 
-def per_seed(rows: list[dict], out: Path) -> Path:
+def per_seed(rows: list[dict], out: Path, reference: dict[tuple[str, int], float] | None = None) -> Path:
     """Each training seed's success vs n, one strip per arch, one panel per scenario (seaborn); the
-    panels share their y-axis."""
+    panels share their y-axis. ``reference``: (scenario, n) -> the scripted controller's success (%),
+    drawn as a dashed segment across each n's strips (:func:`scripted_reference`); None: none drawn."""
     import seaborn as sns
 
     frame = pl.DataFrame(rows).with_columns(pl.col("arch").replace_strict(LABELS).alias("policy")).to_pandas()
     scenarios = [s for s in SCENARIO_LABELS if s in set(frame["scenario"])]
     hue_order = [LABELS[a] for a in ARCHS if a in set(frame["arch"])]
     fig, axes = plt.subplots(1, len(scenarios), figsize=(4.2 * len(scenarios), 3.6), squeeze=False, sharey=True)
+    order = sorted(set(frame["n"]))
+    reference = reference or {}
     for ax, scenario in zip(axes[0], scenarios):
         sns.stripplot(
             data=frame[frame["scenario"] == scenario],
@@ -362,13 +411,16 @@ def per_seed(rows: list[dict], out: Path) -> Path:
             hue="policy",
             hue_order=hue_order,
             palette=[COLORS[a] for a in ARCHS if LABELS[a] in hue_order],
-            order=sorted(set(frame["n"])),
+            order=order,
             dodge=True,
             jitter=0.15,
             size=6,
             alpha=0.8,
             ax=ax,
         )
+        drawn = [(k, reference[(scenario, n)]) for k, n in enumerate(order) if (scenario, n) in reference]
+        for index, (k, value) in enumerate(drawn):  # strips sit at 0, 1, ... in the order of n
+            _reference_line(ax, value, k - 0.45, k + 0.45, label=index == 0)
         ax.set_title(SCENARIO_LABELS[scenario])
         ax.set_xlabel("sections n")
         ax.set_ylabel("success per seed (%)")
@@ -376,7 +428,8 @@ def per_seed(rows: list[dict], out: Path) -> Path:
         if ax is not axes[0, 0]:
             ax.get_legend().remove()
     axes[0, 0].legend(fontsize=8, title=None)
-    fig.suptitle("Success of each training seed (final checkpoint)")
+    dashed = "; dashed: scripted controller" if reference else ""
+    fig.suptitle(f"Success of each training seed (final checkpoint{dashed})")
     return _save(fig, out)
 
 

@@ -397,3 +397,59 @@ def test_training_cost_legend_lists_only_the_archs_run(synthetic_lake, drawn, tm
         assert len(bars) == len(archs) * len(ns)  # no empty series of learners not run
         centres = sorted(b.get_x() + b.get_width() / 2 for b in bars)
         assert np.mean(centres) == pytest.approx(np.mean(range(len(ns))))  # the bars of an n centred on it
+
+
+def _reference_lines(ax):
+    from softarm.report.figures import REFERENCE_LABEL
+
+    return [line for line in ax.get_lines() if line.get_label() == REFERENCE_LABEL]
+
+
+def test_training_curves_draw_the_scripted_reference_when_given(synthetic_lake, drawn, tmp_path):
+    from softarm.report import figures
+
+    episodes = final_episodes(synthetic_lake["lake"])
+    figures.training_curves(*_curves(synthetic_lake), tmp_path / "t.png", scripted=episodes)
+    figures.training_curves(*_curves(synthetic_lake), tmp_path / "u.png")
+    with_reference, without = (_grid(fig, 3) for fig in drawn)
+    scripted = episodes.filter((pl.col("arch") == "scripted") & (pl.col("scenario") == "nominal"))
+    for ax, n in zip(with_reference[2], sorted(scripted["n"].unique())):
+        [line] = _reference_lines(ax)
+        expected = 100 * scripted.filter(pl.col("n") == n)["success"].mean()
+        assert list(line.get_ydata()) == pytest.approx([expected, expected]) and line.get_linestyle() == "--"
+    assert "Scripted (reference)" in _legend(with_reference[2, 0])
+    assert not any(_reference_lines(ax) for ax in with_reference[:2].ravel())
+    assert not any(_reference_lines(ax) for ax in without.ravel())
+    assert "scripted" not in drawn[1]._suptitle.get_text()
+
+
+def test_training_curves_command_passes_the_lakes_scripted_episodes(synthetic_lake, drawn, tmp_path):
+    import shutil
+
+    base = ["report", "figure", "--which", "training-curves", "--curves", str(synthetic_lake["curves"])]
+    assert main([*base, "--lake", str(synthetic_lake["lake"]), "--out", str(tmp_path / "a.png")]) == 0
+    # A lake of training metrics only (no episodes table), and one restricted to the learners.
+    bare = tmp_path / "bare"
+    shutil.copytree(synthetic_lake["lake"] / "training", bare / "training")
+    assert main([*base, "--lake", str(bare), "--out", str(tmp_path / "b.png")]) == 0
+    learners = ["--archs", "ppo", "mappo"]
+    assert main([*base, "--lake", str(synthetic_lake["lake"]), *learners, "--out", str(tmp_path / "c.png")]) == 0
+    found, none, restricted = ([len(_reference_lines(ax)) for ax in _grid(fig, 3)[2]] for fig in drawn)
+    assert found == [1, 1, 1] and none == restricted == [0, 0, 0]
+
+
+def test_per_seed_draws_the_scripted_reference_when_given(synthetic_lake, drawn, tmp_path):
+    from softarm.report import figures
+    from softarm.report.tables import per_seed
+
+    episodes = final_episodes(synthetic_lake["lake"])
+    reference = figures.scripted_reference(episodes)
+    assert set(reference) == {(s, n) for s in ("nominal", "disturbance", "actuator_failure") for n in (2, 4, 8)}
+    figures.per_seed(per_seed(episodes), tmp_path / "s.png", reference=reference)
+    [fig] = drawn
+    for ax, scenario in zip(fig.axes, ("nominal", "disturbance", "actuator_failure")):
+        lines = [line for line in ax.get_lines() if line.get_color() == figures.COLORS["scripted"]]
+        assert [list(line.get_ydata()) for line in lines] == [[reference[(scenario, n)]] * 2 for n in (2, 4, 8)]
+        assert [np.mean(line.get_xdata()) for line in lines] == pytest.approx([0, 1, 2])  # over each n's strips
+    assert _legend(fig.axes[0]) == ["Centralised PPO", "Distributed MAPPO", "Scripted (reference)"]
+    assert figures.scripted_reference(episodes.filter(pl.col("arch") != "scripted")) == {}

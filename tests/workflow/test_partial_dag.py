@@ -35,7 +35,7 @@ def test_settling_time_figure_needs_only_the_disturbance_scenario(workdir):
     assert counts == {**SETUP, "train": 12, "evaluate": 12, "evaluate_baseline": 12, "figure_settling_time": 1}
 
 
-def test_training_curves_need_no_scenario_evaluation(workdir):
+def test_training_curves_need_no_learner_evaluation_but_the_scripted_reference(workdir):
     counts = dry(workdir, "results/figures/training_curves.png")
     assert counts == {
         "mlflow_init": 1,
@@ -44,6 +44,7 @@ def test_training_curves_need_no_scenario_evaluation(workdir):
         "train": 12,
         "evaluate_curve": 12,
         "ingest_training": 12,
+        "evaluate_baseline": 6,  # scripted, nominal, one per n: the success row's reference
         "figure_training_curves": 1,
     }
 
