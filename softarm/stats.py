@@ -111,6 +111,38 @@ def run_mean_difference(
     return estimate, float(min(low, estimate)), float(max(high, estimate))
 
 
+def _p_better_per_task(x: np.ndarray, y: np.ndarray, tie: float) -> np.ndarray:
+    """[..., tasks]: the share of run pairs (i, j) with x_i - y_j > tie, |x_i - y_j| <= tie counting
+    1/2, for x [..., runs_x, tasks] and y [..., runs_y, tasks]."""
+    diff = x[..., :, None, :] - y[..., None, :, :]
+    return ((diff > tie) + 0.5 * (np.abs(diff) <= tie)).mean(axis=(-3, -2))
+
+
+def run_probability_of_improvement(
+    x: np.ndarray, y: np.ndarray, tie: float = 0.0, n_boot: int = 1000, level: float = 0.95, seed: int = 0
+) -> tuple[float, float, float]:
+    """rliable's probability of improvement over runs (Agarwal et al. 2021) for score matrices x
+    [runs_x, tasks] and y [runs_y, tasks], higher better: per task the Mann-Whitney share of
+    pairs of runs with X ahead, averaged over tasks, with a 95 % stratified-bootstrap CI (runs
+    resampled within each task, X and Y independently). Differences within ``tie`` count as ties
+    (1/2); with ``tie=0`` this is rliable's ``probability_of_improvement`` exactly."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if x.ndim != 2 or y.ndim != 2 or x.shape[1] != y.shape[1] or 0 in x.shape or 0 in y.shape:
+        raise ValueError(
+            f"run_probability_of_improvement needs [runs, tasks] matrices over the same tasks, got {x.shape}, {y.shape}"
+        )
+    estimate = float(_p_better_per_task(x, y, tie).mean())
+    rng = np.random.default_rng(seed)
+    draws = np.empty(n_boot)
+    for b in range(n_boot):
+        xb = np.take_along_axis(x, rng.integers(0, x.shape[0], size=x.shape), axis=0)
+        yb = np.take_along_axis(y, rng.integers(0, y.shape[0], size=y.shape), axis=0)
+        draws[b] = _p_better_per_task(xb, yb, tie).mean()
+    alpha = (1 - level) / 2
+    low, high = np.quantile(draws, [alpha, 1 - alpha])
+    return estimate, float(min(low, estimate)), float(max(high, estimate))
+
+
 def prob_greater(x: np.ndarray, y: np.ndarray) -> float:
     """P(X > Y) + P(X = Y) / 2 over all pairs (the Mann-Whitney statistic over nx * ny), in O(N log N)."""
     x = np.asarray(x, dtype=float)

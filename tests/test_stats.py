@@ -104,3 +104,20 @@ def test_run_mean_difference_has_no_interval_without_several_trainings():
     assert fixed[1] is not None and fixed[1] <= fixed[0] <= fixed[2]
     with pytest.raises(ValueError, match="same tasks"):
         run_mean_difference(x, y[:, :1])
+
+
+def test_run_probability_of_improvement_is_rliables_and_counts_near_ties_as_half():
+    from rliable import metrics
+
+    from softarm.stats import run_probability_of_improvement
+
+    rng = np.random.default_rng(1)
+    x, y = rng.random((5, 3)), rng.random((4, 3))
+    p, low, high = run_probability_of_improvement(x, y, n_boot=300)
+    assert p == pytest.approx(metrics.probability_of_improvement(x, y)) and low <= p <= high
+    almost = np.array([[1.0, 0.998]]), np.array([[0.998, 1.0]])  # 100 % against 99.8 %, each way
+    assert run_probability_of_improvement(*almost, n_boot=10)[0] == 0.5
+    assert run_probability_of_improvement(*almost, tie=0.01, n_boot=10)[0] == 0.5
+    ahead = np.array([[1.0, 1.0]]), np.array([[0.998, 0.9]])
+    assert run_probability_of_improvement(*ahead, n_boot=10)[0] == 1.0
+    assert run_probability_of_improvement(*ahead, tie=0.01, n_boot=10)[0] == 0.75  # a tie at n 1, a win at n 2

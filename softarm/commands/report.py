@@ -181,12 +181,13 @@ def _seeds(args) -> int:
     from softarm.report import figures
     from softarm.report.tables import per_seed, write_per_seed
 
-    rows = per_seed(_final(args))
+    episodes = _final(args)
+    rows = per_seed(episodes)
     if not rows:
         raise ValueError(f"the lake {args.lake} holds no learner evaluations")
     for path in write_per_seed(rows, Path(args.out)):
         print(path)
-    print(figures.per_seed(rows, Path(args.figure)))
+    print(figures.per_seed(rows, Path(args.figure), reference=figures.scripted_reference(episodes)))
     return 0
 
 

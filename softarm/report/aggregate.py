@@ -37,7 +37,7 @@ import polars as pl
 
 from softarm.atomic import write_text
 from softarm.config import ARCH_PAIRS, ARCHS
-from softarm.stats import run_mean_difference
+from softarm.stats import run_mean_difference, run_probability_of_improvement
 
 REFERENCE = "scripted"
 """The controller every learner is ranked against: it needs no training, so it has one run per n."""
@@ -49,6 +49,8 @@ METRICS = {
 """Score name -> (episode column, sign that makes higher better)."""
 PROFILE_METRICS = ("success_rate", "final_distance")
 """The metrics with performance profiles."""
+TIES = {"success_rate": 0.01}
+"""Run scores closer than this count as ties in P(X > Y): success rates within 1 percentage point."""
 UNITS = {"success_rate": ("pp", 100.0), "final_distance": ("mm", 1000.0), "episode_length": ("steps", 1.0)}
 """Each score's difference unit and its factor from the score's own unit (a rate, metres, steps)."""
 
@@ -149,31 +151,27 @@ def aggregates(scores: pl.DataFrame, n_boot: int, seed: int = 0) -> list[dict]:
 def improvements(
     scores: pl.DataFrame, n_boot: int, seed: int = 0, pairs: Sequence[tuple[str, str]] = ARCH_PAIRS
 ) -> list[dict]:
-    """Per (scenario, metric, (X, Y)): rliable's P(X > Y) over tasks with its 95 % CI, and the
+    """Per (scenario, metric, (X, Y)): rliable's P(X > Y) over tasks with its 95 % CI (success
+    rates within ``TIES`` counted as ties, :func:`run_probability_of_improvement`), and the
     difference of means X - Y over runs in the metric's unit with its CI (:func:`run_mean_difference`).
 
     The pairs are ``pairs`` and every learner against the reference. With one run per cell on
     either trained side the CIs are None (one training has no spread between trainings).
     """
-    from rliable import library, metrics
-
     rows = []
     for scenario in sorted(set(scores["scenario"].to_list())):
         for metric in _metrics(scores):
             matrices, ns = score_matrices(scores, scenario, metric)
             wanted = [*pairs, *((arch, REFERENCE) for arch in ARCHS)]
             present = {f"{x},{y}": (matrices[x], matrices[y]) for x, y in wanted if x in matrices and y in matrices}
-            if not present:
-                continue
-            with _global_seed(seed):
-                points, intervals = library.get_interval_estimates(
-                    present, metrics.probability_of_improvement, reps=n_boot
-                )
             sign, (_, factor) = METRICS[metric][1], UNITS[metric]
             for key, (x_matrix, y_matrix) in present.items():
                 x, y = key.split(",")
                 y_fixed = y == REFERENCE
                 spread = x_matrix.shape[0] > 1 and (y_fixed or y_matrix.shape[0] > 1)
+                p, p_low, p_high = run_probability_of_improvement(
+                    x_matrix, y_matrix, tie=TIES.get(metric, 0.0), n_boot=n_boot, seed=seed
+                )
                 diff, diff_low, diff_high = run_mean_difference(
                     sign * factor * x_matrix, sign * factor * y_matrix, n_boot, seed=seed, y_fixed=y_fixed
                 )
@@ -183,9 +181,9 @@ def improvements(
                         "metric": metric,
                         "x": x,
                         "y": y,
-                        "p_x_better": float(points[key]),
-                        "ci_low": float(np.ravel(intervals[key])[0]) if spread else None,
-                        "ci_high": float(np.ravel(intervals[key])[1]) if spread else None,
+                        "p_x_better": p,
+                        "ci_low": p_low if spread else None,
+                        "ci_high": p_high if spread else None,
                         "difference": diff,
                         "difference_low": diff_low,
                         "difference_high": diff_high,
@@ -315,7 +313,8 @@ def aggregate_markdown(rows: list[dict], pairs: list[dict]) -> str:
         "",
         "**Probability of improvement over runs (rliable), with the difference of means.** P(X > Y): "
         "the chance that a run of X beats a run of Y at the same n (higher success; lower final distance "
-        "or episode length; a tie counts 1/2), averaged over n. Difference: mean over n of (mean of X's "
+        "or episode length; a tie, or success rates within 1 percentage point, counts 1/2), averaged "
+        "over n. Difference: mean over n of (mean of X's "
         "runs - mean of Y's runs), in percentage points, mm or steps (negative distance or length: X "
         f"lower). {ONE_RUN_P if one_run else ''}"
         "[95 % stratified-bootstrap CIs over runs where each trained side has several.]",
