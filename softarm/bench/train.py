@@ -9,6 +9,12 @@ in fp32 in both). The new path's seconds per update, interpolated linearly in n 
 grid, times the paper budget's updates, summed over all (arch, n) trainings and divided by
 the cores, give ``projected_paper_hours`` (training only; ``softarm bench workflow`` adds the
 evaluations and schedules the jobs).
+
+``--compile`` measures instead, per (arch, n) and precision, the eager learner against one
+whose ``agent.mean`` and ``agent.value`` are ``torch.compile``'d (inductor; what make_batch,
+ppo_update and collect_rollout call, so the algorithm and its arithmetic stay the same and
+Learner is not touched): seconds per update (make_batch + ppo_update), seconds of the
+rollout's 32-row actor forwards per update, their ratios, and the compile warm-up.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import dataclasses
 import multiprocessing
 import os
 import time
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -30,6 +37,9 @@ from softarm.rl.precision import PRECISIONS, cpu_capability, resolve_precision
 
 GRID_N = (2, 3, 4, 6, 8, 12)
 OLD_PATH = "fp32"
+COMPILE_MODES = ("default", "max-autotune-no-cudagraphs")
+COMPILE_WARMUP_UPDATES = 1
+"""Untimed updates of each path before the timed ones (the compiled path's compiles its graphs)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -43,6 +53,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--config", default=None, help="config.yaml (budgets.paper.train, train)")
     parser.add_argument("--cores", type=int, default=os.cpu_count() or 1, help="cores for the projection")
+    parser.add_argument(
+        "--compile",
+        action="store_true",
+        help="eager against torch.compile'd (inductor) forward passes, per (arch, n) and precision, instead",
+    )
+    parser.add_argument(
+        "--arch",
+        nargs="+",
+        default=list(PAPER_ARCHS),
+        choices=PAPER_ARCHS,
+        help="architectures of --compile (the projection needs them all)",
+    )
+    parser.add_argument(
+        "--compile-mode",
+        default="default",
+        choices=COMPILE_MODES,
+        help="torch.compile mode of --compile (default: default)",
+    )
 
 
 def _paper_learner(arch: str, n: int, config: dict, precision: str):
@@ -84,6 +112,125 @@ def measure(arch: str, n: int, updates: int, config: dict, precision: str) -> di
         "s_per_update_fp32": round(float(np.median(seconds[OLD_PATH])), 4),
         f"s_per_update_{precision}": round(s_new, 4),
         "paper_hours_one_core": round(s_new * learners[precision].spec.budget.updates / 3600, 2),
+    }
+
+
+class _Forward:
+    """Stands in for ``agent.mean`` or ``agent.value`` on one path of ``--compile``.
+
+    ``compiled`` (None on the eager path) takes the calls of a fixed shape: the rollout's
+    (``rows`` arms), make_batch's ([T, rows, *]) and ppo_update's (``samples`` = T * rows), each
+    its own static-shape graph; the bootstrap values of the episode ends (a varying number of
+    rows, a small share of one forward) stay eager. ``seconds`` adds up the rollout's calls.
+    """
+
+    def __init__(self, method, compiled, rows: int, samples: int) -> None:
+        self.method, self.compiled, self.rows, self.samples = method, compiled, rows, samples
+        self.seconds = 0.0
+
+    def __call__(self, s):
+        fixed = s.dim() != 2 or s.shape[0] in (self.rows, self.samples)
+        forward = self.compiled if fixed and self.compiled is not None else self.method
+        if s.dim() != 2 or s.shape[0] != self.rows:
+            return forward(s)
+        start = time.perf_counter()
+        out = forward(s)
+        self.seconds += time.perf_counter() - start
+        return out
+
+
+def measure_compile(arch: str, n: int, updates: int, config: dict, precision: str, mode: str) -> dict:
+    """Median seconds per paper-budget update of (arch, n) at ``precision``, eager and with
+    ``agent.mean``/``agent.value`` compiled (:class:`_Forward`), their updates interleaved, after
+    :data:`COMPILE_WARMUP_UPDATES` each; the same for the rollout's actor forwards (fp32 in both,
+    whatever ``precision``), and the compiled forwards' largest deviation from the eager ones."""
+    import torch
+    from torch._dynamo.utils import counters
+
+    if updates < 1:
+        raise ValueError(f"--updates must be >= 1, got {updates}")
+    torch._dynamo.reset()  # each (arch, n, precision) compiles from scratch, within the recompile limit
+    paths = {p: _paper_learner(arch, n, config, precision) for p in ("eager", "compiled")}
+    budget = paths["eager"].spec.budget
+    rows, samples = budget.num_arms, budget.num_arms * budget.steps_per_arm
+    timers = {}
+    for p, learner in paths.items():
+        for name in ("value", "mean"):  # timers[p] ends up the mean's, whose rollout calls count
+            method = getattr(learner.agent, name)
+            compiled = None if p == "eager" else torch.compile(method, backend="inductor", mode=mode, dynamic=False)
+            timers[p] = _Forward(method, compiled, rows, samples)
+            setattr(learner.agent, name, timers[p])
+
+    # The same weights (Learner seeds torch): the deviation on the first rollout's first state,
+    # before the learners part (the compiled arithmetic rounds differently). Compiling starts here.
+    x = paths["eager"].norm(paths["eager"].state)
+    warmup, out = {}, {}
+    for p, learner in paths.items():
+        start = time.perf_counter()
+        with torch.no_grad():
+            out[p] = learner.agent.mean(x), learner.agent.value(x)
+        warmup[p] = time.perf_counter() - start
+    deviation = [float((c - e).abs().max()) for c, e in zip(out["compiled"], out["eager"], strict=True)]
+    for _ in range(COMPILE_WARMUP_UPDATES):
+        for p, learner in paths.items():
+            start = time.perf_counter()
+            learner.step()
+            warmup[p] += time.perf_counter() - start
+    graphs = counters["stats"]["unique_graphs"]
+    update_s: dict[str, list[float]] = {p: [] for p in paths}
+    actor_s: dict[str, list[float]] = {p: [] for p in paths}
+    for _ in range(updates):
+        for p, learner in paths.items():
+            timers[p].seconds = 0.0
+            metrics = learner.step()
+            update_s[p].append(samples / metrics["samples_per_s"])
+            actor_s[p].append(timers[p].seconds)
+    graphs = counters["stats"]["unique_graphs"] - graphs
+    median = {p: (float(np.median(update_s[p])), float(np.median(actor_s[p]))) for p in paths}
+    (u_eager, a_eager), (u_compiled, a_compiled) = median["eager"], median["compiled"]
+    return {
+        "arch": arch,
+        "n": n,
+        "precision": precision,
+        "s_per_update_eager": round(u_eager, 4),
+        "s_per_update_compiled": round(u_compiled, 4),
+        "update_speedup": round(u_eager / u_compiled, 3),
+        "s_actor_per_rollout_eager": round(a_eager, 4),
+        "s_actor_per_rollout_compiled": round(a_compiled, 4),
+        "actor_speedup": round(a_eager / a_compiled, 3),
+        "compile_warmup_s": round(warmup["compiled"] - warmup["eager"], 1),
+        "mean_max_abs_diff": deviation[0],
+        "value_max_abs_diff": deviation[1],
+        "graphs_compiled_while_timed": graphs,
+    }
+
+
+def run_compile(args: argparse.Namespace) -> dict:
+    """``--compile``: :func:`measure_compile` for every (arch, n), in fp32 and, where it is the
+    resolved ``--precision`` (bf16 on a CPU with native bf16), bf16."""
+    import torch
+
+    config = load_config(args.config)
+    precisions = list(dict.fromkeys((OLD_PATH, resolve_precision(args.precision).effective)))
+    # Cold compiles, as the first training on a machine pays them (no inductor cache on disk).
+    with torch._inductor.config.patch(force_disable_caches=True), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "dynamo_pgo force disabled")
+        table = [
+            measure_compile(arch, n, args.updates, config, p, args.compile_mode)
+            for arch in dict.fromkeys(args.arch)
+            for n in sorted(args.n)
+            for p in precisions
+        ]
+    return {
+        "table": table,
+        "precisions": precisions,
+        "precision_requested": args.precision,
+        "cpu_capability": cpu_capability(),
+        "torch": torch.__version__,
+        "compile": {"backend": "inductor", "mode": args.compile_mode, "compiled": ["agent.mean", "agent.value"]},
+        "warmup_updates": COMPILE_WARMUP_UPDATES,
+        "updates": args.updates,
+        "core": pinned_core(),
     }
 
 
@@ -151,6 +298,10 @@ def run(args: argparse.Namespace) -> dict:
     import torch
 
     torch.set_num_threads(1)
+    if args.compile:
+        return run_compile(args)
+    if set(args.arch) != set(PAPER_ARCHS):
+        raise ValueError(f"--arch applies to --compile only: the projection needs {', '.join(PAPER_ARCHS)}")
     config = load_config(args.config)
     precision = resolve_precision(args.precision).effective
     paper = resolve_preset(config, "paper").train

@@ -38,6 +38,34 @@ def test_bench_train_by_default_measures_the_precisions_that_make_sense_on_this_
     assert measured == paths
 
 
+def test_bench_train_compile_times_eager_against_compiled_forwards(monkeypatch):
+    monkeypatch.setattr(precision, "native_bf16", lambda: False)  # fp32 alone, whatever the CPU
+    parser = argparse.ArgumentParser()
+    bench.add_arguments(parser)
+    # PPO alone: its cold compile is the shorter (MAPPO's graphs take about twice as long).
+    result = bench.run(parser.parse_args(["--compile", "--arch", "ppo", "--n", "2", "--updates", "1"]))
+    assert result["precisions"] == ["fp32"] and result["cpu_capability"].endswith("no native bf16")
+    [row] = result["table"]
+    assert (row["arch"], row["n"], row["precision"]) == ("ppo", 2, "fp32")
+    for what, eager, compiled in [
+        ("update_speedup", "s_per_update_eager", "s_per_update_compiled"),
+        ("actor_speedup", "s_actor_per_rollout_eager", "s_actor_per_rollout_compiled"),
+    ]:
+        assert row[eager] > 0 and row[compiled] > 0
+        ratio = row[eager] / row[compiled]  # of times rounded to 0.1 ms
+        assert abs(row[what] - ratio) <= 0.005 + 0.01 * ratio
+    assert row["compile_warmup_s"] > 0 and row["graphs_compiled_while_timed"] == 0
+    # Same weights, same state: the compiled forwards give the eager means and values.
+    assert row["mean_max_abs_diff"] < 1e-5 and row["value_max_abs_diff"] < 1e-5
+
+
+def test_bench_train_arch_applies_to_compile_only():
+    parser = argparse.ArgumentParser()
+    bench.add_arguments(parser)
+    with pytest.raises(ValueError, match="--arch applies to --compile only"):
+        bench.run(parser.parse_args(["--arch", "ppo", "--n", "2", "--updates", "1"]))
+
+
 def test_bench_profile_lists_the_update_operators_by_cost():
     import softarm.bench.profile as profile
 
