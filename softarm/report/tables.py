@@ -117,7 +117,7 @@ def _cell_text(row: dict | None, metric: str, with_ci: bool = True) -> str:
     text = f"{row['mean']:.{d}f}"
     if row["sd"] is not None and metric in ("final_distance", "episode_length", "saturation"):
         text += f" ± {row['sd']:.{d}f}"
-    if with_ci:
+    if with_ci and row["arch"] != REFERENCE:  # the reference's episodes are one episode repeated
         text += f" [{row['ci_low']:.{d}f}, {row['ci_high']:.{d}f}]"
     return text
 
@@ -162,7 +162,8 @@ def table_caption(rows: list[dict]) -> str:
         "Mean over episodes, ± sd over episodes for final distance, episode length and force saturation, "
         "[95 % CI] (two-level bootstrap over training seeds and their episodes; Wilson for success rates). "
         "Force saturation: the share of applied force components at |f| >= 0.99 f_max. The scripted "
-        f"controller is the reference (no training). {spread}"
+        "controller is the reference (no training, no noise: its episodes repeat one episode, so it has "
+        f"no interval). {spread}"
     )
 
 

@@ -65,6 +65,8 @@ def test_table_cli_writes_the_paper_layout(synthetic_lake, tmp_path):
     assert "±" in body[3][2] and "[" in body[3][2]
     tex = (tmp_path / "scenario2_3.tex").read_text()
     assert r"\begin{tabular}{|c|c|ccc|ccc|}" in tex and tex.count(r"\hline") == 7
+    scripted = next(r for r in body if r[1] == "Scripted (reference)")
+    assert all("[" not in cell for cell in scripted[2:])  # one deterministic episode repeated: no interval
     caption = md[0]
     assert "Trainings per cell: 2" in caption and "One training per cell" not in caption
     assert "± sd over episodes for final distance, episode length and force saturation" in caption
