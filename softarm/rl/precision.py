@@ -16,7 +16,9 @@ from typing import NamedTuple
 PRECISIONS = ("auto", "fp32", "bf16")
 """Values of ``train.precision``."""
 
-EMULATED_BF16_PENALTY = "7-10x slower per update than fp32 (PPO and MAPPO n = 2, AMD EPYC with AVX2 only; docs/performance.md)"
+EMULATED_BF16_PENALTY = (
+    "7-10x slower per update than fp32 (PPO and MAPPO n = 2, AMD EPYC with AVX2 only; docs/performance.md)"
+)
 """The measured cost of bf16 without native kernels, quoted by the warning."""
 
 _warned: set[str] = set()
