@@ -15,6 +15,8 @@ import os
 import shutil
 from pathlib import Path
 
+from softarm.atomic import atomic_write
+
 TREES = (
     "results/lake/episodes",
     "results/lake/training",
@@ -25,6 +27,9 @@ TREES = (
     "results/figures",
 )
 """Folders published whole (without temporaries)."""
+
+DATA_TREES = TREES[:4]
+"""The lakes: what :func:`add` merges into a published folder (the tables and figures are remade)."""
 
 FILES = ("results/runs/*/*/*/train_summary.json", "benchmarks/train/*.tsv")
 """Single files published, as glob patterns."""
@@ -69,6 +74,51 @@ def publish(workdir: str | Path, out: str | Path) -> dict[str, int]:
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
+    return sizes
+
+
+def add(workdir: str | Path, out: str | Path) -> dict[str, int]:
+    """Add to the published folder ``out`` what the workflow directory ``workdir`` has and it
+    lacks: lake partitions, run summaries and training benchmarks (more seeds of the same grid,
+    say); returns the bytes added per part. The regeneration (``--config from_lake=true``) then
+    remakes the tables and figures from both. ``workdir``'s ``results/config`` goes to
+    ``results/config/added/<workdir's name>/``, so each run's settings stay on record.
+
+    A file that ``out`` holds already must be byte for byte ``workdir``'s: otherwise a ValueError
+    names it and nothing is copied. Each file is written whole or not at all, and a repeated
+    ``add`` copies nothing, so an interrupted one is finished by running it again.
+    """
+    workdir, out = Path(workdir), Path(out)
+    if not (workdir / "results/lake/episodes").is_dir():
+        raise FileNotFoundError(f"--from: {workdir} has no results/lake/episodes (not a workflow directory)")
+    if not (out / "results/lake/episodes").is_dir():
+        raise FileNotFoundError(f"--out: {out} is not a published folder (no results/lake/episodes)")
+    plan: list[tuple[str, Path, Path, Path | None]] = []  # (part, source, destination, temporaries' dir)
+    for tree in DATA_TREES:
+        lake = tree.rsplit("/", 1)[0]
+        for src in sorted((workdir / tree).rglob("*.parquet")) if (workdir / tree).is_dir() else []:
+            if not src.name.startswith((".", "_")):  # a part file's name (softarm.lake.io)
+                plan.append((tree, src, out / src.relative_to(workdir), out / lake / ".tmp"))
+    for pattern in FILES:
+        plan += [(pattern, src, out / src.relative_to(workdir), None) for src in sorted(workdir.glob(pattern))]
+    record = Path("results/config/added") / workdir.resolve().name
+    for src in sorted((workdir / "results/config").glob("*")):
+        if src.is_file():
+            plan.append(("results/config", src, out / record / src.name, None))
+    conflicts = [dest for _, src, dest, _ in plan if dest.exists() and dest.read_bytes() != src.read_bytes()]
+    if conflicts:
+        raise ValueError(
+            f"--out: {conflicts[0]} exists with other content ({len(conflicts)} such files); nothing copied"
+        )
+    sizes: dict[str, int] = {}
+    for part, src, dest, temp_dir in plan:
+        if dest.exists():
+            continue
+        data = src.read_bytes()
+        if temp_dir is not None:
+            temp_dir.mkdir(parents=True, exist_ok=True)
+        atomic_write(dest, lambda handle, data=data: handle.write(data), temp_dir=temp_dir)
+        sizes[part] = sizes.get(part, 0) + len(data)
     return sizes
 
 

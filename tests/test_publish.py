@@ -79,3 +79,36 @@ def test_a_failed_copy_leaves_no_folder(workdir, tmp_path, monkeypatch):
     with pytest.raises(OSError):
         publish(workdir, tmp_path / "published")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["workflow"]
+
+
+def test_add_merges_new_seeds_into_a_published_folder(workdir, tmp_path, capsys):
+    out = tmp_path / "published"
+    publish(workdir, out)
+    seeds = tmp_path / "seeds"
+    new = [name.replace("seed=0", "seed=1").replace("seed0", "seed1") for name in KEPT if "results/tables" not in name]
+    for i, name in enumerate(new):
+        (seeds / name).parent.mkdir(parents=True, exist_ok=True)
+        (seeds / name).write_bytes(bytes([100 + i]) * (i + 1))
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    assert main(["workflow", "publish", "--from", str(seeds), "--add", "--out", str(out)]) == 0
+    for name in new:
+        if name.startswith(("results/lake", "results/curves", "results/runs", "benchmarks/train")):
+            assert (out / name).read_bytes() == (seeds / name).read_bytes(), name
+    assert (out / "results/config/added/seeds/env.yaml").read_bytes() == (
+        seeds / "results/config/env.yaml"
+    ).read_bytes()
+    assert (
+        not (out / "results/figures/snapshots.png").read_bytes()
+        == (seeds / "results/figures/snapshots.png").read_bytes()
+    )
+    assert all(path.read_bytes() == data for path, data in before.items())  # what was there is untouched
+    assert main(["workflow", "publish", "--from", str(seeds), "--add", "--out", str(out)]) == 0  # idempotent
+    capsys.readouterr()
+    clash = seeds / KEPT[0].replace("seed=0", "seed=1")
+    clash.write_bytes(b"other")
+    snapshot = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    assert main(["workflow", "publish", "--from", str(seeds), "--add", "--out", str(out)]) == 2
+    assert "exists with other content" in capsys.readouterr().err
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == snapshot  # nothing copied
+    assert main(["workflow", "publish", "--from", str(seeds), "--add", "--out", str(tmp_path / "none")]) == 2
+    assert "is not a published folder" in capsys.readouterr().err

@@ -34,7 +34,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "folder, where `snakemake --directory DIR --config from_lake=true` remakes them",
     )
     publish.add_argument("--from", dest="workdir", default=".", help="the workflow directory (default: here)")
-    publish.add_argument("--out", required=True, help="the new folder")
+    publish.add_argument("--out", required=True, help="the new folder (with --add: a published one)")
+    publish.add_argument(
+        "--add",
+        action="store_true",
+        help="add the lake partitions, run summaries and benchmarks that the published folder --out "
+        "lacks (e.g. more seeds); a file it has must be identical",
+    )
     publish.set_defaults(func=_publish)
 
 
@@ -69,9 +75,9 @@ def _init_tracking(args: argparse.Namespace) -> int:
 
 
 def _publish(args: argparse.Namespace) -> int:
-    from softarm.publish import publish
+    from softarm.publish import add, publish
 
-    sizes = publish(args.workdir, args.out)
+    sizes = (add if args.add else publish)(args.workdir, args.out)
     for part, size in sizes.items():
         print(f"{size / 1e6:8.2f} MB  {part}")
     print(f"{sum(sizes.values()) / 1e6:8.2f} MB  in {args.out}")

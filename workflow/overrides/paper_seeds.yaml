@@ -4,6 +4,8 @@
 #   snakemake --cores 2 --snakefile $PWD/Snakefile --directory paper_seeds \
 #     --configfile config.yaml workflow/overrides/paper.yaml workflow/overrides/paper_seeds.yaml \
 #     --config 'grid={n: [2, 6, 12]}'
+# then merge them into the published folder and remake its tables and figures from all seeds:
+#   softarm workflow publish --from paper_seeds --add --out docs/results/paper_budget
 budget: paper
 train: {precision: auto}
 grid:
