@@ -8,6 +8,9 @@
 
 from __future__ import annotations
 
+import os
+import re
+import stat
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -15,7 +18,15 @@ import polars as pl
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from softarm.lake.schema import CELL_KEYS, PARTITION_TYPES, TABLES, partition_schema, schema_mismatch
+from softarm.lake.schema import (
+    CELL_KEYS,
+    INT64_MAX,
+    PARTITION_TYPES,
+    PLAIN_NAME,
+    TABLES,
+    partition_schema,
+    schema_mismatch,
+)
 from softarm.stats import wilson_interval
 
 SUMMARY_KEYS = (*CELL_KEYS, "deterministic")
@@ -23,18 +34,34 @@ SUMMARY_KEYS = (*CELL_KEYS, "deterministic")
 
 
 def table_files(lake: str | Path, table: str) -> list[Path]:
-    """The committed Parquet files of ``table`` (temporaries of running writers excluded).
+    """The part files of ``table``: what every reader of the lake reads, and nothing else.
 
-    Each must sit in a ``key=value`` partition of the table's keys and hold the table's schema
-    (:func:`softarm.lake.schema.schema_mismatch`); ValueError names the first file that does not,
-    so a foreign file in the lake is reported as such instead of failing a reader later.
+    The table's folder is walked without following a symbolic link. A part file is a regular
+    file named ``*.parquet`` (not starting with ``.`` or ``_``) in a ``key=value`` partition of the
+    table's keys, holding the table's schema (:func:`softarm.lake.schema.schema_mismatch`). Other
+    regular files (Snakemake's ``.snakemake_timestamp``) are not the table's and are left alone.
+    Anything else is refused, with a one-line ValueError naming it, before any file is opened:
+    a hidden or underscore ``*.parquet`` (a reader globbing the folder would count it), a symbolic
+    link (to a file or a folder, inside or outside the lake, or a loop), a FIFO or any other file
+    that is not regular, a file that is not in its partition or not of the schema, a partition
+    value that is not an integer of int64 where the key is one. A table without a folder has none.
     """
     if table not in TABLES:
         raise ValueError(f"unknown lake table {table!r} (tables: {', '.join(TABLES)})")
     spec = TABLES[table]
     root = Path(lake) / table
-    files = sorted(p for p in root.rglob("*.parquet") if not p.name.startswith((".", "_")))
-    for path in files:
+    files = []
+    for path, mode in _walk(root):
+        if stat.S_ISDIR(mode):
+            continue
+        if stat.S_ISLNK(mode):
+            raise ValueError(f"lake file {path}: a symbolic link (the lake holds its own files, not links)")
+        if not stat.S_ISREG(mode):
+            raise ValueError(f"lake file {path}: {_kind(mode)}, not a regular file")
+        if not path.name.endswith(".parquet"):
+            continue
+        if path.name.startswith((".", "_")):
+            raise ValueError(f"lake file {path}: a hidden part file (a part file's name starts with neither . nor _)")
         problem = _partition_problem(spec.partition_keys, path.relative_to(root).parts[:-1])
         if problem is None:
             try:
@@ -43,31 +70,109 @@ def table_files(lake: str | Path, table: str) -> list[Path]:
                 problem = f"not a readable Parquet file ({str(err).strip().splitlines()[0]})"
         if problem:
             raise ValueError(f"lake file {path}: {problem}")
+        files.append(path)
     return files
 
 
+def _walk(root: Path) -> list[tuple[Path, int]]:
+    """(path, ``lstat`` mode) of ``root`` and everything below it, in the order of ``sorted`` paths
+    (a folder before its contents); a link is listed, never followed. Empty when ``root`` does
+    not exist; ``root`` itself must be a folder (the lake above it may be reached by a link)."""
+    try:
+        mode = root.lstat().st_mode
+    except FileNotFoundError:
+        return []
+    except OSError as err:
+        raise ValueError(f"lake folder {root}: cannot be read ({err.strerror})") from None
+    if not stat.S_ISDIR(mode):
+        what = "a symbolic link" if stat.S_ISLNK(mode) else _kind(mode)
+        raise ValueError(f"lake table {root}: {what}, not a folder")
+    found, stack = [], [root]
+    while stack:
+        folder = stack.pop()
+        found.append((folder, stat.S_IFDIR))
+        try:
+            with os.scandir(folder) as entries:
+                for entry in entries:
+                    mode = _mode(entry)
+                    if stat.S_ISDIR(mode):
+                        stack.append(Path(entry.path))
+                    else:
+                        found.append((Path(entry.path), mode))
+        except OSError as err:
+            raise ValueError(f"lake folder {folder}: cannot be read ({err.strerror})") from None
+    return sorted(found)
+
+
+def _mode(entry: os.DirEntry) -> int:
+    """The file type of ``entry`` as ``lstat`` gives it (from the folder listing where it can)."""
+    if entry.is_symlink():
+        return stat.S_IFLNK
+    if entry.is_dir(follow_symlinks=False):
+        return stat.S_IFDIR
+    if entry.is_file(follow_symlinks=False):
+        return stat.S_IFREG
+    return entry.stat(follow_symlinks=False).st_mode
+
+
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"), (stat.S_ISCHR, "a character device")):
+        if test(mode):
+            return name
+    return "a block device" if stat.S_ISBLK(mode) else "not a regular file"
+
+
 def _partition_problem(keys: tuple[str, ...], dirs: tuple[str, ...]) -> str | None:
+    """Why a file in the folders ``dirs`` (below the table's) is not in a partition of ``keys``:
+    an integer key holds the digits of an int64, a name key a plain name (read as written, no
+    percent-decoding that one reader would do and another not)."""
     expected = "/".join(f"{k}=..." for k in keys)
     if len(dirs) != len(keys) or any(not d.startswith(f"{k}=") for k, d in zip(keys, dirs)):
         return f"not in a partition {expected}"
     for key, directory in zip(keys, dirs):
         value = directory.split("=", 1)[1]
-        if pa.types.is_integer(PARTITION_TYPES[key]) and not value.isdigit():
-            return f"partition {directory} is not an integer"
+        if pa.types.is_integer(PARTITION_TYPES[key]):
+            if not _DIGITS.fullmatch(value):
+                return f"partition {directory} is not an integer"
+            if int(value) > INT64_MAX:
+                return f"partition {directory} is beyond int64 (at most {INT64_MAX})"
+        elif not PLAIN_NAME.fullmatch(value):
+            return f"partition {directory} is not a plain name (letters, digits, _ and -)"
     return None
 
 
+_DIGITS = re.compile(r"[0-9]+")
+
+
 def scan(lake: str | Path, table: str) -> pl.LazyFrame:
-    """``table`` of the lake at ``lake`` as a LazyFrame; FileNotFoundError when it has no file."""
-    if not table_files(lake, table):
+    """``table`` of the lake at ``lake`` as a LazyFrame of exactly its :func:`table_files`, with
+    the partition keys as typed columns after the file's; FileNotFoundError when it has none.
+
+    Polars is given the files, not the folder (which it would glob itself, hidden files and
+    linked folders included), and the partition values come from :func:`table_files`' paths
+    relative to the table's folder, so a ``key=value`` above the lake is no partition.
+    """
+    files = table_files(lake, table)
+    if not files:
         raise FileNotFoundError(f"lake table {Path(lake) / table} has no Parquet files")
     spec = TABLES[table]
     hive = pl.from_arrow(partition_schema(spec).empty_table()).schema
     columns = pl.from_arrow(spec.schema.empty_table()).schema
+    root = Path(lake) / table
+    paths = [str(path) for path in files]
+    dirs = [path.relative_to(root).parts[:-1] for path in files]
+    partitions = pl.DataFrame(
+        {_FILE: paths, **{key: [d[i].split("=", 1)[1] for d in dirs] for i, key in enumerate(spec.partition_keys)}}
+    ).with_columns(pl.col(key).cast(dtype) for key, dtype in hive.items())
     # The full schema, so files older than a column of ``spec.added`` read it as nulls.
-    return pl.scan_parquet(
-        Path(lake) / table, hive_partitioning=True, hive_schema=hive, schema=columns, missing_columns="insert"
+    frame = pl.scan_parquet(
+        paths, glob=False, hive_partitioning=False, schema=columns, missing_columns="insert", include_file_paths=_FILE
     )
+    return frame.join(partitions.lazy(), on=_FILE, how="left", validate="m:1", maintain_order="left").drop(_FILE)
+
+
+_FILE = "__softarm_lake_file__"
+"""The column of the file each row comes from, while :func:`scan` adds the partition keys."""
 
 
 def unique_episodes(episodes: pl.DataFrame | pl.LazyFrame) -> pl.DataFrame | pl.LazyFrame:

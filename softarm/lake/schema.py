@@ -8,9 +8,16 @@ table before it is written, so a file in the lake always has exactly its table's
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 import pyarrow as pa
+
+INT64_MAX = 2**63 - 1
+"""The largest integer a partition key or an int64 column holds."""
+
+PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
+"""What a name partition value (arch, scenario) is: read by every reader as written."""
 
 
 @dataclass(frozen=True)

@@ -263,3 +263,71 @@ def test_files_older_than_an_added_column_read_it_as_nulls(lake):
     pq.write_table(old.drop_columns(["return"]), directory / "part-0.parquet")  # a column that is not optional
     with pytest.raises(ValueError, match="missing columns \\['return'\\]"):
         table_files(lake, "episodes")
+
+
+def _plant_hidden(prefix):
+    def plant(lake, tmp_path):
+        path = lake / EPISODES.partition_dir(**CELL) / f"{prefix}x.parquet"
+        pq.write_table(table_of(EPISODES, 4), path)
+        return path
+
+    return plant
+
+
+def _plant_linked_folder(lake, tmp_path):
+    """A second partition that is a link to the first: a glob of the folder would read it twice."""
+    target = lake / EPISODES.partition_dir(**CELL)
+    link = target.parent / "update=300"
+    link.symlink_to(target, target_is_directory=True)
+    return link
+
+
+def _plant_linked_part_outside(lake, tmp_path):
+    outside = tmp_path / "outside.parquet"
+    pq.write_table(table_of(EPISODES, 4), outside)
+    link = lake / EPISODES.partition_dir(**CELL) / "part-1.parquet"
+    link.symlink_to(outside)
+    return link
+
+
+@pytest.mark.parametrize(
+    ("plant", "message"),
+    [
+        (_plant_hidden("."), "a hidden part file"),
+        (_plant_hidden("_"), "a hidden part file"),
+        (_plant_linked_folder, "a symbolic link"),
+        (_plant_linked_part_outside, "a symbolic link"),
+    ],
+    ids=["dot", "underscore", "linked-folder", "linked-part-outside"],
+)
+def test_every_reader_reads_the_checked_files_and_refuses_the_rest(lake, tmp_path, capsys, plant, message):
+    """What a reader counts is what ``table_files`` checked: a file it skips, a glob of the folder
+    would count (a random policy at 0 % success read as 50 %)."""
+    from softarm.lake.query import scan
+    from softarm.report.data import read_table
+
+    path = plant(lake, tmp_path)
+    expected = f"lake file {path}: {message}"
+    for read in (table_files, scan, read_table):
+        with pytest.raises(ValueError) as err:
+            read(lake, "episodes")
+        assert str(err.value).startswith(expected) and "\n" not in str(err.value)
+    for argv in (["summary"], ["sql", "SELECT count(*) FROM episodes"]):
+        code, out, err = softarm(capsys, "lake", *argv, "--lake", str(lake))
+        assert code == 2 and out == "" and len(err.splitlines()) == 1
+        assert err.startswith(f"softarm lake: error: {expected}")
+
+
+def test_readers_ignore_files_that_are_not_part_files_and_folders_above_the_lake(tmp_path):
+    """Snakemake's ``.snakemake_timestamp`` in a partition is no part file; a ``key=value`` folder
+    above the lake is no partition."""
+    from softarm.lake.query import scan
+
+    lake = tmp_path / "run=1" / "lake"
+    write_table(lake, EPISODES, CELL, "part-0.parquet", table_of(EPISODES, 5))
+    (lake / EPISODES.partition_dir(**CELL) / ".snakemake_timestamp").write_text("")
+    (lake / "episodes" / "README.txt").write_text("notes")
+    frame = scan(lake, "episodes").collect()
+    assert frame.height == 5 and frame.columns[-5:] == list(CELL)
+    assert frame.select(*CELL).unique().rows() == [tuple(CELL.values())]
+    assert sql(lake, "SELECT count(*) FROM episodes").item() == 5
