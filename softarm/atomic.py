@@ -9,6 +9,11 @@ in the name tell whether its writer still runs (:func:`temporary_is_stale`).
 
 The file gets the mode a plain ``open()`` would give it, ``0o666`` less the umask (a
 temporary file is created 0600), so a group-shared results folder stays readable.
+
+A path named inside the working directory is written only where it lies inside it: a symbolic
+link on the way that leads out of it (``results/tables -> /elsewhere``, planted in a folder
+someone shared) is refused with :class:`OutsideWorkingDirectory` before any folder is made
+(:func:`check_stays_inside`). A path named outside the working directory is the caller's choice.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import re
 import socket
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import BinaryIO
 
@@ -46,11 +51,68 @@ def umask() -> int:
     return mask
 
 
+class OutsideWorkingDirectory(ValueError):
+    """A write that a symbolic link would take out of the working directory."""
+
+
+def _within(path: str, folder: str) -> bool:
+    return os.path.commonpath([path, folder]) == folder
+
+
+def check_stays_inside(folder: str | Path, writing: str | Path | None = None) -> None:
+    """Refuse ``folder`` (where ``writing`` is to be written) if it is named inside the working
+    directory but a symbolic link on the way leads out of it; :class:`OutsideWorkingDirectory`
+    names the link. Folders named outside the working directory are not checked."""
+    cwd = os.getcwd()
+    named = os.path.join(cwd, folder)
+    if not _within(os.path.abspath(named), cwd):
+        return
+    real_cwd = os.path.realpath(cwd)
+    if _within(os.path.realpath(named), real_cwd):
+        return
+    link, parts = Path(folder), Path(named).parts
+    for i in range(1, len(parts) + 1):  # the first link out, among the folders named in the directory
+        prefix = Path(*parts[:i])
+        inside = _within(os.path.abspath(prefix), cwd) and os.path.abspath(prefix) != cwd
+        if inside and prefix.is_symlink() and not _within(os.path.realpath(prefix), real_cwd):
+            link = Path(os.path.relpath(prefix, cwd)) if Path(cwd) in prefix.parents else prefix
+            break
+    raise OutsideWorkingDirectory(
+        f"refusing to write {writing or folder}: {link} is a symbolic link out of the working directory {cwd}"
+    )
+
+
+def symlinks_out(roots: Iterable[str | Path]) -> list[Path]:
+    """The symbolic links in the trees ``roots`` (relative to the working directory, each a
+    folder, a link or absent) that lead out of the working directory, in walk order."""
+    real_cwd = os.path.realpath(os.getcwd())
+    found = []
+    for root in roots:
+        candidates = [Path(root)] if os.path.lexists(root) else []
+        while candidates:
+            path = candidates.pop()
+            if path.is_symlink():
+                if not _within(os.path.realpath(path), real_cwd):
+                    found.append(path)
+            elif path.is_dir():
+                try:
+                    candidates.extend(sorted(path.iterdir(), reverse=True))
+                except OSError:
+                    pass
+    return found
+
+
 def atomic_write(path: str | Path, write: Callable[[BinaryIO], object], temp_dir: str | Path | None = None) -> Path:
-    """Call ``write(binary_file)`` on a temporary file, then move it onto ``path``."""
+    """Call ``write(binary_file)`` on a temporary file, then move it onto ``path``.
+
+    :class:`OutsideWorkingDirectory` (before anything is made) where a symbolic link would take
+    the file or its temporary out of the working directory (:func:`check_stays_inside`).
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     where = Path(temp_dir) if temp_dir is not None else path.parent
+    check_stays_inside(path.parent, path)
+    check_stays_inside(where, path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     where.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=where, prefix=f".{path.name}.{HOST}-{os.getpid()}.", suffix=".tmp")
     try:

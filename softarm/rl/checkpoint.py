@@ -16,7 +16,7 @@ from typing import Any
 
 import torch
 
-from softarm.atomic import atomic_write
+from softarm.atomic import atomic_write, check_stays_inside
 
 FORMAT = "softarm-rl-checkpoint/1"
 
@@ -27,6 +27,7 @@ class CheckpointError(ValueError):
 
 def link_checkpoint(src: Path, dst: Path) -> None:
     """Give ``src`` the second name ``dst`` atomically: a hard link (no second copy), else a copy."""
+    check_stays_inside(dst.parent, dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
     tmp = dst.parent / f".{dst.name}.link.tmp"
     tmp.unlink(missing_ok=True)
@@ -41,9 +42,7 @@ def link_checkpoint(src: Path, dst: Path) -> None:
 
 def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
     """Write ``payload`` to ``path`` atomically: temp file in the same folder, fsync, rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(path, lambda f: torch.save(canonical({"format": FORMAT, **payload}), f))
+    atomic_write(Path(path), lambda f: torch.save(canonical({"format": FORMAT, **payload}), f))
 
 
 def canonical(obj: Any) -> Any:

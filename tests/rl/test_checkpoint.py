@@ -1,5 +1,6 @@
 import os
 import pickle
+from pathlib import Path
 
 import pytest
 import torch
@@ -61,3 +62,21 @@ def test_truncated_checkpoint_names_the_damage(trained, tmp_path):
         load_checkpoint(bad)
     message = str(err.value)
     assert "failed reading zip archive" in message and "\n" not in message and len(message) < 400
+
+
+def test_checkpoint_writes_do_not_follow_a_link_out_of_the_working_directory(tmp_path, monkeypatch):
+    from softarm.atomic import OutsideWorkingDirectory
+    from softarm.rl.checkpoint import link_checkpoint, save_checkpoint
+
+    (tmp_path / "work/run").mkdir(parents=True)
+    (tmp_path / "outside").mkdir()
+    (tmp_path / "work/run/resume").symlink_to(tmp_path / "outside", target_is_directory=True)
+    monkeypatch.chdir(tmp_path / "work")
+    save_checkpoint(Path("run/checkpoints/update_00001.pt"), {"update": 1})
+    for write in (
+        lambda: save_checkpoint(Path("run/resume/update_00001.pt"), {"update": 1}),
+        lambda: link_checkpoint(Path("run/checkpoints/update_00001.pt"), Path("run/resume/update_00001.pt")),
+    ):
+        with pytest.raises(OutsideWorkingDirectory, match="run/resume is a symbolic link out of the working"):
+            write()
+    assert list((tmp_path / "outside").iterdir()) == []
