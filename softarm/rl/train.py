@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from softarm.budgets import PRESETS, TrainBudget, resolve_preset
-from softarm.config import ARCHS, EnvConfig, to_dict
+from softarm.config import ARCHS, SEED_MAX, EnvConfig, to_dict
 from softarm.configfile import env_config, load_config
 from softarm.envs.core import ArmBatch, check_n_sections, state_dim
 from softarm.lake.schema import TRAINING, TRAINING_TIMING_COLUMNS
@@ -77,8 +77,8 @@ def resolve_spec(arch: str, n: int, seed: int, budget: str, config_path: str | P
     if arch not in ARCHS:
         raise ValueError(f"arch must be one of {', '.join(ARCHS)}; got {arch!r}")
     check_n_sections(n)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
+        raise ValueError(f"seed must be an integer in 0..{SEED_MAX}, got {seed!r}")
     if budget not in PRESETS:
         raise ValueError(f"budget must be one of {', '.join(PRESETS)}; got {budget!r}")
     config = load_config(config_path)
@@ -248,17 +248,25 @@ class StopSignals:
             signal.signal(s, handler)
 
 
+def _with_defaults(found: dict[str, Any], defaults: dict[str, Any]) -> dict[str, Any]:
+    """``found`` with every key of ``defaults`` it lacks filled in, nested mappings alike."""
+    filled = {**{k: v for k, v in defaults.items() if k not in found}, **found}
+    for key, default in defaults.items():
+        if isinstance(default, dict) and isinstance(found.get(key), dict):
+            filled[key] = _with_defaults(found[key], default)
+    return filled
+
+
 def same_configuration(found: dict[str, Any], wanted: dict[str, Any]) -> bool:
     """Whether a checkpoint's resolved configuration ``found`` is that of ``wanted``.
 
-    A hyperparameter that the checkpoint's code did not have yet counts as its default: fields
-    are added to :class:`Hyperparams` with defaults that keep the earlier behaviour bit for bit,
-    so a run checkpointed before the field existed resumes instead of starting over.
+    A hyperparameter or env setting that the checkpoint's code did not have yet counts as its
+    default: fields are added to :class:`Hyperparams` and :class:`EnvConfig` with defaults that
+    keep the earlier behaviour bit for bit, so a run checkpointed before the field existed
+    resumes instead of starting over.
     """
-    defaults = to_dict(Hyperparams())
-    train = found.get("train", {})
-    filled = {**found, "train": {**{k: v for k, v in defaults.items() if k not in train}, **train}}
-    return filled == wanted
+    defaults = {"train": to_dict(Hyperparams()), "env": to_dict(EnvConfig())}
+    return _with_defaults(found, defaults) == wanted
 
 
 def set_aside_stale_run(run: RunDir, found: dict[str, Any], wanted: dict[str, Any]) -> None:

@@ -248,3 +248,9 @@ def test_a_checkpoint_from_before_a_new_hyperparameter_resumes(tiny, tmp_path, c
     assert same_configuration(older, wanted)
     assert not same_configuration({**older, "train": {**older["train"], "ent_coef": 0.5}}, wanted)
     assert not same_configuration(wanted, {**wanted, "train": {**wanted["train"], "entropy": "squashed"}})
+    # an env setting added later, nested or not, counts as its default too
+    task = {k: v for k, v in wanted["env"]["task"].items() if k != "horizon"}
+    older_env = {**wanted, "env": {**{k: v for k, v in wanted["env"].items() if k != "failure"}, "task": task}}
+    assert same_configuration(older_env, wanted)
+    changed = {**wanted["env"], "task": {**wanted["env"]["task"], "horizon": 7}}
+    assert not same_configuration({**wanted, "env": changed}, wanted)
