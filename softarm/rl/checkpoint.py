@@ -3,12 +3,20 @@
 A checkpoint is a dict of tensors and primitive containers only (see
 :meth:`softarm.rl.train.Learner.payload`), so loading one never runs code.
 
+Every file holds, beside its payload, the ``checksum`` of the payload's contents (SHA-256 over
+every key, value, tensor dtype, shape and byte: :func:`content_checksum`), checked on load, so a
+flipped byte in a tensor's data, which PyTorch reads without complaint, is a
+:class:`CheckpointError` like a truncated file, and :meth:`softarm.rl.rundir.RunDir.newest_valid_checkpoint`
+falls back to the previous file. Files written before the checksum existed hold none and load
+as they always did; a file whose checksum is present and wrong never loads.
+
 Where a run keeps its checkpoints is :class:`softarm.rl.rundir.RunDir`'s business.
 A checkpoint's actor as a controller: :func:`softarm.evaluation.trained.load_policy`.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 from pathlib import Path
@@ -19,6 +27,8 @@ import torch
 from softarm.atomic import atomic_write, check_stays_inside
 
 FORMAT = "softarm-rl-checkpoint/1"
+CHECKSUM = "checksum"
+"""The key of the payload's :func:`content_checksum` in the file (absent from what a load returns)."""
 
 
 class CheckpointError(ValueError):
@@ -41,8 +51,37 @@ def link_checkpoint(src: Path, dst: Path) -> None:
 
 
 def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
-    """Write ``payload`` to ``path`` atomically: temp file in the same folder, fsync, rename."""
-    atomic_write(Path(path), lambda f: torch.save(canonical({"format": FORMAT, **payload}), f))
+    """Write ``payload`` and its checksum to ``path`` atomically: temp file in the same folder,
+    fsync, rename."""
+    content = canonical({"format": FORMAT, **payload})
+    atomic_write(Path(path), lambda f: torch.save({**content, CHECKSUM: content_checksum(content)}, f))
+
+
+def content_checksum(payload: Any) -> str:
+    """``sha256:<hex>`` of every key and value of ``payload`` in order: each tensor's dtype, shape
+    and bytes, each other value's type and ``repr``; the same for the same contents, however
+    pickle laid them out."""
+    digest = hashlib.sha256()
+    _digest(digest, payload)
+    return f"sha256:{digest.hexdigest()}"
+
+
+def _digest(digest: Any, obj: Any) -> None:
+    if isinstance(obj, torch.Tensor):
+        tensor = obj.detach().cpu().contiguous()
+        digest.update(f"tensor {tensor.dtype} {tuple(tensor.shape)}:".encode())
+        digest.update(tensor.reshape(-1).view(torch.uint8).numpy())
+    elif isinstance(obj, dict):
+        digest.update(f"dict {len(obj)}:".encode())
+        for key, value in obj.items():
+            _digest(digest, key)
+            _digest(digest, value)
+    elif isinstance(obj, (list, tuple)):
+        digest.update(f"{type(obj).__name__} {len(obj)}:".encode())
+        for value in obj:
+            _digest(digest, value)
+    else:
+        digest.update(f"{type(obj).__name__} {obj!r};".encode())
 
 
 def canonical(obj: Any) -> Any:
@@ -73,6 +112,9 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
         ) from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {path} is not a softarm checkpoint ({FORMAT})")
+    checksum = payload.pop(CHECKSUM, None)  # None: written before checksums, loads as it always did
+    if checksum is not None and checksum != content_checksum(payload):
+        raise CheckpointError(f"checkpoint {path} is corrupted: its contents do not match the checksum written with it")
     return payload
 
 

@@ -1,8 +1,10 @@
 """Helpers shared by the learner tests."""
 
 import os
+import struct
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import yaml
@@ -49,3 +51,16 @@ def run_train(out: Path, config: Path, env: dict | None = None, **kw) -> subproc
         env={**os.environ, **(env or {})},
         timeout=300,
     )
+
+
+def flip_tensor_bytes(path: Path, count: int = 8) -> None:
+    """Invert ``count`` bytes in the middle of the largest tensor of a checkpoint file: torch's zip
+    stores tensors uncompressed, with no check of their bytes on load."""
+    with zipfile.ZipFile(path) as archive:
+        info = max((i for i in archive.infolist() if "/data/" in i.filename), key=lambda i: i.file_size)
+    data = bytearray(path.read_bytes())
+    name_length, extra_length = struct.unpack("<HH", data[info.header_offset + 26 : info.header_offset + 30])
+    start = info.header_offset + 30 + name_length + extra_length + info.file_size // 2
+    for i in range(start, start + count):
+        data[i] ^= 0xFF
+    path.write_bytes(bytes(data))

@@ -129,3 +129,20 @@ def test_summary_and_tracking_files(tmp_path):
     run.tracking.write_text("{truncated")
     with pytest.raises(ValueError):  # a damaged tracking.json is not silently a new MLflow run
         run.read_tracking()
+
+
+def test_newest_valid_checkpoint_falls_back_from_one_whose_checksum_fails(tmp_path, capsys):
+    import torch
+
+    from tests.rl.rl_helpers import flip_tensor_bytes
+
+    run = RunDir(tmp_path)
+    save_checkpoint(run.checkpoint(2), {"update": 2, "weights": torch.ones(256)})
+    save_checkpoint(run.resume_checkpoint(3), {"update": 3, "weights": torch.ones(256)})
+    flip_tensor_bytes(run.resume_checkpoint(3))
+    assert run.newest_valid_checkpoint()["update"] == 2
+    err = capsys.readouterr().err
+    assert err == (
+        f"softarm train: warning: skipping checkpoint {run.resume_checkpoint(3)} is corrupted: "
+        "its contents do not match the checksum written with it\n"
+    )
