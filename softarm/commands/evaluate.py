@@ -98,31 +98,36 @@ def _budget_default(args: argparse.Namespace, cfg: dict, key: str) -> int:
     return getattr(resolve_preset(cfg, args.budget or cfg.get("budget") or DEFAULT_PRESET).evaluate, key)
 
 
-def _positive(name: str, value: int, low: int) -> None:
+def _positive(name: str, value: int, low: int, high: int | None = None) -> None:
     if value < low:
         raise ValueError(f"{name} must be >= {low}, got {value}")
+    if high is not None and value > high:
+        raise ValueError(f"{name} must be <= {high}, got {value}")
 
 
 def _check_arguments(args: argparse.Namespace, curve: bool) -> None:
-    """The plain checks of the arguments, each error naming its flag, before anything is read."""
+    """The plain checks of the arguments, each error naming its flag, before anything is read:
+    every value that becomes a lake partition or column within what the lake holds."""
     from softarm.config import MAX_SECTIONS, SCENARIOS
+    from softarm.lake.schema import INT64_MAX, MAX_SEED
 
     if args.scenario not in SCENARIOS:
         raise ValueError(f"--scenario must be one of {', '.join(SCENARIOS)}; got {args.scenario!r}")
-    _positive("--seed", args.seed, 0)
+    _positive("--seed", args.seed, 0, MAX_SEED)
     for flag, value in (("--n", args.n), ("--expect-n", args.expect_n)):
         if value is not None and not 1 <= value <= MAX_SECTIONS:
             raise ValueError(f"{flag} must be in 1..{MAX_SECTIONS}, got {value}")
-    flags = [("--seed-label", args.seed_label)]
+    flags = [("--seed-label", args.seed_label, MAX_SEED)]
     if not curve:
-        flags += [("--episode-start", args.episode_start), ("--update", args.update)]
-    for flag, value in flags:
+        flags += [("--episode-start", args.episode_start, INT64_MAX), ("--update", args.update, INT64_MAX)]
+    for flag, value, high in flags:
         if value is not None:
-            _positive(flag, value, 0)
+            _positive(flag, value, 0, high)
 
 
 def _settings(args: argparse.Namespace, curve: bool) -> tuple[dict, int, int]:
     from softarm.configfile import load_config
+    from softarm.lake.schema import INT64_MAX
 
     _check_arguments(args, curve)
     cfg = load_config(args.config)
@@ -134,7 +139,8 @@ def _settings(args: argparse.Namespace, curve: bool) -> tuple[dict, int, int]:
     steps = args.step_episodes
     if steps is None:
         steps = 0 if curve else _budget_default(args, cfg, "step_episodes")
-    _positive("--episodes", episodes, 1)
+    # The episode column holds episode_start .. episode_start + episodes - 1.
+    _positive("--episodes", episodes, 1, INT64_MAX - (0 if curve else args.episode_start) + 1)
     _positive("--step-episodes", steps, 0)
     _positive("--batch-size", args.batch_size, 1)
     return cfg, episodes, steps
@@ -185,8 +191,10 @@ def _evaluate_one(
     from softarm.evaluation.runner import run_episodes
     from softarm.lake.evaluation import write_evaluation
     from softarm.lake.query import format_frame, summarize
+    from softarm.lake.schema import EPISODES
     from softarm.tracking import MLFLOW_DISABLE_ENV, log_cell_summary
 
+    EPISODES.partition_dir(**cell)  # a value the lake cannot hold (a crafted checkpoint's) stops it here
     label = f"{cell['arch']} n={cell['n']} seed={cell['seed']} {cell['scenario']} update={cell['update']}"
     with tqdm(total=episodes, desc=label, unit="ep", disable=True if args.quiet else None, file=sys.stderr) as bar:
         result = run_episodes(

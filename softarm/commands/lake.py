@@ -78,12 +78,17 @@ def run_sql(args: argparse.Namespace) -> int:
 def run_ingest(args: argparse.Namespace) -> int:
     import pyarrow.parquet as pq
 
+    from softarm.config import ARCHS
     from softarm.envs.core import check_n_sections
     from softarm.lake.io import write_table
-    from softarm.lake.schema import TRAINING
+    from softarm.lake.schema import MAX_SEED, TRAINING
     from softarm.rl.rundir import RunDir
 
     check_n_sections(args.n)
+    if args.arch not in ARCHS:
+        raise ValueError(f"--arch must be one of {', '.join(ARCHS)}; got {args.arch!r}")
+    if not 0 <= args.seed <= MAX_SEED:
+        raise ValueError(f"--seed must be in 0..{MAX_SEED}, got {args.seed}")
     source = RunDir(args.run).metrics
     if not source.is_file():
         raise FileNotFoundError(f"training metrics {source} do not exist")

@@ -11,10 +11,17 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
+
+from softarm.config import ARCHS, BASELINES, MAX_SECTIONS, SCENARIOS
 
 INT64_MAX = 2**63 - 1
 """The largest integer a partition key or an int64 column holds."""
+
+MAX_SEED = 2**32 - 1
+"""The largest seed (numpy's): of a training (the ``seed`` partition) and of an evaluation (``eval_seed``)."""
 
 PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
 """What a name partition value (arch, scenario) is: read by every reader as written."""
@@ -42,6 +49,7 @@ class TableSpec:
             value = str(values[key])
             if not value or "/" in value or "=" in value or value.startswith((".", "_")):
                 raise ValueError(f"partition value {key}={value!r} is not a valid directory name")
+            check_partition_value(key, values[key])
             parts.append(f"{key}={value}")
         return "/".join(parts)
 
@@ -139,6 +147,37 @@ PARTITION_TYPES = {
 """Type of each partition key as a column (readers are told, so a lake of one arch reads like any other)."""
 
 
+def partition_range(key: str) -> tuple[int, int]:
+    """The values an integer partition key may take: what every reader reads as it was written."""
+    return {"n": (1, MAX_SECTIONS), "seed": (0, MAX_SEED)}.get(key, (0, INT64_MAX))
+
+
+def partition_names(key: str) -> tuple[str, ...]:
+    """The values a name partition key may take."""
+    return {"arch": (*ARCHS, *BASELINES), "scenario": SCENARIOS}[key]
+
+
+def check_partition_value(key: str, value: object) -> None:
+    """ValueError naming ``key`` unless ``value`` is one it may take (:func:`partition_range`,
+    :func:`partition_names`); checked before a partition is written, so none can poison the lake."""
+    if pa.types.is_integer(PARTITION_TYPES[key]):
+        low, high = partition_range(key)
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not low <= value <= high:
+            raise ValueError(f"lake partition {key}={value!r} must be an integer in {low}..{high}")
+    elif value not in partition_names(key):
+        raise ValueError(f"lake partition {key}={value!r} must be one of {', '.join(partition_names(key))}")
+
+
+COLUMN_RANGES = {
+    "episode": (0, INT64_MAX),
+    "eval_seed": (0, MAX_SEED),
+    "step": (0, INT64_MAX),
+    "update": (0, INT64_MAX),
+    "env_steps": (0, INT64_MAX),
+}
+"""The values of the integer columns that identify a row (checked on write, like the types)."""
+
+
 def partition_schema(spec: TableSpec) -> pa.Schema:
     return pa.schema([pa.field(key, PARTITION_TYPES[key]) for key in spec.partition_keys])
 
@@ -162,8 +201,9 @@ def schema_mismatch(spec: TableSpec, schema: pa.Schema) -> str | None:
 def check_table(spec: TableSpec, table: pa.Table) -> pa.Table:
     """``table`` with its columns in ``spec`` order; ValueError naming the first mismatch.
 
-    Types must match exactly (no silent casts), and non-nullable columns must hold no nulls; a
-    column of ``spec.added`` that ``table`` lacks is written as nulls.
+    Types must match exactly (no silent casts), non-nullable columns must hold no nulls, and the
+    columns of :data:`COLUMN_RANGES` must lie in their range; a column of ``spec.added`` that
+    ``table`` lacks is written as nulls.
     """
     problem = schema_mismatch(spec, table.schema)
     if problem:
@@ -175,4 +215,11 @@ def check_table(spec: TableSpec, table: pa.Table) -> pa.Table:
         column = table.column(field.name)
         if not field.nullable and column.null_count:
             raise ValueError(f"{spec.name}.{field.name} must not hold nulls ({column.null_count} found)")
+        if field.name in COLUMN_RANGES and len(column) > column.null_count:
+            low, high = COLUMN_RANGES[field.name]
+            bounds = pc.min_max(column).as_py()
+            if bounds["min"] < low or bounds["max"] > high:
+                raise ValueError(
+                    f"{spec.name}.{field.name} must be in {low}..{high}, got {bounds['min']}..{bounds['max']}"
+                )
     return table.select(spec.schema.names).cast(spec.schema)

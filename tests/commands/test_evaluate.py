@@ -211,6 +211,36 @@ BAD = [
         ["--policy", "random", "--n", "2", "--scenario", "nominal", "--budget", "huge"],
         "--budget must be one of smoke, default, paper; got 'huge'",
     ),
+    # Values the lake could not hold (a partition int64 fails every later reader; numpy's seeds end at 2**32 - 1).
+    (
+        ["--policy", "random", "--n", "2", "--scenario", "nominal", "--seed-label", "99999999999999999999"],
+        "--seed-label must be <= 4294967295, got 99999999999999999999",
+    ),
+    (
+        ["--policy", "random", "--n", "2", "--scenario", "nominal", "--seed", str(2**32)],
+        "--seed must be <= 4294967295, got 4294967296",
+    ),
+    (
+        ["--policy", "random", "--n", "2", "--scenario", "nominal", "--update", str(2**63)],
+        f"--update must be <= {2**63 - 1}, got {2**63}",
+    ),
+    (
+        [
+            "--policy",
+            "random",
+            "--n",
+            "2",
+            "--scenario",
+            "nominal",
+            "--episode-start",
+            str(2**63 - 1),
+            "--episodes",
+            "2",
+        ],
+        "--episodes must be <= 1, got 2",
+    ),
+    (["CKPT", "--scenario", "nominal", "--seed-label", str(2**32)], "--seed-label must be <= 4294967295"),
+    (["CRAFTED", "--scenario", "nominal"], "lake partition seed=-5 must be an integer in 0..4294967295"),
 ]
 
 
@@ -218,6 +248,12 @@ BAD = [
 def test_bad_input_is_one_line_and_writes_nothing(tmp_path, trained_run, capsys, argv, message):
     if argv[0] == "CKPT":
         argv = ["--checkpoint", str(trained_run / "checkpoints" / "update_00003.pt"), *argv[1:]]
+    if argv[0] == "CRAFTED":  # a checkpoint whose training seed no lake partition may hold
+        from softarm.rl.checkpoint import load_checkpoint, save_checkpoint
+
+        crafted = tmp_path / "crafted" / "update_00003.pt"
+        save_checkpoint(crafted, {**load_checkpoint(trained_run / "checkpoints" / "update_00003.pt"), "seed": -5})
+        argv = ["--checkpoint", str(crafted), *argv[1:]]
     lake = tmp_path / "lake"
     argv = [str(lake) if a == "LAKE" else a for a in argv]
     assert softarm("evaluate", "--seed", "0", "--episodes", "1", *argv, "--out", str(lake), "--quiet") == 2
@@ -234,6 +270,8 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, trained_run, capsys,
         (["--run", "RUN", "--seed", "0", "--n", "0"], "--n must be in 1..12, got 0"),
         (["--run", "RUN", "--seed", "0", "--n", "4"], "has n=3, expected n=4"),
         (["--run", "nope", "--seed", "0"], "run directory nope does not exist"),
+        (["--run", "RUN", "--seed", "0", "--seed-label", str(2**32)], "--seed-label must be <= 4294967295"),
+        (["--run", "RUN", "--seed", str(2**64)], f"--seed must be <= 4294967295, got {2**64}"),
     ],
 )
 def test_bad_curve_arguments_are_one_line_naming_the_flag(tmp_path, trained_run, capsys, argv, message):

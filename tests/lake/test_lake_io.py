@@ -33,6 +33,17 @@ def episodes_table(count: int, start: int = 0) -> pa.Table:
     return pa.table(columns)
 
 
+def training_table(count: int) -> pa.Table:
+    return pa.table(
+        {
+            f.name: pa.array(range(count), f.type)
+            if f.name in ("update", "env_steps")
+            else pa.array([0.5] * count, f.type)
+            for f in TRAINING.schema
+        }
+    )
+
+
 def test_partition_directory_and_file(tmp_path):
     path = write_table(tmp_path, EPISODES, CELL, "part-000000-000009.parquet", episodes_table(10))
     assert path == tmp_path / "episodes/arch=ppo/n=4/seed=0/scenario=nominal/update=200/part-000000-000009.parquet"
@@ -72,6 +83,58 @@ def test_partition_keys_and_names_are_checked(tmp_path):
         write_table(tmp_path, EPISODES, {**CELL, "arch": "a/b"}, "p.parquet", episodes_table(1))
     with pytest.raises(ValueError, match="ending in .parquet"):
         write_table(tmp_path, EPISODES, CELL, ".hidden.parquet", episodes_table(1))
+
+
+@pytest.mark.parametrize(
+    ("spec", "changes", "message"),
+    [
+        (
+            EPISODES,
+            {"seed": 99999999999999999999},
+            "lake partition seed=99999999999999999999 must be an integer in 0..4294967295",
+        ),
+        (EPISODES, {"seed": -5}, "lake partition seed=-5 must be an integer in 0..4294967295"),
+        (EPISODES, {"update": 2**63}, f"lake partition update={2**63} must be an integer in 0..{2**63 - 1}"),
+        (EPISODES, {"n": 13}, "lake partition n=13 must be an integer in 1..12"),
+        (EPISODES, {"n": True}, "lake partition n=True must be an integer in 1..12"),
+        (EPISODES, {"n": "4"}, "lake partition n='4' must be an integer in 1..12"),
+        (
+            EPISODES,
+            {"arch": "sac"},
+            "lake partition arch='sac' must be one of ppo, mappo, ippo, mappo_nomsg, random, scripted",
+        ),
+        (
+            EPISODES,
+            {"scenario": "windy"},
+            "lake partition scenario='windy' must be one of nominal, disturbance, actuator_failure",
+        ),
+        (TRAINING, {"seed": 2**32}, "lake partition seed=4294967296 must be an integer in 0..4294967295"),
+    ],
+)
+def test_partition_values_are_checked_before_anything_is_written(tmp_path, spec, changes, message):
+    cell = {**CELL, **changes} if spec is EPISODES else {"arch": "ppo", "n": 4, "seed": 0, **changes}
+    table = episodes_table(1) if spec is EPISODES else training_table(1)
+    with pytest.raises(ValueError) as err:
+        write_table(tmp_path, spec, cell, "part-0.parquet", table)
+    assert str(err.value) == message
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("column", "value", "message"),
+    [
+        ("eval_seed", 2**32, "episodes.eval_seed must be in 0..4294967295, got 4294967296..4294967296"),
+        ("eval_seed", -1, "episodes.eval_seed must be in 0..4294967295, got -1..-1"),
+        ("episode", -3, f"episodes.episode must be in 0..{2**63 - 1}, got -3..-3"),
+    ],
+)
+def test_identity_columns_are_checked_before_anything_is_written(tmp_path, column, value, message):
+    table = episodes_table(2)
+    table = table.set_column(table.schema.get_field_index(column), column, pa.array([value] * 2, pa.int64()))
+    with pytest.raises(ValueError) as err:
+        write_table(tmp_path, EPISODES, CELL, "part-0.parquet", table)
+    assert str(err.value) == message
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_check_table_orders_columns():
