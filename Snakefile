@@ -1,5 +1,7 @@
 # softarm: centralised PPO vs distributed MAPPO on a PyElastica soft arm (arXiv 2511.02192).
 # snakemake --cores 2 reproduces everything; snakemake --config budget=smoke is the quick check.
+import os
+
 from snakemake.utils import min_version, validate
 
 from softarm.configfile import resolve_scalars
@@ -7,7 +9,9 @@ from softarm.configfile import resolve_scalars
 min_version("9.0")
 
 
-configfile: "config.yaml"
+# The repository's config.yaml, wherever --directory points: a config.yaml inside a published
+# folder is neither read nor merged (Snakemake would evaluate its YTE expressions, even with -n).
+configfile: os.path.join(workflow.basedir, "config.yaml")
 
 
 # YAML 1.1 reads 2.0e6 as a string, --config 'env={...}' every nested value: numbers first.

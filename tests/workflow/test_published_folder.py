@@ -1,0 +1,85 @@
+"""A published folder is data: regenerating from it runs nothing of it, counts only its part
+files and writes nothing outside it.
+
+The folder is crafted as someone sharing it might: a ``config.yaml`` whose YTE expression would
+run a shell command (Snakemake evaluates YTE even with ``-n``), a hidden part file beside a
+cell's part file, and ``results/tables`` a link to a folder elsewhere.
+"""
+
+import subprocess
+from types import SimpleNamespace
+
+import pyarrow as pa
+import pytest
+
+from softarm.lake.io import write_table
+from softarm.lake.schema import EPISODES
+from tests.workflow.workflow_helpers import BIN, copy_workflow, job_counts, snakemake
+
+# The user's configuration: one cell, so the folder's lake is a single partition.
+GRID = {
+    "budget": "smoke",
+    "grid": {"archs": ["ppo"], "n": [2], "seeds": [0], "scenarios": ["nominal"], "baselines": []},
+    "from_lake": True,
+}
+CELL = {"arch": "ppo", "n": 2, "seed": 0, "scenario": "nominal", "update": 4}
+TARGET = "results/tables/seeds.md"
+HIDDEN = "a hidden part file (a part file's name starts with neither . nor _)"
+YTE = '__use_yte__: true\nreport:\n  n_boot: ?__import__("os").system("touch {marker}") + 10\n'
+
+
+def episodes(count: int, success: bool) -> pa.Table:
+    columns = {}
+    for field in EPISODES.schema:
+        if field.name == "episode":
+            columns[field.name] = pa.array(range(count), pa.int64())
+        elif field.name == "success":
+            columns[field.name] = pa.array([success] * count)
+        elif pa.types.is_boolean(field.type):
+            columns[field.name] = pa.array([False] * count)
+        elif pa.types.is_integer(field.type):
+            columns[field.name] = pa.array([None if field.nullable else 100] * count, field.type)
+        else:
+            columns[field.name] = pa.array([0.25] * count, field.type)
+    return pa.table(columns)
+
+
+@pytest.fixture
+def folder(tmp_path):
+    """The crafted folder ``published``, a copy of the repository's workflow ``repo``, the folder's
+    ``hidden`` part file, a folder ``outside`` both, the ``marker`` the YTE expression would make."""
+    repo, published, outside = tmp_path / "repo", tmp_path / "published", tmp_path / "outside"
+    repo.mkdir()
+    copy_workflow(repo)
+    lake = published / "results" / "lake"
+    write_table(lake, EPISODES, CELL, "part-0.parquet", episodes(10, success=False))
+    hidden = lake / EPISODES.partition_dir(**CELL) / ".x.parquet"
+    write_table(lake, EPISODES, CELL, "x.parquet", episodes(10, success=True)).rename(hidden)
+    marker = tmp_path / "pwned"
+    (published / "config.yaml").write_text(YTE.format(marker=marker))
+    outside.mkdir()
+    (outside / "seeds.md").write_text("someone else's table\n")
+    (published / "results" / "tables").symlink_to(outside, target_is_directory=True)
+    return SimpleNamespace(repo=repo, published=published, hidden=hidden, outside=outside, marker=marker)
+
+
+def regenerate(folder, *args):
+    """The README's regeneration command on the published folder, with the user's override and ``args``."""
+    return snakemake(
+        folder.repo, "--cores", "1", "--forceall", "--directory", str(folder.published), *args, overrides=GRID
+    )
+
+
+def softarm(*argv):
+    return subprocess.run([str(BIN / "softarm"), *argv], capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("plain", [False, True], ids=["yte", "plain"])
+def test_a_config_in_the_published_folder_is_neither_run_nor_merged(folder, plain):
+    (folder.published / "results" / "tables").unlink()
+    if plain:  # merged, its key would fail the schema (a key the user's files set would not show)
+        (folder.published / "config.yaml").write_text("gird:\n  n: [3]\n")
+    result = regenerate(folder, "-n", TARGET)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert job_counts(result.stdout + result.stderr) == {"per_seed": 1}
+    assert not folder.marker.exists()
