@@ -83,3 +83,39 @@ def test_a_config_in_the_published_folder_is_neither_run_nor_merged(folder, plai
     assert result.returncode == 0, result.stderr[-3000:]
     assert job_counts(result.stdout + result.stderr) == {"per_seed": 1}
     assert not folder.marker.exists()
+
+
+def test_regenerating_a_crafted_folder_runs_nothing_counts_no_hidden_file_and_writes_nothing_outside(folder):
+    published, hidden, outside, marker = folder.published, folder.hidden, folder.outside, folder.marker
+    before = {p.name: p.read_bytes() for p in outside.iterdir()}
+
+    # The dry run stops before any job, naming the link out of the folder; the YTE ran nowhere.
+    result = regenerate(folder, "-n", TARGET)
+    assert result.returncode != 0 and "Job stats" not in result.stdout + result.stderr
+    assert (
+        f"results/tables is a symbolic link out of the working directory {published}" in result.stdout + result.stderr
+    )
+    assert not marker.exists()
+
+    # Every reader refuses the hidden part file, naming it, in one line.
+    refused = f"softarm lake: error: lake file {hidden}: {HIDDEN}"
+    for argv in (["summary"], ["sql", "SELECT avg(success::int) AS s FROM episodes"]):
+        read = softarm("lake", *argv, "--lake", str(published / "results" / "lake"))
+        assert read.returncode == 2 and read.stdout == ""
+        assert read.stderr.splitlines() == [refused]
+
+    # Without the link, the table job itself refuses it: the table is not made from it.
+    (published / "results" / "tables").unlink()
+    result = regenerate(folder, TARGET)
+    assert result.returncode != 0 and not (published / TARGET).exists()
+    log = (published / "logs/tables/seeds.log").read_text().splitlines()
+    assert log == [f"softarm report: error: lake file {hidden.relative_to(published)}: {HIDDEN}"]
+
+    # Without the hidden file, the folder's own part file makes the table: 0 % success, as written.
+    hidden.unlink()
+    result = regenerate(folder, TARGET)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "| ppo | 2 |" in (published / TARGET).read_text().replace("  ", " ")
+
+    assert not marker.exists()
+    assert {p.name: p.read_bytes() for p in outside.iterdir()} == before

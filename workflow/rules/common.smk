@@ -2,6 +2,7 @@
 import json
 import os
 
+from softarm.atomic import symlinks_out
 from softarm.budgets import resolve_preset
 from softarm.config import ARCH_PAIRS, ARCHS as ALL_ARCHS, BASELINES as ALL_BASELINES, SCENARIOS as ALL_SCENARIOS, to_dict
 from softarm.configfile import validate_workflow_config
@@ -10,6 +11,13 @@ from softarm.rl.rundir import WORKFLOW_RUNS, RunDir
 # The schema checks the structure; softarm checks the env, train and budget values and their
 # cross-field rules for every n of the grid, so a bad value stops the run before any job.
 validate_workflow_config(config)
+
+# Every output stays in the working directory: through a symbolic link under results/, logs/ or
+# benchmarks/ leading out of it (planted in a shared folder), Snakemake would delete the old
+# outputs there and the jobs write the new ones there.
+ESCAPES = symlinks_out(("results", "logs", "benchmarks"))
+if ESCAPES:
+    raise ValueError(f"{ESCAPES[0]} is a symbolic link out of the working directory {os.getcwd()}: outputs stay in it")
 
 BUDGET = config["budget"]
 # The preset (softarm.budgets) with the config's overrides: the numbers are written nowhere else.
