@@ -16,7 +16,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from softarm.atomic import atomic_write, temporary_is_stale
+from softarm.atomic import atomic_write, check_stays_inside, temporary_is_stale
 from softarm.lake.schema import TableSpec, check_table
 
 TEMP_DIR = ".tmp"
@@ -38,6 +38,7 @@ def write_table(
         raise ValueError(f"lake file name must be a plain name ending in .parquet, got {filename!r}")
     table = check_table(spec, table)
     directory = partition_path(root, spec, **partition)
+    check_stays_inside(Path(root) / TEMP_DIR, directory / filename)  # before stale temporaries are removed there
     remove_stale_temporaries(root)
     return atomic_write(
         directory / filename,
