@@ -63,7 +63,10 @@ def check_stays_inside(folder: str | Path, writing: str | Path | None = None) ->
     """Refuse ``folder`` (where ``writing`` is to be written) if it is named inside the working
     directory but a symbolic link on the way leads out of it; :class:`OutsideWorkingDirectory`
     names the link. Folders named outside the working directory are not checked."""
-    cwd = os.getcwd()
+    try:
+        cwd = os.getcwd()
+    except OSError:  # the working directory is gone: nothing can be named inside it
+        return
     named = os.path.join(cwd, folder)
     if not _within(os.path.abspath(named), cwd):
         return
