@@ -3,8 +3,8 @@
 A preset has a training part (:class:`TrainBudget`: one (arch, n, seed) training) and an
 evaluation part (:class:`EvalBudget`). ``config.yaml``'s ``budgets.<name>.train`` and
 ``budgets.<name>.evaluate`` override single fields (through :func:`softarm.config.from_mapping`:
-unknown keys and bad values are rejected by name); the trainer, the evaluation commands'
-defaults and the workflow's job parameters and run-time requests all read the preset
+unknown keys and bad values are rejected by name, each field's range is in its docstring); the
+trainer, the evaluation commands' defaults and the workflow's job parameters and run-time requests all read the preset
 :func:`resolve_preset` gives, so no number of a preset is written anywhere else.
 """
 
@@ -12,22 +12,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
-from softarm.config import from_mapping
+from softarm.config import Range, check_ranges, from_mapping
 
 TRAIN_SECONDS_PER_ENV_STEP = 0.012
 """Wall time a cluster job is granted per training env step: 13x the slowest measured here (MAPPO,
 n = 12, fp32: 1.81 s per update of 2016 steps on a slow 2-core machine, README's benchmarks)."""
 TRAIN_STARTUP_MINUTES = 15
 """Wall time a training job is granted besides its steps (start-up, imports, a slow file system)."""
-
-
-def _check_counts(obj: object, prefix: str) -> None:
-    for name in obj.__dataclass_fields__:
-        value = getattr(obj, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"{prefix}.{name} must be an integer >= 1, got {value!r}")
+MAX_COUNT = 10_000_000
+"""Largest updates, episodes or period of a budget: 1000x the paper's."""
 
 
 @dataclass(frozen=True)
@@ -35,16 +30,24 @@ class TrainBudget:
     """How much training one (arch, n, seed) run gets."""
 
     updates: int
-    """PPO updates (one rollout each); the last one is checkpointed."""
+    """PPO updates (one rollout each); the last one is checkpointed; in 1..10000000 (MAX_COUNT)."""
     rollout_steps: int
-    """Env steps per update, in total over the vector of arms (rounded up to a multiple of num_arms)."""
+    """Env steps per update, in total over the vector of arms (rounded up to a multiple of num_arms);
+    in 1..1000000 (the rollout is held in memory)."""
     num_arms: int
-    """Arms simulated side by side in one PyElastica block."""
+    """Arms simulated side by side in one PyElastica block; in 1..4096."""
     checkpoint_every: int
-    """A checkpoint every this many updates (and at the last one)."""
+    """A checkpoint every this many updates (and at the last one); in 1..10000000 (MAX_COUNT)."""
+
+    RANGES: ClassVar[dict[str, Range]] = {
+        "updates": Range(1, MAX_COUNT),
+        "rollout_steps": Range(1, 1_000_000),
+        "num_arms": Range(1, 4096),
+        "checkpoint_every": Range(1, MAX_COUNT),
+    }
 
     def __post_init__(self) -> None:
-        _check_counts(self, "budget")
+        check_ranges(self, "budget")
 
     @property
     def steps_per_arm(self) -> int:
@@ -67,20 +70,29 @@ class EvalBudget:
     """How many episodes the evaluations of a study get, per cell and scenario."""
 
     episodes: int
-    """Episodes of each learned cell's final checkpoint (paper: 10000)."""
+    """Episodes of each learned cell's final checkpoint (paper: 10000); in 1..10000000 (MAX_COUNT)."""
     baseline_episodes: int
     """Episodes of each baseline cell, random and scripted (paper: 1000; docs/interpretation.md gives the
-    success CI this buys)."""
+    success CI this buys); in 1..10000000 (MAX_COUNT)."""
     curve_episodes: int
-    """Episodes per checkpoint for the learning curves."""
+    """Episodes per checkpoint for the learning curves; in 1..10000000 (MAX_COUNT)."""
     curve_every: int
     """The learning curves evaluate the checkpoints whose update is a multiple of this (and the
-    last): every checkpoint when it divides the training's checkpoint_every."""
+    last): every checkpoint when it divides the training's checkpoint_every; in 1..10000000 (MAX_COUNT)."""
     step_episodes: int
-    """Episodes per final evaluation whose steps are recorded (the snapshots)."""
+    """Episodes per final evaluation whose steps are recorded (the snapshots); in 1..100000 (a
+    row per step each)."""
+
+    RANGES: ClassVar[dict[str, Range]] = {
+        "episodes": Range(1, MAX_COUNT),
+        "baseline_episodes": Range(1, MAX_COUNT),
+        "curve_episodes": Range(1, MAX_COUNT),
+        "curve_every": Range(1, MAX_COUNT),
+        "step_episodes": Range(1, 100_000),
+    }
 
     def __post_init__(self) -> None:
-        _check_counts(self, "evaluate")
+        check_ranges(self, "evaluate")
 
 
 @dataclass(frozen=True)

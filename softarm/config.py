@@ -3,7 +3,9 @@
 Every physical constant and task parameter of the soft arm lives here, once, with its unit.
 The defaults are the values documented in ``docs/physics.md`` (physics) and the paper's
 section III (task). ``config.yaml`` overrides them through :func:`from_mapping`, which
-rejects unknown keys and wrong types by name.
+rejects unknown keys and wrong types by name. Every numeric field has a sane :class:`Range`
+(in its docstring, and in the class's ``RANGES``), checked when the dataclass is built, so a
+value that would overflow, exhaust memory or never finish inside a job is refused before any job.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import types
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 N_ELEMENTS = 12
 """Elements of the Cosserat rod (13 nodes); fixed by the paper."""
@@ -40,6 +42,75 @@ PAPER_ARCHS = ("ppo", "mappo")
 """The paper's two learners: the default grid, and the learners the benchmarks project the paper's workflow for."""
 BASELINES = ("random", "scripted")
 """The baseline policies (softarm.evaluation.policies)."""
+SEED_MAX = 2**32 - 1
+"""Largest seed of a training or an evaluation (what ``numpy.random.seed`` takes)."""
+MAX_STEPS = 1_000_000
+"""Largest episode horizon, and the last control step a disturbance or failure may start at."""
+MAX_SUBSTEPS = 100_000
+"""Largest number of integration steps per control step (``task.control_dt / physics.dt``)."""
+
+
+def _number(value: float) -> str:
+    """``value`` as a range names it: 100, 0.5, 1e6, 1e-9."""
+    if math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    if value == int(value) and abs(value) < 1e5:
+        return str(int(value))
+    if 1e-3 <= abs(value) < 1e5:
+        return f"{value:g}"
+    mantissa, exponent = f"{value:e}".split("e")
+    return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
+
+
+@dataclass(frozen=True)
+class Range:
+    """The sane values of a numeric config field: ``low`` to ``high``, both finite.
+
+    Generous, so that no study is refused, but finite, so that a value that would overflow, take
+    all memory or never end inside a job (``f_max: 1e308``, ``actor_hidden: 1e9``) is refused
+    when the config is read, naming the key.
+    """
+
+    low: float
+    high: float
+    open_low: bool = False
+    """``low`` itself excluded (a length, a step size: > 0)."""
+    unbounded: bool = False
+    """-inf and inf are accepted too (a bound that may be absent, ``train.log_std_min``)."""
+
+    def text(self, integer: bool = False) -> str:
+        """``1..8192`` for an integer field, ``(0, 100]`` for a number."""
+        if integer:
+            return f"{int(self.low)}..{int(self.high)}"
+        bounds = f"{'(' if self.open_low else '['}{_number(self.low)}, {_number(self.high)}]"
+        return f"{bounds} or +-inf" if self.unbounded else bounds
+
+    def check(self, key: str, value: Any, integer: bool = False) -> None:
+        """ValueError naming ``key`` unless ``value`` is a number (an integer if ``integer``) in the range."""
+        kind = "an integer in" if integer else "a number in"
+        if isinstance(value, bool) or not isinstance(value, int if integer else (int, float)):
+            raise ValueError(f"{key} must be {kind} {self.text(integer)}, got {value!r}")
+        if self.unbounded and isinstance(value, float) and math.isinf(value):
+            return
+        above = value > self.low if self.open_low else value >= self.low
+        finite = isinstance(value, int) or math.isfinite(value)  # an int of any size compares exactly
+        if not (finite and above and value <= self.high):
+            raise ValueError(f"{key} must be {kind if integer else 'in'} {self.text(integer)}, got {value!r}")
+
+
+def check_ranges(obj: Any, prefix: str) -> None:
+    """Check every field of the dataclass ``obj`` named in its ``RANGES`` (each element of a tuple;
+    None passes where the field is optional); ValueError names ``prefix.field``."""
+    hints = typing.get_type_hints(type(obj))
+    for name, bounds in type(obj).RANGES.items():
+        value, hint = getattr(obj, name), hints[name]
+        if value is None and type(None) in typing.get_args(hint):
+            continue
+        if isinstance(value, tuple):
+            for i, element in enumerate(value):
+                bounds.check(f"{prefix}.{name}[{i}]", element)
+        else:
+            bounds.check(f"{prefix}.{name}", value, integer=int in (hint, *typing.get_args(hint)))
 
 
 @dataclass(frozen=True)
@@ -51,31 +122,36 @@ class PhysicsParams:
     """
 
     length: float = 1.0
-    """Rest length L of the rod [m]."""
+    """Rest length L of the rod [m]; in (0, 100]."""
     radius: float = 0.05
-    """Uniform cross-section radius [m]."""
+    """Uniform cross-section radius [m]; in (0, 10]."""
     density: float = 1000.0
-    """Mass density [kg/m^3] (water-like silicone)."""
+    """Mass density [kg/m^3] (water-like silicone); in (0, 1e5]."""
     youngs_modulus: float = 1.0e6
-    """Young's modulus E [Pa]."""
+    """Young's modulus E [Pa]; in (0, 1e13]."""
     shear_modulus: float = 1.0e6 / 3.0
-    """Shear modulus G [Pa]; E / (2 (1 + nu)) with Poisson ratio nu = 0.5 (incompressible)."""
+    """Shear modulus G [Pa]; E / (2 (1 + nu)) with Poisson ratio nu = 0.5 (incompressible); in (0, 1e13]."""
     damping: float = 4.0
-    """Uniform analytical linear damping constant [1/s] on linear and angular velocities."""
+    """Uniform analytical linear damping constant [1/s] on linear and angular velocities; in [0, 1e6]."""
     gravity: float = 0.0
-    """Gravitational acceleration along -z [m/s^2]; 0 disables gravity."""
+    """Gravitational acceleration along -z [m/s^2]; 0 disables gravity; in [-1000, 1000]."""
     dt: float = 5.0e-4
-    """Integration time step [s]; chosen by the convergence study in docs/physics.md."""
+    """Integration time step [s]; chosen by the convergence study in docs/physics.md; in (0, 1], and
+    at most MAX_SUBSTEPS of them per control step."""
+
+    RANGES: ClassVar[dict[str, Range]] = {
+        "length": Range(0, 100, open_low=True),
+        "radius": Range(0, 10, open_low=True),
+        "density": Range(0, 1e5, open_low=True),
+        "youngs_modulus": Range(0, 1e13, open_low=True),
+        "shear_modulus": Range(0, 1e13, open_low=True),
+        "damping": Range(0, 1e6),
+        "gravity": Range(-1e3, 1e3),
+        "dt": Range(0, 1, open_low=True),
+    }
 
     def __post_init__(self) -> None:
-        for name in ("length", "radius", "density", "youngs_modulus", "shear_modulus", "dt"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"physics.{name} must be a finite number > 0, got {value!r}")
-        if not (math.isfinite(self.damping) and self.damping >= 0):
-            raise ValueError(f"physics.damping must be a finite number >= 0, got {self.damping!r}")
-        if not math.isfinite(self.gravity):
-            raise ValueError(f"physics.gravity must be finite, got {self.gravity!r}")
+        check_ranges(self, "physics")
 
 
 @dataclass(frozen=True)
@@ -83,33 +159,38 @@ class TaskParams:
     """The reaching task of the paper (section II.D and III)."""
 
     control_dt: float = 2.0e-3
-    """Duration of one control step [s] (paper: 2e-3 s)."""
+    """Duration of one control step [s] (paper: 2e-3 s); in (0, 10]."""
     horizon: int = 1000
-    """Control steps before truncation."""
+    """Control steps before truncation; in 1..1000000 (MAX_STEPS)."""
     f_max: float = 15.0
-    """Bound on each force component at a forcing point [N] (paper: 15 N)."""
+    """Bound on each force component at a forcing point [N] (paper: 15 N); in (0, 1e6]."""
     success_radius: float = 0.03
-    """Tip-to-target distance that ends an episode as a success [m] (paper: 0.03 m)."""
+    """Tip-to-target distance that ends an episode as a success [m] (paper: 0.03 m); in (0, 10]."""
     target: tuple[float, float, float] = (0.8415, 0.3251, 0.3251)
-    """Fixed target g [m]: the tip of a 1-rad circular arc of length L, tilted 45 deg out of plane."""
+    """Fixed target g [m]: the tip of a 1-rad circular arc of length L, tilted 45 deg out of plane;
+    each coordinate in [-100, 100]."""
     lambda_d: float = 10.0
-    """Weight of the distance improvement in the reward (paper: 10)."""
+    """Weight of the distance improvement in the reward (paper: 10); in (0, 1e6]."""
     lambda_a: float = 1.0e-3
-    """Weight of the effort cost in the reward (paper: 1e-3)."""
+    """Weight of the effort cost in the reward (paper: 1e-3); in [0, 1e6]."""
     blowup_distance: float = 10.0
-    """A node farther than this from the base [m] counts as a numerical blow-up (unstable)."""
+    """A node farther than this from the base [m] counts as a numerical blow-up (unstable); in (0, 1e6]."""
+
+    RANGES: ClassVar[dict[str, Range]] = {
+        "control_dt": Range(0, 10, open_low=True),
+        "horizon": Range(1, MAX_STEPS),
+        "f_max": Range(0, 1e6, open_low=True),
+        "success_radius": Range(0, 10, open_low=True),
+        "target": Range(-100, 100),
+        "lambda_d": Range(0, 1e6, open_low=True),
+        "lambda_a": Range(0, 1e6),
+        "blowup_distance": Range(0, 1e6, open_low=True),
+    }
 
     def __post_init__(self) -> None:
-        for name in ("control_dt", "f_max", "success_radius", "lambda_d", "blowup_distance"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"task.{name} must be a finite number > 0, got {value!r}")
-        if not (math.isfinite(self.lambda_a) and self.lambda_a >= 0):
-            raise ValueError(f"task.lambda_a must be a finite number >= 0, got {self.lambda_a!r}")
-        if not (isinstance(self.horizon, int) and self.horizon >= 1):
-            raise ValueError(f"task.horizon must be an integer >= 1, got {self.horizon!r}")
-        if len(self.target) != 3 or not all(math.isfinite(x) for x in self.target):
+        if len(self.target) != 3:
             raise ValueError(f"task.target must be three finite numbers, got {self.target!r}")
+        check_ranges(self, "task")
 
 
 @dataclass(frozen=True)
@@ -117,19 +198,23 @@ class DisturbanceParams:
     """Scenario 2: an impulse at the mid-span node (node 6 of 0..12)."""
 
     step: int = 30
-    """Control step (0-based, within the episode) during which the impulse acts."""
+    """Control step (0-based, within the episode) during which the impulse acts; in 0..1000000 (MAX_STEPS)."""
     force: tuple[float, float, float] = (0.0, -707.1, -707.1)
-    """Force held for that one control step [N], 1000 N away from the target; impulse = force * control_dt (2 N s)."""
+    """Force held for that one control step [N], 1000 N away from the target; impulse = force * control_dt (2 N s);
+    each component in [-1e7, 1e7]."""
     node: int = N_ELEMENTS // 2
-    """Node that receives the impulse (mid-span)."""
+    """Node that receives the impulse (mid-span); in 1..12 (N_ELEMENTS)."""
+
+    RANGES: ClassVar[dict[str, Range]] = {
+        "step": Range(0, MAX_STEPS),
+        "force": Range(-1e7, 1e7),
+        "node": Range(1, N_ELEMENTS),
+    }
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.step, int) and self.step >= 0):
-            raise ValueError(f"disturbance.step must be an integer >= 0, got {self.step!r}")
-        if len(self.force) != 3 or not all(math.isfinite(x) for x in self.force):
+        if len(self.force) != 3:
             raise ValueError(f"disturbance.force must be three finite numbers, got {self.force!r}")
-        if not (isinstance(self.node, int) and 1 <= self.node <= N_ELEMENTS):
-            raise ValueError(f"disturbance.node must be in 1..{N_ELEMENTS}, got {self.node!r}")
+        check_ranges(self, "disturbance")
 
 
 @dataclass(frozen=True)
@@ -137,15 +222,18 @@ class FailureParams:
     """Scenario 3: one actuator outputs zero force from ``step`` to the end of the episode."""
 
     actuator: int | None = None
-    """Index 0..n-1 of the failed actuator; None picks the middle one, (n - 1) // 2."""
+    """Index 0..n-1 of the failed actuator; None picks the middle one, (n - 1) // 2; in 0..11
+    (MAX_SECTIONS - 1), and below every n it is used with."""
     step: int = 0
-    """Control step from which the actuator is dead."""
+    """Control step from which the actuator is dead; in 0..1000000 (MAX_STEPS)."""
+
+    RANGES: ClassVar[dict[str, Range]] = {
+        "actuator": Range(0, MAX_SECTIONS - 1),
+        "step": Range(0, MAX_STEPS),
+    }
 
     def __post_init__(self) -> None:
-        if self.actuator is not None and not (isinstance(self.actuator, int) and self.actuator >= 0):
-            raise ValueError(f"failure.actuator must be an integer >= 0 or null, got {self.actuator!r}")
-        if not (isinstance(self.step, int) and self.step >= 0):
-            raise ValueError(f"failure.step must be an integer >= 0, got {self.step!r}")
+        check_ranges(self, "failure")
 
     def resolve(self, n_sections: int) -> int:
         actuator = (n_sections - 1) // 2 if self.actuator is None else self.actuator
@@ -178,6 +266,11 @@ class EnvConfig:
                 f"physics.dt={self.physics.dt} must divide task.control_dt={self.task.control_dt} "
                 "into a whole number of substeps"
             )
+        if substeps > MAX_SUBSTEPS:
+            raise ValueError(
+                f"physics.dt={self.physics.dt} makes {substeps} substeps per task.control_dt={self.task.control_dt}; "
+                f"at most {MAX_SUBSTEPS}"
+            )
         return substeps
 
 
@@ -201,7 +294,10 @@ def _coerce(value: Any, annotation: Any, key: str) -> Any:
     if annotation is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError(f"{key} must be a number, got {value!r}")
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer of hundreds of digits
+            raise ValueError(f"{key} must be a number, got an integer of {len(str(value))} digits") from None
     if annotation is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ValueError(f"{key} must be an integer, got {value!r}")
@@ -237,7 +333,13 @@ def from_mapping(cls: type[T], values: Mapping[str, Any] | None, prefix: str = "
     kwargs = {
         name: _coerce(value, hints[name], f"{prefix}.{name}" if prefix else name) for name, value in values.items()
     }
-    return cls(**kwargs)
+    try:
+        return cls(**kwargs)
+    except ValueError as err:  # "task.f_max must be ..." of the section env.task: named in full
+        outer, _, own = prefix.rpartition(".")
+        if outer and str(err).startswith(f"{own}."):
+            raise ValueError(f"{outer}.{err}") from None
+        raise
 
 
 def to_dict(obj: Any) -> dict[str, Any]:

@@ -30,9 +30,13 @@ def test_an_override_changes_only_its_field():
         (
             {"budgets": {"smoke": {"evaluate": {"step_episodes": 0}}}},
             "smoke",
-            "evaluate.step_episodes must be an integer >= 1, got 0",
+            "evaluate.step_episodes must be an integer in 1..100000, got 0",
         ),
-        ({"budgets": {"smoke": {"train": {"num_arms": 0}}}}, "smoke", "budget.num_arms must be an integer >= 1, got 0"),
+        (
+            {"budgets": {"smoke": {"train": {"num_arms": 0}}}},
+            "smoke",
+            "budget.num_arms must be an integer in 1..4096, got 0",
+        ),
     ],
 )
 def test_bad_overrides_name_the_key(config, name, message):

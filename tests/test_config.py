@@ -207,3 +207,75 @@ def test_a_remedy_override_changes_one_train_key_of_the_ablation_grid(stem, key,
     assert set(grid["archs"]) == {"ppo", "mappo"} <= set(base["archs"])
     assert set(grid["n"]) <= set(base["n"]) and set(grid["seeds"]) <= set(base["seeds"])
     assert grid["scenarios"] == base["scenarios"]
+
+
+def _field_docstrings(cls) -> dict[str, str]:
+    """The docstring under each field of the dataclass ``cls`` in its source."""
+    import ast
+    import inspect
+    import itertools
+    import textwrap
+
+    body = ast.parse(textwrap.dedent(inspect.getsource(cls))).body[0].body
+    return {
+        node.target.id: " ".join(after.value.value.split())
+        for node, after in itertools.pairwise(body)
+        if isinstance(node, ast.AnnAssign) and isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
+    }
+
+
+def _config_classes():
+    from softarm.budgets import EvalBudget, TrainBudget
+    from softarm.config import DisturbanceParams, FailureParams, TaskParams
+    from softarm.rl.hparams import Hyperparams
+
+    return [PhysicsParams, TaskParams, DisturbanceParams, FailureParams, Hyperparams, TrainBudget, EvalBudget]
+
+
+@pytest.mark.parametrize("cls", _config_classes(), ids=lambda c: c.__name__)
+def test_every_numeric_field_has_a_finite_range_named_in_its_docstring(cls):
+    import dataclasses
+    import typing
+
+    hints, docs = typing.get_type_hints(cls), _field_docstrings(cls)
+    for field in dataclasses.fields(cls):
+        kinds = {hints[field.name], *typing.get_args(hints[field.name])}
+        if not kinds & {int, float}:
+            continue
+        bounds = cls.RANGES[field.name]
+        assert math.isfinite(bounds.low) and math.isfinite(bounds.high), field.name
+        text = bounds.text(integer=int in kinds).removesuffix(" or +-inf")
+        assert f"in {text}" in docs[field.name], (field.name, text, docs[field.name])
+    assert set(cls.RANGES) <= {f.name for f in dataclasses.fields(cls)}
+
+
+def test_the_schemas_maxima_are_softarms():
+    from softarm.budgets import MAX_COUNT, EvalBudget, TrainBudget
+    from softarm.config import SEED_MAX
+
+    schema = yaml.safe_load((ROOT / "workflow/schemas/config.schema.yaml").read_text())
+    definitions = schema["definitions"]
+    assert definitions["count"]["maximum"] == MAX_COUNT and definitions["seed"]["maximum"] == SEED_MAX
+    for name, cls in (("train_budget", TrainBudget), ("eval_budget", EvalBudget)):
+        for key, prop in definitions[name]["properties"].items():
+            assert prop.get("maximum", MAX_COUNT) == cls.RANGES[key].high, key
+            assert cls.RANGES[key].low == 1
+    assert schema["properties"]["grid"]["properties"]["seeds"]["items"] == {"$ref": "#/definitions/seed"}
+    assert schema["properties"]["evaluation"]["properties"]["seed"]["$ref"] == "#/definitions/seed"
+
+
+@pytest.mark.parametrize(
+    "values, message",
+    [
+        ({"task": {"f_max": 1e308}}, "env.task.f_max"),
+        ({"task": {"horizon": 10**7}}, "task.horizon must be an integer in 1..1000000, got 10000000"),
+        ({"physics": {"length": 0.0}}, "physics.length must be in (0, 100], got 0.0"),
+        ({"disturbance": {"force": [0, 0, -1e9]}}, "disturbance.force[2] must be in [-1e7, 1e7], got -1000000000.0"),
+        ({"failure": {"actuator": 12}}, "failure.actuator must be an integer in 0..11, got 12"),
+        ({"failure": {"step": -1}}, "failure.step must be an integer in 0..1000000, got -1"),
+    ],
+)
+def test_values_out_of_range_are_refused_by_name(values, message):
+    with pytest.raises(ValueError) as err:
+        env_config({"env": values})
+    assert message in str(err.value) and "\n" not in str(err.value)

@@ -2,16 +2,17 @@
 
 Defaults are the paper's table (section III.A); ``config.yaml``'s ``train`` section overrides
 :class:`Hyperparams` through :func:`softarm.config.from_mapping` (unknown keys are rejected by
-name). How much a training gets is :mod:`softarm.budgets`'s.
+name); every numeric field has a sane range, given in its docstring and checked when the
+dataclass is built (:class:`softarm.config.Range`). How much a training gets is :mod:`softarm.budgets`'s.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
-from softarm.config import from_mapping
+from softarm.config import Range, check_ranges, from_mapping
 from softarm.rl.precision import PRECISIONS
 
 ENTROPIES = ("gaussian", "per_dim", "squashed")
@@ -22,13 +23,13 @@ class Hyperparams:
     """PPO/MAPPO hyperparameters (shared by both architectures)."""
 
     gamma: float = 0.99
-    """Discount factor."""
+    """Discount factor; in [0, 1]."""
     gae_lambda: float = 0.95
-    """GAE lambda."""
+    """GAE lambda; in [0, 1]."""
     clip: float = 0.2
-    """Clipping range epsilon of the surrogate ratio."""
+    """Clipping range epsilon of the surrogate ratio; in (0, 10]."""
     ent_coef: float = 0.01
-    """Weight of the entropy bonus (what it rewards: ``entropy``)."""
+    """Weight of the entropy bonus (what it rewards: ``entropy``); in [0, 1000]."""
     entropy: str = "gaussian"
     """What the entropy bonus rewards, per head and averaged over heads: ``gaussian``, the entropy
     of the pre-tanh Gaussian (summed over the head's action dimensions: 3n for PPO, 3 per MAPPO
@@ -36,35 +37,36 @@ class Hyperparams:
     architectures weigh a dimension's noise alike; ``squashed``, a one-sample estimate of the
     entropy of the tanh-squashed policy, which falls as the actions saturate."""
     vf_coef: float = 0.5
-    """Weight of the value loss (mean squared error to the GAE returns)."""
+    """Weight of the value loss (mean squared error to the GAE returns); in [0, 1000]."""
     max_grad_norm: float = 0.5
-    """Gradient-norm clip, applied to the actor's and the critic's parameters separately."""
+    """Gradient-norm clip, applied to the actor's and the critic's parameters separately; in (0, 1e6]."""
     actor_lr: float = 3.0e-4
-    """Adam learning rate of the actor(s), encoder and aggregator."""
+    """Adam learning rate of the actor(s), encoder and aggregator; in (0, 1]."""
     critic_lr: float = 1.0e-3
-    """Adam learning rate of the critic."""
+    """Adam learning rate of the critic; in (0, 1]."""
     epochs: int = 5
-    """Passes over each rollout."""
+    """Passes over each rollout; in 1..1000."""
     minibatch_size: int = 8192
-    """Env steps per minibatch (capped at the rollout size; one sample holds all n agents)."""
+    """Env steps per minibatch (capped at the rollout size; one sample holds all n agents); in 1..10000000."""
     actor_hidden: int = 128
-    """Width of the actor's two hidden Tanh layers."""
+    """Width of the actor's two hidden Tanh layers; in 1..4096."""
     critic_hidden: int = 256
-    """Width of the critic's two hidden Tanh layers."""
+    """Width of the critic's two hidden Tanh layers; in 1..4096."""
     msg_dim: int = 16
-    """MAPPO message width d_msg (encoder output, aggregator input and output)."""
+    """MAPPO message width d_msg (encoder output, aggregator input and output); in 1..1024."""
     encoder_hidden: int = 64
-    """MAPPO encoder 9 -> encoder_hidden -> msg_dim."""
+    """MAPPO encoder 9 -> encoder_hidden -> msg_dim; in 1..4096."""
     aggregator_hidden: int = 32
-    """MAPPO aggregator msg_dim -> aggregator_hidden -> msg_dim."""
+    """MAPPO aggregator msg_dim -> aggregator_hidden -> msg_dim; in 1..4096."""
     shared_actors: bool = False
     """MAPPO: one actor shared by all agents (told apart by id_i) instead of n individual ones."""
     init_log_std: float = -0.5
-    """Initial log standard deviation of the pre-tanh Gaussian (not given by the paper)."""
+    """Initial log standard deviation of the pre-tanh Gaussian (not given by the paper); in [-20, 20]."""
     log_std_min: float = -math.inf
-    """The policy acts with the log-std parameter clamped to [log_std_min, log_std_max]."""
+    """The policy acts with the log-std parameter clamped to [log_std_min, log_std_max]; -inf (no
+    bound, the default) or in [-20, 20]."""
     log_std_max: float = math.inf
-    """Upper bound of the log-std the policy acts with (unbounded by default)."""
+    """Upper bound of the log-std the policy acts with (unbounded by default); inf or in [-20, 20]."""
     normalize_obs: bool = True
     """Running mean/variance normalisation of the state (not given by the paper)."""
     norm_adv: bool = True
@@ -78,33 +80,31 @@ class Hyperparams:
     log-probabilities, losses and GAE; docs/interpretation.md); or auto, bf16 only where the CPU
     has native bf16 kernels (:mod:`softarm.rl.precision`)."""
 
+    RANGES: ClassVar[dict[str, Range]] = {
+        "gamma": Range(0, 1),
+        "gae_lambda": Range(0, 1),
+        "clip": Range(0, 10, open_low=True),
+        "ent_coef": Range(0, 1000),
+        "vf_coef": Range(0, 1000),
+        "max_grad_norm": Range(0, 1e6, open_low=True),
+        "actor_lr": Range(0, 1, open_low=True),
+        "critic_lr": Range(0, 1, open_low=True),
+        "epochs": Range(1, 1000),
+        "minibatch_size": Range(1, 10_000_000),
+        "actor_hidden": Range(1, 4096),
+        "critic_hidden": Range(1, 4096),
+        "msg_dim": Range(1, 1024),
+        "encoder_hidden": Range(1, 4096),
+        "aggregator_hidden": Range(1, 4096),
+        "init_log_std": Range(-20, 20),
+        "log_std_min": Range(-20, 20, unbounded=True),
+        "log_std_max": Range(-20, 20, unbounded=True),
+    }
+
     def __post_init__(self) -> None:
-        for name in ("gamma", "gae_lambda"):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"train.{name} must be in [0, 1], got {value!r}")
-        for name in ("clip", "actor_lr", "critic_lr", "max_grad_norm"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"train.{name} must be a finite number > 0, got {value!r}")
-        for name in ("ent_coef", "vf_coef"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
-                raise ValueError(f"train.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
-        for name in (
-            "epochs",
-            "minibatch_size",
-            "actor_hidden",
-            "critic_hidden",
-            "msg_dim",
-            "encoder_hidden",
-            "aggregator_hidden",
-        ):
-            if getattr(self, name) < 1:
-                raise ValueError(f"train.{name} must be an integer >= 1, got {getattr(self, name)!r}")
+        check_ranges(self, "train")
         if self.precision not in PRECISIONS:
             raise ValueError(f"train.precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
-        if not math.isfinite(self.init_log_std):
-            raise ValueError(f"train.init_log_std must be finite, got {self.init_log_std!r}")
         if self.entropy not in ENTROPIES:
             raise ValueError(f"train.entropy must be one of {', '.join(ENTROPIES)}, got {self.entropy!r}")
         if not self.log_std_min < self.log_std_max:

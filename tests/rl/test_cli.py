@@ -37,7 +37,7 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys, args, fragment):
     "section, values, fragment",
     [
         ("train", {"clip_range": 0.1}, "unknown key train.clip_range"),
-        ("budget", {"updates": 0}, "budget.updates must be an integer >= 1"),
+        ("budget", {"updates": 0}, "budget.updates must be an integer in 1..10000000"),
     ],
 )
 def test_bad_config_key_exits_2(tmp_path, capsys, section, values, fragment):

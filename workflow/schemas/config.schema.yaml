@@ -4,32 +4,40 @@ description: >-
   defaults below, before any job runs; a misspelt key, an n outside 1..12, a non-positive
   budget or a wrong type stops the run naming the key. The names (archs, scenarios,
   baselines, budget presets) and the env, train and budgets values are checked further
-  against softarm's own (softarm.configfile.validate_workflow_config).
+  against softarm's own (softarm.configfile.validate_workflow_config). Every number has a
+  finite range (a maximum here; the env, train and budgets fields' ranges are in their
+  docstrings), so a value that would overflow or never end inside a job stops the run first.
 type: object
 additionalProperties: false
 definitions:
   count:
     type: integer
     minimum: 1
+    maximum: 10000000
+  seed:
+    type: integer
+    minimum: 0
+    maximum: 4294967295
+    description: A seed, 0..2**32 - 1 (softarm.config.SEED_MAX, what numpy.random.seed takes).
   train_budget:
     type: object
     description: Overrides of a preset's training budget (softarm.budgets.TrainBudget, a docstring per field).
     additionalProperties: false
     properties:
-      updates: {$ref: "#/definitions/count", description: "PPO updates (one rollout each); the last one is checkpointed."}
-      rollout_steps: {$ref: "#/definitions/count", description: "Env steps per update over all arms."}
-      num_arms: {$ref: "#/definitions/count", description: "Arms simulated side by side."}
-      checkpoint_every: {$ref: "#/definitions/count", description: "A checkpoint every this many updates."}
+      updates: {$ref: "#/definitions/count", description: "PPO updates (one rollout each); the last one is checkpointed; 1..10000000."}
+      rollout_steps: {$ref: "#/definitions/count", maximum: 1000000, description: "Env steps per update over all arms; 1..1000000."}
+      num_arms: {$ref: "#/definitions/count", maximum: 4096, description: "Arms simulated side by side; 1..4096."}
+      checkpoint_every: {$ref: "#/definitions/count", description: "A checkpoint every this many updates; 1..10000000."}
   eval_budget:
     type: object
     description: Overrides of a preset's evaluation budget (softarm.budgets.EvalBudget, a docstring per field).
     additionalProperties: false
     properties:
-      episodes: {$ref: "#/definitions/count", description: "Episodes of each learned cell's final checkpoint per scenario."}
-      baseline_episodes: {$ref: "#/definitions/count", description: "Episodes of each baseline cell per scenario."}
-      curve_episodes: {$ref: "#/definitions/count", description: "Episodes per checkpoint for the learning curves."}
-      curve_every: {$ref: "#/definitions/count", description: "The curves evaluate the checkpoints whose update is a multiple of this, and the last."}
-      step_episodes: {$ref: "#/definitions/count", description: "Episodes per final evaluation whose steps are recorded (snapshots)."}
+      episodes: {$ref: "#/definitions/count", description: "Episodes of each learned cell's final checkpoint per scenario; 1..10000000."}
+      baseline_episodes: {$ref: "#/definitions/count", description: "Episodes of each baseline cell per scenario; 1..10000000."}
+      curve_episodes: {$ref: "#/definitions/count", description: "Episodes per checkpoint for the learning curves; 1..10000000."}
+      curve_every: {$ref: "#/definitions/count", description: "The curves evaluate the checkpoints whose update is a multiple of this, and the last; 1..10000000."}
+      step_episodes: {$ref: "#/definitions/count", maximum: 100000, description: "Episodes per final evaluation whose steps are recorded (snapshots); 1..100000."}
   preset:
     type: object
     description: Overrides of one budget preset.
@@ -66,8 +74,8 @@ properties:
         default: [2, 3, 4, 6, 8, 12]
       seeds:
         type: array
-        description: Training seeds (a wildcard; CIs bootstrap over them).
-        items: {type: integer, minimum: 0}
+        description: Training seeds (a wildcard; CIs bootstrap over them), each 0..4294967295.
+        items: {$ref: "#/definitions/seed"}
         minItems: 1
         uniqueItems: true
         default: [0]
@@ -86,17 +94,45 @@ properties:
         default: [random, scripted]
   env:
     type: object
-    description: Overrides of softarm.config.EnvConfig (unknown keys are rejected by softarm).
+    description: >-
+      Overrides of softarm.config.EnvConfig (unknown keys are rejected by softarm; each number's
+      range is in its field's docstring and checked by softarm before any job).
     additionalProperties: false
     default: {}
     properties:
-      physics: {type: object, description: "Rod material, geometry and integration (PhysicsParams).", default: {}}
-      task: {type: object, description: "Reaching task (TaskParams).", default: {}}
-      disturbance: {type: object, description: "Scenario 2 impulse (DisturbanceParams).", default: {}}
-      failure: {type: object, description: "Scenario 3 failed actuator (FailureParams).", default: {}}
+      physics:
+        type: object
+        description: >-
+          Rod material, geometry and integration (PhysicsParams), including n_elements, the
+          rod's element count (12, the paper's; at least every n of grid.n; 1..1000).
+        default: {}
+      task:
+        type: object
+        description: >-
+          Reaching task (TaskParams) and its family (docs/interpretation.md, "The task family"):
+          target_mode fixed (the paper's target) | sampled (per episode, the tip of an arc of
+          bending angle in target_theta and plane in target_phi) | moving (a smooth path of such
+          tips, target_frequency); start rest | perturbed (a bent shape, start_theta); success
+          reach (the paper's) | hold (hold_steps consecutive steps within the radius) | none
+          (tracking: every episode runs to the horizon). Ranges are [low, high] lists.
+        default: {}
+      disturbance:
+        type: object
+        description: >-
+          Scenario 2 impulse (DisturbanceParams); drawn per episode where set: step_range
+          (onset), impulse_range (N s), random_direction (perpendicular to the rod at rest).
+        default: {}
+      failure:
+        type: object
+        description: >-
+          Scenario 3 failed actuator (FailureParams); drawn per episode where set:
+          random_actuator (among 0..n-1), step_range (onset).
+        default: {}
   train:
     type: object
-    description: Overrides of the PPO/MAPPO hyperparameters (softarm.rl.hparams.Hyperparams).
+    description: >-
+      Overrides of the PPO/MAPPO hyperparameters (softarm.rl.hparams.Hyperparams; each number's
+      range is in its field's docstring and checked by softarm before any job).
     default: {}
   budgets:
     type: object
@@ -111,7 +147,7 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      seed: {type: integer, minimum: 0, default: 1000, description: "Evaluation seed (noise streams of the episodes)."}
+      seed: {$ref: "#/definitions/seed", default: 1000, description: "Evaluation seed (noise streams of the episodes); 0..4294967295."}
       deterministic: {type: boolean, default: false, description: "Mean action instead of sampling the Tanh-Gaussian."}
   tracking:
     type: object
@@ -123,11 +159,12 @@ properties:
   checkpoint_minutes:
     type: integer
     minimum: 0
+    maximum: 100000
     default: 10
     description: >-
       A training also saves its state (into its run folder's resume/) every this many minutes of
       wall time, so a SIGKILL or power loss costs at most that much; 0 = only the budget's
-      checkpoint_every. A job resource, not a parameter: changing it reruns nothing.
+      checkpoint_every; at most 100000. A job resource, not a parameter: changing it reruns nothing.
   from_lake:
     type: boolean
     default: false
@@ -142,6 +179,6 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      n_boot: {$ref: "#/definitions/count", default: 1000, description: "Bootstrap draws per confidence interval."}
+      n_boot: {$ref: "#/definitions/count", maximum: 1000000, default: 1000, description: "Bootstrap draws per confidence interval; 1..1000000."}
       render_n: {type: integer, minimum: 1, maximum: 12, default: 8, description: "n of the GIFs and the snapshot figure (the largest grid n if absent)."}
 required: [budget, grid]
