@@ -13,6 +13,12 @@ are strings (it wants ``2.0e+6``), and Snakemake's ``--config 'env={...}'`` give
 value as a string; :func:`resolve_scalars` reads those as the numbers, booleans and nulls of
 YAML 1.2. ``1e3`` (an exponent, no fraction, a whole number) is the integer 1000, so it serves
 for counts such as ``budgets.paper.train.updates``.
+
+A config file is data from anywhere, so :func:`load_config` reads it strictly: at most
+``MAX_CONFIG_BYTES``, no key twice in one mapping (YAML would keep the last silently), and at
+most ``MAX_CONFIG_VALUES`` values once its aliases are expanded (nine levels of ten aliases,
+an "alias bomb", would otherwise expand to 10^9 values in the first traversal, and hang it).
+:func:`resolve_scalars` holds to the same bound, for a config Snakemake has loaded.
 """
 
 from __future__ import annotations
@@ -39,6 +45,10 @@ SECTIONS = (
     "report",
 )
 """The top-level keys of ``config.yaml`` (workflow/schemas/config.schema.yaml describes each)."""
+MAX_CONFIG_BYTES = 1 << 20
+"""Largest config file read (1 MiB; config.yaml is 2 KB)."""
+MAX_CONFIG_VALUES = 10_000
+"""Most values (mappings, lists and scalars) a config may hold with its aliases expanded; config.yaml has 60."""
 _INT = re.compile(r"[-+]?[0-9][0-9_]*")
 _FLOAT = re.compile(r"[-+]?(\.[0-9]+|[0-9][0-9_]*(\.[0-9_]*)?)([eE][-+]?[0-9]+)?")
 _SPECIAL = {
@@ -69,12 +79,83 @@ def resolve_scalar(text: str) -> Any:
 
 
 def resolve_scalars(data: Any) -> Any:
-    """``data`` with :func:`resolve_scalar` applied to every string value of its mappings and lists."""
-    if isinstance(data, dict):
-        return {key: resolve_scalars(value) for key, value in data.items()}
-    if isinstance(data, list):
-        return [resolve_scalars(value) for value in data]
-    return resolve_scalar(data) if isinstance(data, str) else data
+    """``data`` with :func:`resolve_scalar` applied to every string value of its mappings and lists.
+
+    ValueError if ``data`` holds more than ``MAX_CONFIG_VALUES`` values (a mapping or list that
+    appears twice counts twice, as YAML aliases expand) or contains itself.
+    """
+    count = 0
+
+    def resolve(value: Any, inside: tuple[int, ...]) -> Any:
+        nonlocal count
+        count += 1
+        if count > MAX_CONFIG_VALUES:
+            raise ValueError(f"config holds over {MAX_CONFIG_VALUES} values once its YAML aliases are expanded")
+        if isinstance(value, (dict, list)):
+            if id(value) in inside:
+                raise ValueError("config contains itself (a recursive YAML alias)")
+            inside = (*inside, id(value))
+            if isinstance(value, dict):
+                return {key: resolve(item, inside) for key, item in value.items()}
+            return [resolve(item, inside) for item in value]
+        return resolve_scalar(value) if isinstance(value, str) else value
+
+    return resolve(data, ())
+
+
+class _Refused(ValueError):
+    """What :class:`_StrictLoader` refuses in a file, with the line it is on."""
+
+    def __init__(self, problem: str, node: yaml.Node) -> None:
+        super().__init__(f"{problem} (line {node.start_mark.line + 1})")
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """PyYAML's safe loader that refuses a key twice in one mapping and more than
+    ``MAX_CONFIG_VALUES`` values with the aliases expanded (:class:`_Refused`)."""
+
+    def compose_document(self) -> yaml.Node:
+        node = super().compose_document()
+        sizes: dict[int, int] = {}
+
+        def expanded(node: yaml.Node, inside: frozenset[int]) -> int:
+            """Values under ``node`` with its aliases expanded, each shared node counted once per use."""
+            if id(node) in sizes:
+                return sizes[id(node)]
+            if id(node) in inside:
+                raise _Refused("a YAML alias refers to a node that contains it", node)
+            size = 1
+            if isinstance(node, (yaml.SequenceNode, yaml.MappingNode)):
+                inside = inside | {id(node)}
+                pairs = node.value if isinstance(node, yaml.MappingNode) else [(child,) for child in node.value]
+                children = [child for pair in pairs for child in pair]
+                for child in children:
+                    size += expanded(child, inside)
+                    if size > MAX_CONFIG_VALUES:
+                        raise _Refused(
+                            f"over {MAX_CONFIG_VALUES} values once its YAML aliases are expanded (an alias bomb?)", node
+                        )
+            sizes[id(node)] = size
+            return size
+
+        expanded(node, frozenset())
+        return node
+
+    def construct_mapping(self, node: yaml.Node, deep: bool = False) -> dict:
+        if isinstance(node, yaml.MappingNode):
+            seen = set()
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":  # ``<<: *base`` merges keys, then overrides them
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    duplicate = key in seen
+                except TypeError:  # an unhashable key: the constructor names it
+                    break
+                if duplicate:
+                    raise _Refused(f"duplicate key {key!r}", key_node)
+                seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 def load_config(path: str | Path | None) -> dict[str, Any]:
@@ -83,10 +164,26 @@ def load_config(path: str | Path | None) -> dict[str, Any]:
     if path is None:
         return {}
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"config file {path} is a directory")
     if not path.is_file():
         raise FileNotFoundError(f"config file {path} does not exist")
+    with path.open("rb") as handle:
+        raw = handle.read(MAX_CONFIG_BYTES + 1)
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ValueError(f"config file {path} is over {MAX_CONFIG_BYTES // 2**20} MiB (a config is a few KB)")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.load(raw.decode("utf-8"), Loader=_StrictLoader)  # a SafeLoader: plain data only
+    except UnicodeDecodeError as err:
+        raise ValueError(f"config file {path} is not UTF-8 text ({err.reason} at byte {err.start})") from None
+    except _Refused as err:
+        raise ValueError(f"config file {path}: {err}") from None
+    except RecursionError:
+        raise ValueError(f"config file {path} is nested too deeply") from None
+    except yaml.MarkedYAMLError as err:
+        mark = err.problem_mark or err.context_mark
+        where = f" (line {mark.line + 1})" if mark else ""
+        raise ValueError(f"config file {path} is not valid YAML: {err.problem or err.context}{where}") from None
     except yaml.YAMLError as err:
         raise ValueError(f"config file {path} is not valid YAML: {err}".splitlines()[0]) from None
     if data is None:
@@ -101,8 +198,14 @@ def load_config(path: str | Path | None) -> dict[str, Any]:
 
 
 def env_config(config: dict[str, Any]) -> EnvConfig:
-    """The :class:`EnvConfig` of a loaded config mapping (its ``env`` section)."""
-    return from_mapping(EnvConfig, config.get("env"), prefix="env")
+    """The :class:`EnvConfig` of a loaded config mapping (its ``env`` section); a cross-field error
+    names its keys in full (``env.disturbance.node``)."""
+    try:
+        return from_mapping(EnvConfig, config.get("env"), prefix="env")
+    except ValueError as err:
+        if str(err).startswith(("physics.", "task.", "disturbance.", "failure.")):
+            raise ValueError(f"env.{err}") from None
+        raise
 
 
 def validate_workflow_config(config: dict[str, Any]) -> None:
@@ -110,8 +213,8 @@ def validate_workflow_config(config: dict[str, Any]) -> None:
 
     The schema has checked the structure; here softarm checks the names of the grid against its
     own, and its typed parameter sets check the env, train and budget values and their cross-field
-    rules (``physics.dt`` divides ``task.control_dt``; ``failure.actuator`` names an actuator of every
-    n of ``grid.n``).
+    rules (``physics.dt`` divides ``task.control_dt``; ``failure.actuator`` names an actuator, and
+    ``physics.n_elements`` has a forcing node, for every n of ``grid.n``; the task family's ranges).
     ValueError names the key.
     """
     from softarm.budgets import PRESETS, resolve_preset
@@ -125,7 +228,7 @@ def validate_workflow_config(config: dict[str, Any]) -> None:
     env = env_config(config)
     for n in config["grid"]["n"]:
         try:
-            env.failure.resolve(n)
+            env.check_sections(n)
         except ValueError as err:
             raise ValueError(f"env.{err} (n = {n} is in grid.n)") from None
     resolve_hparams(config)
