@@ -222,7 +222,9 @@ def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY
         row["successes"] = int(part["success"].sum())
         row["success_rate"] = row["successes"] / part.height
         for column, name in _MEAN_SD:
-            values = part[column].drop_nulls().cast(pl.Float64).to_numpy()
+            # A frame of episodes older than a column of ``EPISODES.added`` may lack it: all null.
+            known = part[column].drop_nulls() if column in part.columns else pl.Series([], dtype=pl.Float64)
+            values = known.cast(pl.Float64).to_numpy()
             row[f"{name}_mean"] = float(values.mean()) if values.size else None
             row[f"{name}_sd"] = float(values.std(ddof=1)) if values.size > 1 else None
         row["settled"] = part["settling_time"].count()
