@@ -42,6 +42,8 @@ PAPER_ARCHS = ("ppo", "mappo")
 """The paper's two learners: the default grid, and the learners the benchmarks project the paper's workflow for."""
 BASELINES = ("random", "scripted")
 """The baseline policies (softarm.evaluation.policies)."""
+OBSERVATIONS = ("full", "local")
+"""What agent i of a per-agent learner observes (:class:`ObservationParams`, docs/interpretation.md)."""
 SEED_MAX = 2**32 - 1
 """Largest seed of a training or an evaluation (what ``numpy.random.seed`` takes)."""
 MAX_STEPS = 1_000_000
@@ -245,6 +247,44 @@ class FailureParams:
 
 
 @dataclass(frozen=True)
+class ObservationParams:
+    """What agent i of ``mappo``, ``mappo_nomsg`` and ``ippo`` observes (softarm.envs.core).
+
+    ``full``: the paper's o_i = [id_i, p_i, f_i, g, p_-i, f_-i], every section (6n+4 entries).
+    ``local``: o_i = [id_i, p_i, f_i, g] and the positions and forces of the sections within
+    ``neighbours`` = k of i along the arm, zero where the arm ends, with a mask that says which
+    of those 2k sections exist (10 + 14k entries). The centralised critic and ``ppo`` see the
+    state s either way.
+    """
+
+    kind: str = "full"
+    """``full`` or ``local`` (OBSERVATIONS)."""
+    neighbours: int | None = None
+    """k of ``local``: agent i also observes sections i-k..i+k; in 0..11 (MAX_SECTIONS - 1), and at
+    most n - 1 for every n it is used with; null (the only value) with ``full``."""
+
+    RANGES: ClassVar[dict[str, Range]] = {"neighbours": Range(0, MAX_SECTIONS - 1)}
+
+    def __post_init__(self) -> None:
+        if self.kind not in OBSERVATIONS:
+            raise ValueError(f"observation.kind must be one of {', '.join(OBSERVATIONS)}; got {self.kind!r}")
+        check_ranges(self, "observation")
+        if self.kind == "full" and self.neighbours is not None:
+            raise ValueError(f"observation.neighbours applies to kind local only, got {self.neighbours!r} with full")
+        if self.kind == "local" and self.neighbours is None:
+            top = MAX_SECTIONS - 1
+            raise ValueError(f"observation.neighbours must be an integer in 0..{top} with kind local, got None")
+
+    def check(self, n_sections: int) -> None:
+        """ValueError unless k is in 0..n-1 for ``n_sections``."""
+        if self.kind == "local" and self.neighbours > n_sections - 1:
+            raise ValueError(
+                f"observation.neighbours must be in 0..{n_sections - 1} for n_sections={n_sections}, "
+                f"got {self.neighbours}"
+            )
+
+
+@dataclass(frozen=True)
 class EnvConfig:
     """Everything that defines the simulated arm and its task."""
 
@@ -252,6 +292,7 @@ class EnvConfig:
     task: TaskParams = field(default_factory=TaskParams)
     disturbance: DisturbanceParams = field(default_factory=DisturbanceParams)
     failure: FailureParams = field(default_factory=FailureParams)
+    observation: ObservationParams = field(default_factory=ObservationParams)
 
     def __post_init__(self) -> None:
         self.substeps  # noqa: B018 - a dt that does not divide control_dt is refused here, not in the first job

@@ -203,7 +203,7 @@ def env_config(config: dict[str, Any]) -> EnvConfig:
     try:
         return from_mapping(EnvConfig, config.get("env"), prefix="env")
     except ValueError as err:
-        if str(err).startswith(("physics.", "task.", "disturbance.", "failure.")):
+        if str(err).startswith(("physics.", "task.", "disturbance.", "failure.", "observation.")):
             raise ValueError(f"env.{err}") from None
         raise
 
@@ -213,8 +213,9 @@ def validate_workflow_config(config: dict[str, Any]) -> None:
 
     The schema has checked the structure; here softarm checks the names of the grid against its
     own, and its typed parameter sets check the env, train and budget values and their cross-field
-    rules (``physics.dt`` divides ``task.control_dt``; ``failure.actuator`` names an actuator, and
-    ``physics.n_elements`` has a forcing node, for every n of ``grid.n``; the task family's ranges).
+    rules (``physics.dt`` divides ``task.control_dt``; ``failure.actuator`` names an actuator,
+    ``physics.n_elements`` has a forcing node and ``observation.neighbours`` is at most n - 1, for
+    every n of ``grid.n``; the task family's ranges).
     ValueError names the key.
     """
     from softarm.budgets import PRESETS, resolve_preset
@@ -229,6 +230,7 @@ def validate_workflow_config(config: dict[str, Any]) -> None:
     for n in config["grid"]["n"]:
         try:
             env.check_sections(n)
+            env.observation.check(n)
         except ValueError as err:
             raise ValueError(f"env.{err} (n = {n} is in grid.n)") from None
     resolve_hparams(config)

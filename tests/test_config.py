@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from softarm.config import EnvConfig, PhysicsParams, from_mapping, to_dict
+from softarm.config import EnvConfig, ObservationParams, PhysicsParams, from_mapping, to_dict
 from softarm.configfile import (
     SECTIONS,
     env_config,
@@ -229,7 +229,16 @@ def _config_classes():
     from softarm.config import DisturbanceParams, FailureParams, TaskParams
     from softarm.rl.hparams import Hyperparams
 
-    return [PhysicsParams, TaskParams, DisturbanceParams, FailureParams, Hyperparams, TrainBudget, EvalBudget]
+    return [
+        PhysicsParams,
+        TaskParams,
+        DisturbanceParams,
+        FailureParams,
+        ObservationParams,
+        Hyperparams,
+        TrainBudget,
+        EvalBudget,
+    ]
 
 
 @pytest.mark.parametrize("cls", _config_classes(), ids=lambda c: c.__name__)
@@ -279,3 +288,51 @@ def test_values_out_of_range_are_refused_by_name(values, message):
     with pytest.raises(ValueError) as err:
         env_config({"env": values})
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "observation, message",
+    [
+        ({"kind": "partial"}, r"^env\.observation\.kind must be one of full, local; got 'partial'$"),
+        ({"kind": "local"}, r"^env\.observation\.neighbours must be an integer in 0\.\.11 with kind local, got None$"),
+        ({"kind": "local", "neighbours": -1}, r"^env\.observation\.neighbours must be an integer in 0\.\.11, got -1$"),
+        ({"kind": "local", "neighbours": 12}, r"^env\.observation\.neighbours must be an integer in 0\.\.11, got 12$"),
+        ({"kind": "local", "neighbours": 1.5}, r"^env\.observation\.neighbours must be an integer, got 1\.5$"),
+        ({"neighbours": 1}, r"^env\.observation\.neighbours applies to kind local only, got 1 with full$"),
+        ({"kind": "local", "k": 1}, r"^unknown key env\.observation\.k \(allowed: kind, neighbours\)$"),
+    ],
+)
+def test_observation_options_are_refused_by_key(observation, message):
+    with pytest.raises(ValueError, match=message):
+        env_config({"env": {"observation": observation}})
+
+
+def test_observation_defaults_to_full_and_round_trips():
+    assert env_config({}).observation == ObservationParams() == ObservationParams(kind="full", neighbours=None)
+    local = env_config({"env": {"observation": {"kind": "local", "neighbours": 2}}})
+    assert (local.observation.kind, local.observation.neighbours) == ("local", 2)
+    assert from_mapping(EnvConfig, to_dict(local)) == local
+
+
+def test_workflow_config_checks_the_observation_neighbours_for_every_n():
+    validate_workflow_config({**WORKFLOW, "env": {"observation": {"kind": "local", "neighbours": 1}}})
+    message = r"^env\.observation\.neighbours must be in 0\.\.1 for n_sections=2, got 2 \(n = 2 is in grid\.n\)$"
+    with pytest.raises(ValueError, match=message):
+        validate_workflow_config({**WORKFLOW, "env": {"observation": {"kind": "local", "neighbours": 2}}})
+
+
+def test_the_schema_describes_the_observation_and_fills_in_none():
+    """A config without env.observation stays without it, so the trainings' params (and a workflow
+    directory from before the option) are unchanged; a misspelt key stops at the schema."""
+    from snakemake.exceptions import WorkflowError
+    from snakemake.utils import validate
+
+    schema = str(ROOT / "workflow/schemas/config.schema.yaml")
+    config = yaml.safe_load((ROOT / "config.yaml").read_text())
+    validate(config, schema=schema)
+    assert "observation" not in config["env"]
+    config["env"]["observation"] = {"kind": "local", "neighbours": 1}
+    validate(config, schema=schema)
+    config["env"]["observation"] = {"kind": "local", "neighbors": 1}
+    with pytest.raises(WorkflowError, match="'neighbors' was unexpected"):
+        validate(config, schema=schema)

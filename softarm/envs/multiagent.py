@@ -1,9 +1,10 @@
 """PettingZoo view of one arm: one agent per section (the paper's distributed setting).
 
 Agents ``section_0 .. section_{n-1}``; agent i observes o_i = [id_i, p_i, f_i, g, p_-i, f_-i]
-(6n+4), acts with its own 3-D force (N) and receives r_i. ``state()`` is the global state s
-for a centralised critic. The batched form for learners is :meth:`ArmBatch.agent_observations`
-([B, n, 6n+4]) with :attr:`StepResult.agent_rewards` ([B, n]).
+(6n+4; with ``env.observation.kind: local`` its k-neighbourhood, 10+14k), acts with its own 3-D
+force (N) and receives r_i. ``state()`` is the global state s for a centralised critic. The
+batched form for learners is :meth:`ArmBatch.agent_observations` ([B, n, agent_obs_dim]) with
+:attr:`StepResult.agent_rewards` ([B, n]).
 """
 
 from __future__ import annotations

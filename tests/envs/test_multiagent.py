@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
 
+from softarm.config import EnvConfig, ObservationParams
 from softarm.envs import ArmBatch, parallel_env
 
 
@@ -37,3 +38,14 @@ def test_batched_multi_agent_form_is_b_by_n_by_d():
     assert batch.agent_observations(state).shape == (5, 4, 28)
     result = batch.step(np.zeros((5, 12)))
     assert result.agent_rewards.shape == (5, 4)
+
+
+@pytest.mark.parametrize("k", [0, 1])
+def test_local_observation_in_the_parallel_env(k):
+    config = EnvConfig(observation=ObservationParams(kind="local", neighbours=k))
+    env = parallel_env(n_sections=4, config=config)
+    parallel_api_test(env, num_cycles=3)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space("section_0").shape == (10 + 14 * k,) == obs["section_2"].shape
+    expected = ArmBatch(4, 1, config=config).agent_observations(env.state()[None])[0]
+    np.testing.assert_array_equal(obs["section_3"], expected[3])

@@ -128,6 +128,19 @@ properties:
           Scenario 3 failed actuator (FailureParams); drawn per episode where set:
           random_actuator (among 0..n-1), step_range (onset).
         default: {}
+      observation:
+        type: object
+        description: >-
+          What agent i of mappo, mappo_nomsg and ippo observes (ObservationParams;
+          docs/interpretation.md): kind full, the paper's o_i = [id_i, p_i, f_i, g, p_-i, f_-i]
+          (absent: full), or kind local with neighbours k, o_i = [id_i, p_i, f_i, g] and the
+          sections within k of i along the arm, zero-padded with a mask at the ends; k in 0..n-1
+          for every n of grid.n. The centralised critic and ppo see the state either way. No
+          default is filled in, so a config without it trains exactly as before.
+        additionalProperties: false
+        properties:
+          kind: {type: string, description: "full or local (softarm.config.OBSERVATIONS)."}
+          neighbours: {type: [integer, "null"], minimum: 0, maximum: 11, description: "k of kind local, 0..n-1; null with full."}
   train:
     type: object
     description: >-
