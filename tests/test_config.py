@@ -336,3 +336,11 @@ def test_the_schema_describes_the_observation_and_fills_in_none():
     config["env"]["observation"] = {"kind": "local", "neighbors": 1}
     with pytest.raises(WorkflowError, match="'neighbors' was unexpected"):
         validate(config, schema=schema)
+
+
+def test_workflow_config_checks_the_message_options():
+    validate_workflow_config({**WORKFLOW, "train": {"messages": "neighbours", "message_rounds": 3}})
+    with pytest.raises(ValueError, match=r"^train\.messages must be one of mean_field, neighbours, got 'ring'$"):
+        validate_workflow_config({**WORKFLOW, "train": {"messages": "ring"}})
+    with pytest.raises(ValueError, match=r"^train\.message_rounds applies to train\.messages: neighbours"):
+        validate_workflow_config({**WORKFLOW, "train": {"message_rounds": 3}})

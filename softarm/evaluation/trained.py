@@ -54,7 +54,10 @@ class TrainedPolicy:
         trained_in: EnvConfig = from_mapping(EnvConfig, config["env"], prefix="env")
         self.env_config = env_config or trained_in
         self.f_max = trained_in.task.f_max
-        self.agent = build_agent(self.arch, self.n_sections, self.hparams, critic=False)
+        # The actor observes as it was trained: the checkpoint's env.observation, not env_config's.
+        self.agent = build_agent(
+            self.arch, self.n_sections, self.hparams, critic=False, observation=trained_in.observation
+        )
         actor_state = {k: v for k, v in payload["model"].items() if not k.startswith("critic.")}
         self.agent.load_state_dict(actor_state)
         self.agent.eval()

@@ -12,10 +12,12 @@ import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from softarm.config import Range, check_ranges, from_mapping
+from softarm.config import MAX_SECTIONS, Range, check_ranges, from_mapping
 from softarm.rl.precision import PRECISIONS
 
 ENTROPIES = ("gaussian", "per_dim", "squashed")
+MESSAGES = ("mean_field", "neighbours")
+"""MAPPO's message topologies (``train.messages``, docs/interpretation.md)."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,14 @@ class Hyperparams:
     """MAPPO aggregator msg_dim -> aggregator_hidden -> msg_dim; in 1..4096."""
     shared_actors: bool = False
     """MAPPO: one actor shared by all agents (told apart by id_i) instead of n individual ones."""
+    messages: str = "mean_field"
+    """MAPPO's message topology (read by ``mappo`` only): ``mean_field``, the paper's
+    c_i = f_agg(mean_{j != i} f_enc(x_j)), every agent hearing every other; ``neighbours``, a
+    chain: agent i hears only i-1 and i+1, over ``message_rounds`` rounds, so that information
+    travels that many sections per control step (docs/interpretation.md)."""
+    message_rounds: int = 1
+    """Rounds of message passing per control step with ``messages: neighbours``; in 1..11
+    (MAX_SECTIONS - 1: more reach no farther); ``mean_field`` is one round."""
     init_log_std: float = -0.5
     """Initial log standard deviation of the pre-tanh Gaussian (not given by the paper); in [-20, 20]."""
     log_std_min: float = -math.inf
@@ -99,6 +109,7 @@ class Hyperparams:
         "init_log_std": Range(-20, 20),
         "log_std_min": Range(-20, 20, unbounded=True),
         "log_std_max": Range(-20, 20, unbounded=True),
+        "message_rounds": Range(1, MAX_SECTIONS - 1),
     }
 
     def __post_init__(self) -> None:
@@ -107,6 +118,13 @@ class Hyperparams:
             raise ValueError(f"train.precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
         if self.entropy not in ENTROPIES:
             raise ValueError(f"train.entropy must be one of {', '.join(ENTROPIES)}, got {self.entropy!r}")
+        if self.messages not in MESSAGES:
+            raise ValueError(f"train.messages must be one of {', '.join(MESSAGES)}, got {self.messages!r}")
+        if self.messages == "mean_field" and self.message_rounds != 1:
+            raise ValueError(
+                "train.message_rounds applies to train.messages: neighbours (mean_field is one round), "
+                f"got {self.message_rounds}"
+            )
         if not self.log_std_min < self.log_std_max:
             raise ValueError(
                 f"train.log_std_min ({self.log_std_min!r}) must be below train.log_std_max ({self.log_std_max!r})"

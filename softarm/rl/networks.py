@@ -10,6 +10,10 @@ advantage:
 - :class:`IndependentPPO`: H = n, A = 3, the ablation ``ippo``: n actors and n critics, each
   on its own o_i, no messages, the per-agent rewards.
 
+What o_i holds is ``env.observation`` (:class:`softarm.config.ObservationParams`): the paper's
+``full`` observation or a ``local`` one; the per-agent modules gather it from s. The centralised
+actor and every centralised critic see s either way.
+
 The joint action is ``u.reshape(*, 3n)`` in both cases (agent i owns columns 3i..3i+2, the
 env's layout), and the force is ``f_max * tanh(u)`` (:func:`squash`).
 """
@@ -25,7 +29,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from softarm.envs.core import agent_obs_dim, state_dim
+from softarm.config import ObservationParams
+from softarm.envs.core import agent_obs_dim, local_observation_layout, state_dim
 from softarm.rl.hparams import Hyperparams
 
 
@@ -112,26 +117,51 @@ def observation_index(n: int) -> torch.Tensor:
 
 class PerAgent(nn.Module):
     """What the per-agent architectures share: n heads of 3 action dims, the per-agent rewards,
-    and each agent's observation o_i gathered from s."""
+    and each agent's observation o_i gathered from s (``observation``: the paper's ``full`` o_i
+    by default, or a ``local`` one, as :func:`softarm.envs.core.agent_observations` defines them)."""
 
     team_reward = False
 
-    def __init__(self, n_sections: int) -> None:
+    def __init__(self, n_sections: int, observation: ObservationParams | None = None) -> None:
         super().__init__()
         n = self.n = self.heads = n_sections
-        self.register_buffer("obs_index", observation_index(n), persistent=False)
+        self.observation = observation = observation or ObservationParams()
+        self.obs_dim = agent_obs_dim(n, observation)
+        """Width of o_i: 6n+4 (full) or 10+14k (local)."""
+        self.local = observation.kind == "local"
+        if self.local:
+            index, mask = local_observation_layout(n, observation.neighbours)
+            self.register_buffer("obs_index", torch.as_tensor(index, dtype=torch.long), persistent=False)
+            self.register_buffer("obs_mask", torch.as_tensor(mask, dtype=torch.float32), persistent=False)
+        else:
+            self.register_buffer("obs_index", observation_index(n), persistent=False)
         self.register_buffer(
             "ids", (torch.arange(n, dtype=torch.float32) / max(n - 1, 1)).unsqueeze(-1), persistent=False
         )
 
+    @staticmethod
+    def padded(s: torch.Tensor) -> torch.Tensor:
+        """s [*, 6n+3] with one 0 appended [*, 6n+4]: what a local o_i reads beyond the arm's ends."""
+        return torch.cat([s, s.new_zeros(*s.shape[:-1], 1)], dim=-1)
+
     def observations(self, s: torch.Tensor) -> torch.Tensor:
-        """s [*, 6n+3] -> o [*, n, 6n+4], o_i = [id_i, p_i, f_i, g, p_-i, f_-i]."""
+        """s [*, 6n+3] -> o [*, n, obs_dim]: o_i = [id_i, p_i, f_i, g, p_-i, f_-i] (full), or
+        [id_i, p_i, f_i, g, the 2k neighbours' p and f, their mask] (local)."""
+        if self.local:
+            gathered = self.padded(s)[..., self.obs_index]
+            lead = gathered.shape[:-1]
+            mask = self.obs_mask.expand(*lead, self.obs_mask.shape[-1])
+            return torch.cat([self.ids.expand(*lead, 1), gathered, mask], dim=-1)
         gathered = s[..., self.obs_index]
         return torch.cat([self.ids.expand(*gathered.shape[:-1], 1), gathered], dim=-1)
 
     def agent_major_observations(self, flat: torch.Tensor) -> torch.Tensor:
-        """s [N, 6n+3] -> o [n, N, 6n+4], agent-major so that each agent's slab is contiguous."""
+        """s [N, 6n+3] -> o [n, N, obs_dim], agent-major so that each agent's slab is contiguous."""
         ids = self.ids.unsqueeze(1).expand(self.n, flat.shape[0], 1)
+        if self.local:
+            gathered = self.padded(flat)[:, self.obs_index].transpose(0, 1)
+            mask = self.obs_mask.unsqueeze(1).expand(self.n, flat.shape[0], self.obs_mask.shape[-1])
+            return torch.cat([ids, gathered, mask], dim=-1)
         return torch.cat([ids, flat[:, self.obs_index].transpose(0, 1)], dim=-1)
 
     def heads_out(self, y: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
@@ -142,33 +172,64 @@ class PerAgent(nn.Module):
 class DistributedMAPPO(PerAgent):
     """n Tanh-Gaussian actors on [o_i; c_i], run as one batched computation, and a centralised critic.
 
-    c_i = f_agg(mean_{j != i} f_enc(x_j)) with x_j = [p_j, f_j, g] = o_j[1:10]; the encoder and
-    the aggregator are shared by all agents and learned end to end through the actors' loss.
-    The critic sees s and outputs one value per agent. ``messages=False`` (arch ``mappo_nomsg``)
-    fixes c_i at zero: the same actors, whose message inputs then carry nothing, the same critic,
-    and no encoder or aggregator.
+    Each agent j encodes what it observes, m_j = f_enc(x_j): x_j = [p_j, f_j, g] = o_j[1:10]
+    under the ``full`` observation (its own section; o_j would be all of s), x_j = o_j[1:] (its
+    section, g, its neighbours and their mask) under ``local``. ``hp.messages``:
+
+    - ``mean_field`` (the paper's): c_i = f_agg(mean_{j != i} m_j), every agent hearing every other;
+    - ``neighbours``: a chain, N(i) = {i-1, i+1} within the arm, ``hp.message_rounds`` = r rounds
+      c_i^1 = f_agg(mean_{j in N(i)} m_j), c_i^t = f_agg(mean_{j in N(i)} (m_j + c_j^{t-1})), and
+      c_i = c_i^r: what section j observes reaches agent i when |i - j| <= r (+ k under ``local``).
+
+    The encoder and the aggregator are shared by all agents (and rounds) and learned end to end
+    through the actors' loss. The critic sees s and outputs one value per agent.
+    ``messages=False`` (arch ``mappo_nomsg``) fixes c_i at zero: the same actors, whose message
+    inputs then carry nothing, the same critic, and no encoder or aggregator.
     """
 
-    def __init__(self, n_sections: int, hp: Hyperparams, critic: bool = True, messages: bool = True) -> None:
-        super().__init__(n_sections)
+    def __init__(
+        self,
+        n_sections: int,
+        hp: Hyperparams,
+        critic: bool = True,
+        messages: bool = True,
+        observation: ObservationParams | None = None,
+    ) -> None:
+        super().__init__(n_sections, observation)
         n = self.n
         self.arch = "mappo" if messages else "mappo_nomsg"
         self.msg_dim = hp.msg_dim
+        self.topology = hp.messages
+        self.rounds = hp.message_rounds
         if messages:
-            self.encoder = mlp(9, hp.encoder_hidden, hp.msg_dim, math.sqrt(2), layers=1)
+            encoded = self.obs_dim - 1 if self.local else 9
+            self.encoder = mlp(encoded, hp.encoder_hidden, hp.msg_dim, math.sqrt(2), layers=1)
             self.aggregator = mlp(hp.msg_dim, hp.aggregator_hidden, hp.msg_dim, math.sqrt(2), layers=1)
         else:
             self.encoder = self.aggregator = None
-        self.actor = mlp(agent_obs_dim(n) + hp.msg_dim, hp.actor_hidden, 3, 0.01, stack=1 if hp.shared_actors else n)
+        self.actor = mlp(self.obs_dim + hp.msg_dim, hp.actor_hidden, 3, 0.01, stack=1 if hp.shared_actors else n)
         self.log_std = nn.Parameter(torch.full((n, 3), hp.init_log_std))
         self.log_std_bounds = (hp.log_std_min, hp.log_std_max)
         self.critic = mlp(state_dim(n), hp.critic_hidden, n, 1.0) if critic else None
+        if self.topology == "neighbours":
+            count = torch.tensor([float((i > 0) + (i < n - 1)) for i in range(n)])
+            self.register_buffer("chain_weight", (1.0 / count.clamp(min=1.0)).unsqueeze(-1), persistent=False)
+
+    def chain_mean(self, x: torch.Tensor) -> torch.Tensor:
+        """x [N, n, d] -> [N, n, d]: row i the mean of rows i-1 and i+1 (those within the arm; 0 for n = 1)."""
+        padded = nn.functional.pad(x, (0, 0, 1, 1))
+        return (padded[:, :-2] + padded[:, 2:]) * self.chain_weight
 
     def messages(self, s: torch.Tensor) -> torch.Tensor:
-        """s [N, 6n+3] -> c [N, n, msg_dim], from the mean of the other agents' encodings of x_j."""
+        """s [N, 6n+3] -> c [N, n, msg_dim], from the other agents' encodings m_j of what they observe."""
         if self.encoder is None:
             return s.new_zeros(s.shape[0], self.n, self.msg_dim)
-        m = self.encoder(s[:, self.obs_index[:, :9]])
+        m = self.encoder(self.observations(s)[..., 1:] if self.local else s[:, self.obs_index[:, :9]])
+        if self.topology == "neighbours":
+            c = self.aggregator(self.chain_mean(m))
+            for _ in range(self.rounds - 1):
+                c = self.aggregator(self.chain_mean(m + c))
+            return c
         if self.n == 1:
             pooled = torch.zeros_like(m)
         else:
@@ -195,14 +256,17 @@ class IndependentPPO(PerAgent):
 
     No messages and no centralised critic: V_i(o_i) replaces MAPPO's V(s)_i. The actors are
     MAPPO's without the message input (individual, or one shared with ``hp.shared_actors``);
-    the critics are always individual, each as wide as MAPPO's one.
+    the critics are always individual, each as wide as MAPPO's one. Under a ``local``
+    observation the critics are on the local o_i too: IPPO stays decentralised in training.
     """
 
     arch = "ippo"
 
-    def __init__(self, n_sections: int, hp: Hyperparams, critic: bool = True) -> None:
-        super().__init__(n_sections)
-        n, obs_dim = self.n, agent_obs_dim(n_sections)
+    def __init__(
+        self, n_sections: int, hp: Hyperparams, critic: bool = True, observation: ObservationParams | None = None
+    ) -> None:
+        super().__init__(n_sections, observation)
+        n, obs_dim = self.n, self.obs_dim
         self.actor = mlp(obs_dim, hp.actor_hidden, 3, 0.01, stack=1 if hp.shared_actors else n)
         self.log_std = nn.Parameter(torch.full((n, 3), hp.init_log_std))
         self.log_std_bounds = (hp.log_std_min, hp.log_std_max)
@@ -247,6 +311,12 @@ ARCH_MODULES = {
 """The modules of each value of ``softarm.config.ARCHS``."""
 
 
-def build_agent(arch: str, n_sections: int, hp: Hyperparams, critic: bool = True) -> Agent:
-    """The modules of ``arch``; ``critic=False`` builds the actor side only (execution)."""
-    return ARCH_MODULES[arch](n_sections, hp, critic)
+def build_agent(
+    arch: str, n_sections: int, hp: Hyperparams, critic: bool = True, observation: ObservationParams | None = None
+) -> Agent:
+    """The modules of ``arch``; ``critic=False`` builds the actor side only (execution).
+    ``observation`` (default: the paper's full o_i) is what the per-agent actors observe, and
+    IPPO's critics; ``ppo`` sees s whatever it is."""
+    if arch == "ppo":
+        return CentralisedPPO(n_sections, hp, critic)
+    return ARCH_MODULES[arch](n_sections, hp, critic, observation=observation)

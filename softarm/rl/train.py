@@ -82,9 +82,12 @@ def resolve_spec(arch: str, n: int, seed: int, budget: str, config_path: str | P
     if budget not in PRESETS:
         raise ValueError(f"budget must be one of {', '.join(PRESETS)}; got {budget!r}")
     config = load_config(config_path)
-    return RunSpec(
-        arch, n, seed, budget, resolve_preset(config, budget).train, resolve_hparams(config), env_config(config)
-    )
+    env = env_config(config)
+    try:
+        env.observation.check(n)
+    except ValueError as err:
+        raise ValueError(f"env.{err}") from None
+    return RunSpec(arch, n, seed, budget, resolve_preset(config, budget).train, resolve_hparams(config), env)
 
 
 class Learner:
@@ -97,7 +100,7 @@ class Learner:
         self.spec = spec
         self.set_precision(resolve_precision(spec.hparams.precision))
         self.env = ArmBatch(spec.n, spec.budget.num_arms, "nominal", spec.env)
-        self.agent = build_agent(spec.arch, spec.n, spec.hparams)
+        self.agent = build_agent(spec.arch, spec.n, spec.hparams, observation=spec.env.observation)
         self.optimizer = make_optimizer(self.agent, spec.hparams)
         self.norm = RunningNorm(state_dim(spec.n), spec.hparams.normalize_obs)
         self.generator = torch.Generator().manual_seed(spec.seed)

@@ -60,3 +60,26 @@ def test_policy_loader_checks_expected_arch_and_n(trained):
 def test_policy_rejects_wrong_state_width(trained):
     with pytest.raises(ValueError, match="shape"):
         load_policy(trained["mappo"]).act(np.zeros((2, 15)), None)
+
+
+def test_a_local_observation_policy_observes_as_it_was_trained(tmp_path):
+    """The actor is built with the checkpoint's env.observation, whatever env it is evaluated in."""
+    from softarm.config import EnvConfig
+    from softarm.rl.checkpoint import load_checkpoint
+    from softarm.rl.train import resolve_spec, train
+    from tests.rl.rl_helpers import write_config
+
+    config = write_config(
+        tmp_path / "c.yaml",
+        budget={"updates": 1, "rollout_steps": 32, "num_arms": 4, "checkpoint_every": 1},
+        env={"observation": {"kind": "local", "neighbours": 1}},
+        train={"messages": "neighbours"},
+    )
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'mlflow.db'}")
+        train(resolve_spec("mappo", 3, 0, "smoke", config), tmp_path / "run", progress=False)
+    payload = load_checkpoint(tmp_path / "run" / "checkpoints" / "update_00001.pt")
+    own, in_full = TrainedPolicy(payload, deterministic=True), TrainedPolicy(payload, True, env_config=EnvConfig())
+    assert own.agent.obs_dim == in_full.agent.obs_dim == 24 and in_full.env_config.observation.kind == "full"
+    state = np.random.default_rng(0).normal(size=(4, 21))
+    np.testing.assert_array_equal(own.act(state, None), in_full.act(state, None))

@@ -254,3 +254,53 @@ def test_a_checkpoint_from_before_a_new_hyperparameter_resumes(tiny, tmp_path, c
     assert same_configuration(older_env, wanted)
     changed = {**wanted["env"], "task": {**wanted["env"]["task"], "horizon": 7}}
     assert not same_configuration({**wanted, "env": changed}, wanted)
+
+
+def test_a_checkpoint_from_before_the_observation_and_message_options_resumes(tiny):
+    """No env.observation (full) nor train.messages/message_rounds in an older checkpoint: the defaults."""
+    from softarm.rl.train import same_configuration
+
+    spec, _ = tiny
+    wanted = spec.resolved()
+    assert wanted["env"]["observation"] == {"kind": "full", "neighbours": None}
+    older = {
+        **wanted,
+        "env": {k: v for k, v in wanted["env"].items() if k != "observation"},
+        "train": {k: v for k, v in wanted["train"].items() if k not in ("messages", "message_rounds")},
+    }
+    assert same_configuration(older, wanted)
+    local = {**wanted, "env": {**wanted["env"], "observation": {"kind": "local", "neighbours": 0}}}
+    assert not same_configuration(older, local) and not same_configuration(local, wanted)
+    chain = {**wanted, "train": {**wanted["train"], "messages": "neighbours"}}
+    assert not same_configuration(older, chain)
+
+
+def test_a_local_observation_beyond_the_arm_is_refused_before_training(tmp_path):
+    config = write_config(tmp_path / "c.yaml", budget=TINY, env={"observation": {"kind": "local", "neighbours": 3}})
+    assert resolve_spec("mappo", 4, 0, "smoke", config).env.observation.neighbours == 3
+    with pytest.raises(ValueError, match=r"^env\.observation\.neighbours must be in 0\.\.2 for n_sections=3, got 3$"):
+        resolve_spec("mappo", 3, 0, "smoke", config)
+
+
+def test_local_observation_and_neighbour_messages_resume_bit_identically(tmp_path):
+    config = write_config(
+        tmp_path / "c.yaml",
+        budget=TINY,
+        env={"observation": {"kind": "local", "neighbours": 1}},
+        train={"messages": "neighbours", "message_rounds": 2},
+    )
+    spec = resolve_spec("mappo", 4, 0, "smoke", config)
+    train(spec, tmp_path / "reference", progress=False, tracker=Offline())
+
+    def terminate(step):
+        if step == 3:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    with pytest.raises(TrainingInterrupted):
+        train(spec, tmp_path / "run", progress=False, tracker=Offline(terminate))
+    train(spec, tmp_path / "run", progress=False, tracker=Offline())
+    final = "checkpoints/update_00005.pt"
+    assert (tmp_path / "run" / final).read_bytes() == (tmp_path / "reference" / final).read_bytes()
+    payload = load_checkpoint(tmp_path / "run" / final)
+    assert payload["config"]["env"]["observation"] == {"kind": "local", "neighbours": 1}
+    assert payload["model"]["encoder.0.weight"].shape[-2] == 9 + 14
