@@ -344,3 +344,33 @@ def test_workflow_config_checks_the_message_options():
         validate_workflow_config({**WORKFLOW, "train": {"messages": "ring"}})
     with pytest.raises(ValueError, match=r"^train\.message_rounds applies to train\.messages: neighbours"):
         validate_workflow_config({**WORKFLOW, "train": {"message_rounds": 3}})
+
+
+LOCAL_SETTINGS = {
+    "k0": (0, "mean_field", ["mappo", "mappo_nomsg", "ippo"]),
+    "k1": (1, "mean_field", ["mappo", "mappo_nomsg", "ippo"]),
+    "k0_neighbours": (0, "neighbours", ["mappo"]),
+    "k1_neighbours": (1, "neighbours", ["mappo"]),
+}
+
+
+@pytest.mark.parametrize("setting", LOCAL_SETTINGS)
+def test_a_local_observability_override_is_one_setting_on_the_ablation_grid(setting):
+    """Same budget, precision, seeds and scenarios as the published ablation (whose full-observation
+    runs and baselines it reuses), n in {4, 8, 12}; only the observation, messages and archs differ."""
+    k, messages, archs = LOCAL_SETTINGS[setting]
+    ablation = load_config(ROOT / "workflow/overrides/ablation.yaml")
+    override = load_config(ROOT / f"workflow/overrides/local_observability_{setting}.yaml")
+    assert override["env"] == {"observation": {"kind": "local", "neighbours": k}}
+    assert override["train"] == {**ablation["train"], "messages": messages, "message_rounds": 1}
+    assert override.get("budgets") == ablation.get("budgets") and "budget" not in override
+    grid, base = override["grid"], ablation["grid"]
+    assert grid["archs"] == archs and set(archs) <= set(base["archs"])
+    assert grid["n"] == [4, 8, 12] and set(grid["n"]) <= set(base["n"])
+    assert grid["seeds"] == base["seeds"] == [0, 1, 2, 3, 4] and grid["scenarios"] == base["scenarios"]
+    assert grid["baselines"] == []
+
+
+def test_the_local_observability_overrides_are_all_of_its_grid():
+    found = sorted(p.stem for p in (ROOT / "workflow/overrides").glob("local_observability*.yaml"))
+    assert found == sorted(f"local_observability_{s}" for s in LOCAL_SETTINGS)
