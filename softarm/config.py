@@ -19,9 +19,19 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar, TypeVar
 
 N_ELEMENTS = 12
-"""Elements of the Cosserat rod (13 nodes); fixed by the paper."""
+"""Elements of the paper's Cosserat rod (13 nodes): the default of ``physics.n_elements``."""
 
 MAX_SECTIONS = N_ELEMENTS
+MAX_ELEMENTS = 1000
+"""Most elements a rod may have (``physics.n_elements``)."""
+TARGET_MODES = ("fixed", "sampled", "moving")
+"""Where an episode's target comes from (``task.target_mode``): the paper's fixed point, a point
+drawn per episode from the workspace family, or a point moving along a path in it."""
+STARTS = ("rest", "perturbed")
+"""How an episode starts (``task.start``): straight at rest (the paper's) or a random bent shape."""
+SUCCESS_RULES = ("reach", "hold", "none")
+"""What ends an episode as a success (``task.success``): the first step within the radius (the
+paper's), ``task.hold_steps`` consecutive steps within it, or nothing (tracking)."""
 SCENARIOS = ("nominal", "disturbance", "actuator_failure")
 """Scenario 1, 2 and 3 of the paper."""
 ARCHS = ("ppo", "mappo", "ippo", "mappo_nomsg")
@@ -100,6 +110,19 @@ class Range:
             raise ValueError(f"{key} must be {kind if integer else 'in'} {self.text(integer)}, got {value!r}")
 
 
+def check_choices(obj: Any, prefix: str, choices: Mapping[str, tuple[str, ...]]) -> None:
+    """ValueError naming ``prefix.field`` unless each field of ``choices`` holds one of its names."""
+    for name, names in choices.items():
+        if getattr(obj, name) not in names:
+            raise ValueError(f"{prefix}.{name} must be one of {', '.join(names)}; got {getattr(obj, name)!r}")
+
+
+def check_interval(key: str, pair: tuple[float, float] | None) -> None:
+    """ValueError naming ``key`` unless ``pair`` is None or [low, high] with low <= high."""
+    if pair is not None and not pair[0] <= pair[1]:
+        raise ValueError(f"{key} must be [low, high] with low <= high, got {list(pair)}")
+
+
 def check_ranges(obj: Any, prefix: str) -> None:
     """Check every field of the dataclass ``obj`` named in its ``RANGES`` (each element of a tuple;
     None passes where the field is optional); ValueError names ``prefix.field``."""
@@ -140,6 +163,9 @@ class PhysicsParams:
     dt: float = 5.0e-4
     """Integration time step [s]; chosen by the convergence study in docs/physics.md; in (0, 1], and
     at most MAX_SUBSTEPS of them per control step."""
+    n_elements: int = N_ELEMENTS
+    """Elements of the rod (n_elements + 1 nodes; the paper's 12); at least the n of every cell, and a
+    finer rod needs a smaller dt (docs/physics.md, spatial convergence); in 1..1000."""
 
     RANGES: ClassVar[dict[str, Range]] = {
         "length": Range(0, 100, open_low=True),
@@ -150,6 +176,7 @@ class PhysicsParams:
         "damping": Range(0, 1e6),
         "gravity": Range(-1e3, 1e3),
         "dt": Range(0, 1, open_low=True),
+        "n_elements": Range(1, MAX_ELEMENTS),
     }
 
     def __post_init__(self) -> None:
@@ -177,6 +204,33 @@ class TaskParams:
     """Weight of the effort cost in the reward (paper: 1e-3); in [0, 1e6]."""
     blowup_distance: float = 10.0
     """A node farther than this from the base [m] counts as a numerical blow-up (unstable); in (0, 1e6]."""
+    target_mode: str = "fixed"
+    """Where an episode's target g comes from (TARGET_MODES): "fixed", ``target`` (the paper's);
+    "sampled", drawn per episode from the workspace family, the tip of a circular arc of length L
+    with bending angle in ``target_theta`` and bending plane in ``target_phi`` (softarm.envs.task);
+    "moving", a smooth random path of such tips (``target_frequency``)."""
+    target_theta: tuple[float, float] = (0.3, 1.5)
+    """Range [low, high] of the family's bending angle theta [rad], drawn uniformly; each end in
+    [0, 3.14159]. The paper's target is theta = 1."""
+    target_phi: tuple[float, float] = (0.0, 2 * math.pi)
+    """Range [low, high] of the family's bending plane phi [rad] about +x, from +y toward +z, drawn
+    uniformly; at most 2 pi wide, each end in [-6.28319, 6.28319]. The paper's target is phi = pi/4."""
+    target_frequency: float = 0.25
+    """A moving target's theta and phi each follow two sinusoids whose frequencies are drawn in
+    [0.5, 1] times this [Hz]; in (0, 100]."""
+    start: str = "rest"
+    """How an episode starts (STARTS): "rest", straight (the paper's); "perturbed", at rest in a circular
+    arc (the clamped element 0 straight) bent by an angle drawn in ``start_theta`` in a plane drawn in
+    [0, 2 pi), released at the first step."""
+    start_theta: tuple[float, float] = (0.0, 0.5)
+    """Range [low, high] of a perturbed start's bending angle [rad]; each end in [0, 3.14159]."""
+    success: str = "reach"
+    """What ends an episode as a success (SUCCESS_RULES): "reach", the first step with the tip within
+    ``success_radius`` (the paper's); "hold", ``hold_steps`` consecutive such steps; "none", nothing
+    (every episode runs to the horizon: tracking)."""
+    hold_steps: int = 50
+    """Consecutive control steps within the radius that make a "hold" success (50 = 0.1 s); in
+    1..1000000, and at most ``horizon``."""
 
     RANGES: ClassVar[dict[str, Range]] = {
         "control_dt": Range(0, 10, open_low=True),
@@ -187,12 +241,29 @@ class TaskParams:
         "lambda_d": Range(0, 1e6, open_low=True),
         "lambda_a": Range(0, 1e6),
         "blowup_distance": Range(0, 1e6, open_low=True),
+        "target_theta": Range(0, math.pi),
+        "target_phi": Range(-2 * math.pi, 2 * math.pi),
+        "target_frequency": Range(0, 100, open_low=True),
+        "start_theta": Range(0, math.pi),
+        "hold_steps": Range(1, MAX_STEPS),
     }
 
     def __post_init__(self) -> None:
         if len(self.target) != 3:
             raise ValueError(f"task.target must be three finite numbers, got {self.target!r}")
         check_ranges(self, "task")
+        check_choices(self, "task", {"target_mode": TARGET_MODES, "start": STARTS, "success": SUCCESS_RULES})
+        for name in ("target_theta", "target_phi", "start_theta"):
+            check_interval(f"task.{name}", getattr(self, name))
+        if self.target_phi[1] - self.target_phi[0] > 2 * math.pi:
+            raise ValueError(f"task.target_phi must be at most 2 pi wide, got {list(self.target_phi)}")
+        if self.success == "hold" and self.hold_steps > self.horizon:
+            raise ValueError(f"task.hold_steps={self.hold_steps} must be at most task.horizon={self.horizon}")
+
+    @property
+    def varies(self) -> bool:
+        """Whether episodes differ from the paper's (a target, a start or a success rule of their own)."""
+        return (self.target_mode, self.start, self.success) != ("fixed", "rest", "reach")
 
 
 @dataclass(frozen=True)
@@ -205,18 +276,41 @@ class DisturbanceParams:
     """Force held for that one control step [N], 1000 N away from the target; impulse = force * control_dt (2 N s);
     each component in [-1e7, 1e7]."""
     node: int = N_ELEMENTS // 2
-    """Node that receives the impulse (mid-span); in 1..12 (N_ELEMENTS)."""
+    """Node that receives the impulse (mid-span of the paper's 12 elements); in 1..1000 (MAX_ELEMENTS),
+    and at most ``physics.n_elements``."""
+    step_range: tuple[int, int] | None = None
+    """If set, [low, high]: the onset step is drawn per episode, uniformly among low..high, instead of
+    ``step``; each end in 0..1000000."""
+    impulse_range: tuple[float, float] | None = None
+    """If set, [low, high]: the impulse [N s] is drawn per episode, uniformly, instead of
+    |force| * control_dt (the force held for the step is impulse / control_dt); each end in [0, 10000]."""
+    random_direction: bool = False
+    """Draw the impulse's direction per episode, uniformly among those perpendicular to the rod at rest
+    (the y-z plane), instead of ``force``'s."""
 
     RANGES: ClassVar[dict[str, Range]] = {
         "step": Range(0, MAX_STEPS),
         "force": Range(-1e7, 1e7),
-        "node": Range(1, N_ELEMENTS),
+        "node": Range(1, MAX_ELEMENTS),
+        "step_range": Range(0, MAX_STEPS),
+        "impulse_range": Range(0, 1e4),
     }
 
     def __post_init__(self) -> None:
         if len(self.force) != 3:
             raise ValueError(f"disturbance.force must be three finite numbers, got {self.force!r}")
         check_ranges(self, "disturbance")
+        check_interval("disturbance.step_range", self.step_range)
+        check_interval("disturbance.impulse_range", self.impulse_range)
+        if self.impulse_range is not None and not self.random_direction and not any(self.force):
+            raise ValueError(
+                "disturbance.impulse_range needs a direction: a nonzero disturbance.force or random_direction: true"
+            )
+
+    @property
+    def varies(self) -> bool:
+        """Whether the impulse differs between episodes."""
+        return self.step_range is not None or self.impulse_range is not None or self.random_direction
 
 
 @dataclass(frozen=True)
@@ -228,14 +322,28 @@ class FailureParams:
     (MAX_SECTIONS - 1), and below every n it is used with."""
     step: int = 0
     """Control step from which the actuator is dead; in 0..1000000 (MAX_STEPS)."""
+    random_actuator: bool = False
+    """Draw the failed actuator per episode, uniformly among 0..n-1, instead of ``actuator``."""
+    step_range: tuple[int, int] | None = None
+    """If set, [low, high]: the failure's onset is drawn per episode, uniformly among low..high, instead
+    of ``step``; each end in 0..1000000."""
 
     RANGES: ClassVar[dict[str, Range]] = {
         "actuator": Range(0, MAX_SECTIONS - 1),
         "step": Range(0, MAX_STEPS),
+        "step_range": Range(0, MAX_STEPS),
     }
 
     def __post_init__(self) -> None:
         check_ranges(self, "failure")
+        check_interval("failure.step_range", self.step_range)
+        if self.random_actuator and self.actuator is not None:
+            raise ValueError(f"failure.actuator={self.actuator} and failure.random_actuator: true exclude each other")
+
+    @property
+    def varies(self) -> bool:
+        """Whether the failure differs between episodes."""
+        return self.random_actuator or self.step_range is not None
 
     def resolve(self, n_sections: int) -> int:
         actuator = (n_sections - 1) // 2 if self.actuator is None else self.actuator
@@ -296,6 +404,32 @@ class EnvConfig:
 
     def __post_init__(self) -> None:
         self.substeps  # noqa: B018 - a dt that does not divide control_dt is refused here, not in the first job
+        if self.disturbance.node > self.physics.n_elements:
+            raise ValueError(
+                f"disturbance.node={self.disturbance.node} must be at most physics.n_elements={self.physics.n_elements}"
+            )
+        impulse = self.disturbance.impulse_range
+        if impulse is not None and impulse[1] / self.task.control_dt > 1e7:
+            raise ValueError(
+                f"disturbance.impulse_range[1]={impulse[1]} N s over task.control_dt={self.task.control_dt} s "
+                "is a force over 1e7 N"
+            )
+
+    def check_sections(self, n_sections: int) -> None:
+        """ValueError naming the key unless an arm of ``n_sections`` sections can run in this env:
+        one forcing node each, and the failed actuator among them."""
+        if n_sections > self.physics.n_elements:
+            raise ValueError(
+                f"physics.n_elements={self.physics.n_elements} must be at least n_sections={n_sections} "
+                "(one forcing node per section)"
+            )
+        if not self.failure.random_actuator:
+            self.failure.resolve(n_sections)
+
+    @property
+    def varies(self) -> bool:
+        """Whether any episode parameter is drawn or evolves per episode (False: the paper's task)."""
+        return self.task.varies or self.disturbance.varies or self.failure.varies
 
     @property
     def substeps(self) -> int:

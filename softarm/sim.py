@@ -32,12 +32,13 @@ from elastica import (
 from softarm.config import N_ELEMENTS, PhysicsParams
 
 N_NODES = N_ELEMENTS + 1
+"""Nodes of the paper's rod (``physics.n_elements`` + 1 in general)."""
 
 
 def make_rod(physics: PhysicsParams) -> CosseratRod:
-    """A straight rod along +x from the origin, normal +z."""
+    """A straight rod of ``physics.n_elements`` elements along +x from the origin, normal +z."""
     return CosseratRod.straight_rod(
-        n_elements=N_ELEMENTS,
+        n_elements=physics.n_elements,
         start=np.zeros(3),
         direction=np.array([1.0, 0.0, 0.0]),
         normal=np.array([0.0, 0.0, 1.0]),
@@ -67,24 +68,27 @@ class BlockOperators:
         (block,) = list(self.final_systems())
         self.block = block
         n_rods = block.n_rods
+        n_nodes = self.block_physics.n_elements + 1
         # Rods sit in the block at a fixed stride (their nodes, elements and Voronoi points
         # plus the ghosts between rods), so per-arm views are strided views, not copies.
-        stride = int(block.start_idx_in_rod_nodes[1]) if n_rods > 1 else N_NODES + 1
+        stride = int(block.start_idx_in_rod_nodes[1]) if n_rods > 1 else n_nodes + 1
         assert np.all(np.diff(block.start_idx_in_rod_nodes[:n_rods]) == stride)
         assert np.all(np.diff(block.start_idx_in_rod_elems[:n_rods]) == stride)
         self.rod_stride = stride
-        self.arm_positions = rod_view(block.position_collection, n_rods, stride, N_NODES)
-        """[3, B, N_NODES] view of the node positions."""
-        self.arm_forces = rod_view(block.external_forces, n_rods, stride, N_NODES)
+        self.arm_positions = rod_view(block.position_collection, n_rods, stride, n_nodes)
+        """[3, B, n_nodes] view of the node positions."""
+        self.arm_directors = rod_view(block.director_collection, n_rods, stride, n_nodes - 1)
+        """[3, 3, B, n_elements] view of the element directors."""
+        self.arm_forces = rod_view(block.external_forces, n_rods, stride, n_nodes)
         self.base_position = rod_view(block.position_collection, n_rods, stride, 1)
         self.base_velocity = rod_view(block.velocity_collection, n_rods, stride, 1)
         self.base_directors = rod_view(block.director_collection, n_rods, stride, 1)
         self.base_omega = rod_view(block.omega_collection, n_rods, stride, 1)
         self.fixed_position = self.base_position.copy()
         self.fixed_directors = self.base_directors.copy()
-        self.hold_forces = np.zeros((3, n_rods, N_NODES))
-        self.gravity_forces = np.zeros((3, n_rods, N_NODES))
-        self.gravity_forces[2] = -self.block_physics.gravity * rod_view(block.mass, n_rods, stride, N_NODES)
+        self.hold_forces = np.zeros((3, n_rods, n_nodes))
+        self.gravity_forces = np.zeros((3, n_rods, n_nodes))
+        self.gravity_forces[2] = -self.block_physics.gravity * rod_view(block.mass, n_rods, stride, n_nodes)
         self.damping_factor = np.exp(-self.block_physics.damping * self.block_physics.dt)
 
         self._feature_group_synchronize.append_id(self)
@@ -130,7 +134,7 @@ class _RodCollection(BaseSystemCollection, Constraints, Forcing, Damping):
 
 
 class _HeldNodeForces(NoForces):
-    """Per-rod forcing: adds a held (3, N_NODES) force array to the rod's nodes."""
+    """Per-rod forcing: adds a held (3, n_nodes) force array to the rod's nodes."""
 
     def __init__(self, forces: np.ndarray) -> None:
         super().__init__()
@@ -149,6 +153,7 @@ class BlockArmSimulator:
         self.physics = physics
         self.num_arms = num_arms
         self.substeps = substeps
+        self.n_nodes = physics.n_elements + 1
         self.collection = _BlockCollection()
         self.collection.block_physics = physics
         for _ in range(num_arms):
@@ -174,7 +179,7 @@ class BlockArmSimulator:
         }
 
     def set_forces(self, node_forces: np.ndarray) -> None:
-        """Hold ``node_forces`` [B, N_NODES, 3] (N) during the next control step."""
+        """Hold ``node_forces`` [B, n_nodes, 3] (N) during the next control step."""
         np.add(node_forces.transpose(2, 0, 1), self.collection.gravity_forces, out=self.collection.hold_forces)
 
     def advance(self) -> None:
@@ -185,7 +190,7 @@ class BlockArmSimulator:
 
     @property
     def positions(self) -> np.ndarray:
-        """Node positions [B, N_NODES, 3] (m), a copy."""
+        """Node positions [B, n_nodes, 3] (m), a copy."""
         return self.collection.arm_positions.transpose(1, 2, 0).copy()
 
     def node_positions(self, nodes: np.ndarray) -> np.ndarray:
@@ -198,6 +203,18 @@ class BlockArmSimulator:
             for name, array in self._arrays.items():
                 sl = self._rod_slices[array.shape[-1]][b]
                 array[..., sl] = self._rest[name][..., sl]
+
+    @property
+    def rest_directors(self) -> np.ndarray:
+        """[3, 3] directors (rows d1, d2, d3) of every element at rest."""
+        return self._rest["director_collection"][..., 0].copy()
+
+    def set_shapes(self, arms: np.ndarray, positions: np.ndarray, directors: np.ndarray) -> None:
+        """Write node positions [K, n_nodes, 3] and element directors [K, 3, 3, n_elements] into
+        ``arms`` [K] (velocities as they are: call after :meth:`reset_arms` for a shape at rest)."""
+        arms = np.asarray(arms, dtype=np.intp)
+        self.collection.arm_positions[:, arms] = positions.transpose(2, 0, 1)
+        self.collection.arm_directors[:, :, arms] = directors.transpose(1, 2, 0, 3)
 
     def get_state(self) -> dict[str, np.ndarray]:
         """Copies of every state array (for checkpoints)."""
@@ -230,12 +247,13 @@ class NaiveArmSimulator:
         self.collections: list[_RodCollection] = []
         self.rods: list[CosseratRod] = []
         self.held: list[np.ndarray] = []
+        self.n_nodes = n_nodes = physics.n_elements + 1
         for _ in range(num_arms):
             collection = _RodCollection()
             rod = make_rod(physics)
             collection.append(rod)
             collection.constrain(rod).using(OneEndFixedBC, constrained_position_idx=(0,), constrained_director_idx=(0,))
-            held = np.zeros((3, N_NODES))
+            held = np.zeros((3, n_nodes))
             collection.add_forcing_to(rod).using(_HeldNodeForces, held)
             collection.dampen(rod).using(
                 AnalyticalLinearDamper, uniform_damping_constant=physics.damping, time_step=physics.dt
@@ -244,7 +262,7 @@ class NaiveArmSimulator:
             self.collections.append(collection)
             self.rods.append(rod)
             self.held.append(held)
-        self.gravity = np.zeros((3, N_NODES))
+        self.gravity = np.zeros((3, n_nodes))
         self.gravity[2] = -physics.gravity * self.rods[0].mass
         self.time = np.float64(0.0)
         self._arrays = [state_arrays(next(c.final_systems())) for c in self.collections]
@@ -254,6 +272,15 @@ class NaiveArmSimulator:
         for b in np.asarray(arms, dtype=np.intp):
             for name, array in self._arrays[b].items():
                 array[...] = self._rest[b][name]
+
+    @property
+    def rest_directors(self) -> np.ndarray:
+        return self._rest[0]["director_collection"][..., 0].copy()
+
+    def set_shapes(self, arms: np.ndarray, positions: np.ndarray, directors: np.ndarray) -> None:
+        for b, pos, dirs in zip(np.asarray(arms, dtype=np.intp), positions, directors):
+            self.rods[b].position_collection[...] = pos.T
+            self.rods[b].director_collection[...] = dirs
 
     def get_state(self) -> dict[str, np.ndarray]:
         state = {f"{b}.{k}": v.copy() for b, arrays in enumerate(self._arrays) for k, v in arrays.items()}

@@ -16,15 +16,17 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from softarm.config import MAX_SECTIONS, N_ELEMENTS, SCENARIOS, EnvConfig, ObservationParams
-from softarm.sim import N_NODES, BlockArmSimulator, NaiveArmSimulator
+from softarm.envs import task as tasks_
+from softarm.sim import BlockArmSimulator, NaiveArmSimulator
 
 BACKENDS = {"block": BlockArmSimulator, "naive": NaiveArmSimulator}
 
 
-def forcing_nodes(n_sections: int) -> np.ndarray:
-    """Node indices of the n forcing points: evenly spread, the last one at the tip (node 12)."""
+def forcing_nodes(n_sections: int, n_elements: int = N_ELEMENTS) -> np.ndarray:
+    """Node indices of the n forcing points on a rod of ``n_elements``: evenly spread, the last one
+    at the tip (node 12 of the paper's rod)."""
     check_n_sections(n_sections)
-    return np.floor(N_ELEMENTS * np.arange(1, n_sections + 1) / n_sections + 0.5).astype(np.intp)
+    return np.floor(n_elements * np.arange(1, n_sections + 1) / n_sections + 0.5).astype(np.intp)
 
 
 def check_n_sections(n_sections: Any) -> int:
@@ -171,9 +173,14 @@ class StepResult(NamedTuple):
 class ArmBatch:
     """B arms performing the reaching task in one scenario.
 
-    ``autoreset=True`` (what the learners use) writes the rest state into arms whose episode
-    ended within the same ``step``; :attr:`StepResult.final_state` keeps what they reached.
-    With ``autoreset=False`` ended arms keep their state until :meth:`reset_arms`.
+    ``autoreset=True`` (what the learners use) writes the start state of a new episode into arms
+    whose episode ended within the same ``step``; :attr:`StepResult.final_state` keeps what they
+    reached. With ``autoreset=False`` ended arms keep their state until :meth:`reset_arms`.
+
+    Each arm's episode has its own parameters (:attr:`tasks`, :mod:`softarm.envs.task`): in the
+    paper's task they are the config's fixed values; where the config draws some per episode
+    (target, start, push, failure), :meth:`reset_arms` takes the draws it is given or, for the
+    autoreset and :meth:`reset`, those of ``task_stream`` (default: the training stream of seed 0).
     """
 
     def __init__(
@@ -184,6 +191,7 @@ class ArmBatch:
         config: EnvConfig | None = None,
         autoreset: bool = True,
         backend: str = "block",
+        task_stream: tasks_.TaskStream | None = None,
     ) -> None:
         self.n = check_n_sections(n_sections)
         self.scenario = check_scenario(scenario)
@@ -195,18 +203,35 @@ class ArmBatch:
         self.num_arms = int(num_arms)
         self.autoreset = autoreset
         self.task = config.task
-        self.nodes = forcing_nodes(self.n)
-        self.failed_actuator = config.failure.resolve(self.n) if scenario == "actuator_failure" else None
-        self.disturbance_step = config.disturbance.step if scenario == "disturbance" else None
+        config.check_sections(self.n)
+        self.nodes = forcing_nodes(self.n, config.physics.n_elements)
+        failure = config.failure
+        self.failed_actuator = (
+            failure.resolve(self.n) if scenario == "actuator_failure" and not failure.random_actuator else None
+        )
+        """The failed actuator where it is the same in every episode (else None: see :attr:`tasks`)."""
+        fixed_push = config.disturbance.step_range is None
+        self.disturbance_step = config.disturbance.step if scenario == "disturbance" and fixed_push else None
+        """The impulse's step where it is the same in every episode (else None: see :attr:`tasks`)."""
         self.target = np.asarray(config.task.target, dtype=np.float64)
+        """The fixed target (``task.target``); each arm's current one is in :attr:`targets`."""
+        self.draws = tasks_.needs_draws(config, scenario)
+        """Whether an episode takes draws (a target, start, push or failure of its own)."""
+        self.task_stream = task_stream or (tasks_.TaskStream(0) if self.draws else None)
         self.sim = BACKENDS[backend](config.physics, self.num_arms, config.substeps)
 
         rest = self.sim.positions[0]
         self.rest_positions = rest
-        """[N_NODES, 3] node positions at rest."""
+        """[n_nodes, 3] node positions at rest."""
         self._rest_p = rest[self.nodes]
         self._rest_d = np.linalg.norm(self._rest_p - self.target, axis=-1)
-        self._node_forces = np.zeros((self.num_arms, N_NODES, 3))
+        self._node_forces = np.zeros((self.num_arms, self.sim.n_nodes, 3))
+        self.tasks = tasks_.fixed_tasks(config, self.n, scenario, self.num_arms)
+        """Each arm's episode parameters (:class:`softarm.envs.task.EpisodeTasks`)."""
+        self.targets = self.tasks.target.copy()
+        """[B, 3] each arm's target now (it moves with ``task.target_mode: moving``)."""
+        self.inside = np.zeros(self.num_arms, dtype=np.int64)
+        """Consecutive control steps each tip has been within the success radius."""
         self.p = np.empty((self.num_arms, self.n, 3))
         self.f = np.empty((self.num_arms, self.n, 3))
         self.d = np.empty((self.num_arms, self.n))
@@ -227,24 +252,51 @@ class ArmBatch:
 
     @property
     def rest_tip_distance(self) -> float:
+        """Distance from the rest tip to the fixed target (``task.target``)."""
         return float(self._rest_d[-1])
 
+    @property
+    def tip_distance(self) -> np.ndarray:
+        """[B] each tip's distance to its target now [m]."""
+        return self.d[:, -1].copy()
+
     def _clear(self, arms: np.ndarray) -> None:
-        self.p[arms] = self._rest_p
+        if self.draws:
+            self.targets[arms] = self.tasks.target[arms]
+            self.p[arms] = self.sim.node_positions(self.nodes)[arms]
+            self.d[arms] = np.linalg.norm(self.p[arms] - self.targets[arms, None, :], axis=-1)
+        else:
+            self.p[arms] = self._rest_p
+            self.d[arms] = self._rest_d
         self.f[arms] = 0.0
-        self.d[arms] = self._rest_d
         self.t[arms] = 0
+        self.inside[arms] = 0
 
     def reset(self) -> np.ndarray:
-        """Put every arm at rest; returns the state [B, 6n+3]."""
+        """Start a new episode in every arm; returns the state [B, 6n+3]."""
         self.reset_arms(np.arange(self.num_arms))
         return self.state()
 
-    def reset_arms(self, arms: np.ndarray) -> None:
-        """Write the rest state into ``arms`` (indices) in place."""
+    def reset_arms(self, arms: np.ndarray, draws: np.ndarray | None = None) -> None:
+        """Start a new episode in ``arms`` (indices), in place: at rest, or where :attr:`draws`, with
+        the parameters of ``draws`` [len(arms), N_DRAWS] (default: the next of :attr:`task_stream`)."""
         arms = np.asarray(arms, dtype=np.intp)
         if arms.size:
             self.sim.reset_arms(arms)
+            if self.draws:
+                if draws is None:
+                    draws = self.task_stream.draw(arms.size)
+                episodes = tasks_.sample_tasks(self.config, self.n, self.scenario, draws)
+                self.tasks.put(arms, episodes)
+                if self.task.start == "perturbed":
+                    positions, directors = tasks_.bent_shape(
+                        episodes.start_theta,
+                        episodes.start_phi,
+                        self.sim.rest_directors,
+                        self.config.physics.length,
+                        self.config.physics.n_elements,
+                    )
+                    self.sim.set_shapes(arms, positions, directors)
             self._clear(arms)
 
     def start_clocks(self, steps: np.ndarray) -> None:
@@ -256,12 +308,9 @@ class ArmBatch:
         self.t[...] = steps
 
     def state(self) -> np.ndarray:
-        """Global state s = [p_1..p_n, f_1..f_n, g], [B, 6n+3]."""
+        """Global state s = [p_1..p_n, f_1..f_n, g], [B, 6n+3] (g: each arm's target now)."""
         batch = self.num_arms
-        return np.concatenate(
-            [self.p.reshape(batch, -1), self.f.reshape(batch, -1), np.broadcast_to(self.target, (batch, 3))],
-            axis=1,
-        )
+        return np.concatenate([self.p.reshape(batch, -1), self.f.reshape(batch, -1), self.targets], axis=1)
 
     def agent_observations(self, state: np.ndarray | None = None) -> np.ndarray:
         """[B, n, agent_obs_dim] per-agent observations of ``state`` (default: the current one),
@@ -277,8 +326,10 @@ class ArmBatch:
             raise ValueError("actions must be finite")
         f_max = self.task.f_max
         forces = np.clip(actions, -f_max, f_max).reshape(self.num_arms, self.n, 3)
-        if self.failed_actuator is not None:
-            forces[self.t >= self.config.failure.step, self.failed_actuator] = 0.0
+        if self.scenario == "actuator_failure":
+            failed = self.tasks.failed_actuator
+            dead = np.flatnonzero((failed >= 0) & (self.t >= self.tasks.failure_step))
+            forces[dead, failed[dead]] = 0.0
         return forces
 
     def step(self, actions: np.ndarray) -> StepResult:
@@ -286,23 +337,26 @@ class ArmBatch:
         task = self.task
         forces = self.applied_forces(actions)
         node_forces = self._node_forces
-        if self.disturbance_step is not None:
+        if self.scenario == "disturbance":
             node = self.config.disturbance.node
             node_forces[:, node] = 0.0
             node_forces[:, self.nodes] = forces
-            node_forces[self.t == self.disturbance_step, node] += self.config.disturbance.force
+            hit = self.t == self.tasks.push_step
+            node_forces[hit, node] += self.tasks.push_force[hit]
         else:
             node_forces[:, self.nodes] = forces
         self.sim.set_forces(node_forces)
         self.sim.advance()
         self.t += 1
+        if task.target_mode == "moving":
+            self.targets = tasks_.target_at(self.config, self.tasks.path, self.t * task.control_dt)
 
         p = self.sim.node_positions(self.nodes)
         # NaN fails the comparison too, so this one test catches blow-ups and non-finite states.
         unstable = ~(np.abs(p) <= task.blowup_distance).all(axis=(1, 2))
         if unstable.any():
             p[unstable] = self.p[unstable]
-        diff = p - self.target
+        diff = p - self.targets[:, None, :]
         d = np.sqrt(np.einsum("bni,bni->bn", diff, diff))
         delta = self.d - d
         cost = np.sqrt(np.einsum("bni,bni->bn", forces, forces)) / task.f_max
@@ -311,7 +365,14 @@ class ArmBatch:
         self.p, self.f, self.d = p, forces, d
 
         tip_distance = d[:, -1].copy()  # not a view: an autoreset below rewrites self.d (= d)
-        success = (tip_distance <= task.success_radius) & ~unstable
+        within = (tip_distance <= task.success_radius) & ~unstable
+        self.inside = np.where(within, self.inside + 1, 0)
+        if task.success == "reach":
+            success = within
+        elif task.success == "hold":
+            success = self.inside >= task.hold_steps
+        else:
+            success = np.zeros(self.num_arms, dtype=bool)
         terminated = success | unstable
         truncated = (self.t >= task.horizon) & ~terminated
         final_state = self.state()
@@ -342,9 +403,16 @@ class ArmBatch:
         )
 
     def get_state(self) -> dict[str, np.ndarray]:
-        """Everything needed to continue every arm mid-episode (for checkpoints)."""
+        """Everything needed to continue every arm mid-episode (for checkpoints); beyond the paper's
+        task, each arm's episode parameters, its steps within the radius and the task stream's counter."""
         sim = {f"sim.{k}": v for k, v in self.sim.get_state().items()}
-        return sim | {"p": self.p.copy(), "f": self.f.copy(), "d": self.d.copy(), "t": self.t.copy()}
+        state = sim | {"p": self.p.copy(), "f": self.f.copy(), "d": self.d.copy(), "t": self.t.copy()}
+        if self.draws or self.task.success != "reach":
+            state |= {f"task.{k}": v.copy() for k, v in self.tasks._asdict().items()}
+            state |= {"task.targets": self.targets.copy(), "task.inside": self.inside.copy()}
+            if self.task_stream is not None:
+                state["task.count"] = np.array([self.task_stream.count], dtype=np.int64)
+        return state
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         self.sim.set_state({k[4:]: v for k, v in state.items() if k.startswith("sim.")})
@@ -352,3 +420,12 @@ class ArmBatch:
         self.f[...] = state["f"]
         self.d[...] = state["d"]
         self.t[...] = state["t"]
+        # A state of the paper's task has no task.* entries: its parameters are the fixed ones.
+        for name, array in self.tasks._asdict().items():
+            if f"task.{name}" in state:
+                array[...] = state[f"task.{name}"]
+        if "task.targets" in state:
+            self.targets[...] = state["task.targets"]
+            self.inside[...] = state["task.inside"]
+        if "task.count" in state and self.task_stream is not None:
+            self.task_stream.count = int(state["task.count"][0])

@@ -17,6 +17,7 @@ from gymnasium.vector.utils import batch_space
 
 from softarm.config import EnvConfig
 from softarm.envs.core import ArmBatch, StepResult
+from softarm.envs.task import TaskStream
 
 
 def _spaces(batch: ArmBatch) -> tuple[gym.spaces.Box, gym.spaces.Box]:
@@ -31,7 +32,7 @@ def _info(batch: ArmBatch, result: StepResult | None) -> dict[str, np.ndarray]:
     num = batch.num_arms
     if result is None:
         info = {
-            "tip_distance": np.full(num, batch.rest_tip_distance),
+            "tip_distance": batch.tip_distance,
             "is_success": np.zeros(num, dtype=bool),
             "unstable": np.zeros(num, dtype=bool),
             "episode_step": np.zeros(num, dtype=np.int64),
@@ -45,16 +46,18 @@ def _info(batch: ArmBatch, result: StepResult | None) -> dict[str, np.ndarray]:
             "agent_rewards": result.agent_rewards,
             "action_norm": result.action_norm,
         }
-    if batch.disturbance_step is not None:
-        info["disturbance_step"] = np.full(num, batch.disturbance_step)
-    if batch.failed_actuator is not None:
-        info["failed_actuator"] = np.full(num, batch.failed_actuator)
-        info["failure_step"] = np.full(num, batch.config.failure.step)
+    if batch.scenario == "disturbance":
+        info["disturbance_step"] = batch.tasks.push_step.copy()
+    if batch.scenario == "actuator_failure":
+        info["failed_actuator"] = batch.tasks.failed_actuator.copy()
+        info["failure_step"] = batch.tasks.failure_step.copy()
+    if batch.draws:
+        info["target"] = batch.tasks.target.copy()
     return info
 
 
 class SoftArmEnv(gym.Env):
-    """One soft arm reaching a fixed target (the paper's environment)."""
+    """One soft arm reaching a target (the paper's environment; the task family of ``config``)."""
 
     metadata: ClassVar[dict] = {"render_modes": []}
 
@@ -71,7 +74,11 @@ class SoftArmEnv(gym.Env):
         self.scenario = scenario
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """A new episode; ``seed`` restarts the episodes' task stream (targets, starts, pushes,
+        failures where the config draws them: :mod:`softarm.envs.task`) at that seed."""
         super().reset(seed=seed)
+        if seed is not None and self.batch.draws:
+            self.batch.task_stream = TaskStream(seed)
         state = self.batch.reset()
         return state[0], {k: v[0] for k, v in _info(self.batch, None).items()}
 
@@ -120,6 +127,8 @@ class SoftArmVectorEnv(VectorEnv):
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         if seed is not None:
             self._np_random, _ = gym.utils.seeding.np_random(seed if isinstance(seed, int) else seed[0])
+            if self.batch.draws:
+                self.batch.task_stream = TaskStream(seed if isinstance(seed, int) else seed[0])
         self._needs_reset[:] = False
         state = self.batch.reset()
         return state, _with_masks(_info(self.batch, None))

@@ -15,7 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
-from softarm.config import N_ELEMENTS, EnvConfig
+from softarm.config import EnvConfig
 from softarm.envs.core import forcing_nodes, split_state
 from softarm.evaluation.noise import NoiseKind
 
@@ -53,9 +53,10 @@ class RandomPolicy:
 class ScriptedPolicy:
     """Proportional feedback of every forcing point toward a reference shape that ends at g.
 
-    The reference displaces node k of the rest rod by (k / 12)^2 * (g - rest tip): a
+    The reference displaces node k of the rest rod of N elements by (k / N)^2 * (g - rest tip): a
     cantilever-like shape whose tip is the target. f_i = clip(gain * (p_ref_i - p_i), f_max).
-    It uses only the state s, like any policy, and takes no noise.
+    It uses only the state s, like any policy, and takes no noise: g is read from each row of the
+    state, so the reference is that of each episode's own target, and follows a moving one.
     """
 
     arch = "scripted"
@@ -67,16 +68,22 @@ class ScriptedPolicy:
         self.env_config = config
         self.f_max = config.task.f_max
         self.gain = gain
-        nodes = forcing_nodes(n_sections)
+        elements = config.physics.n_elements
+        nodes = forcing_nodes(n_sections, elements)
         length = config.physics.length
-        rest = np.stack([nodes * length / N_ELEMENTS, np.zeros(n_sections), np.zeros(n_sections)], axis=1)
-        target = np.asarray(config.task.target)
-        shape = (nodes / N_ELEMENTS) ** 2
-        self.reference = rest + shape[:, None] * (target - np.array([length, 0.0, 0.0]))
+        self._rest = np.stack([nodes * length / elements, np.zeros(n_sections), np.zeros(n_sections)], axis=1)
+        self._rest_tip = np.array([length, 0.0, 0.0])
+        self._shape = (nodes / elements) ** 2
+        self.reference = self.reference_for(np.asarray(config.task.target))
+        """[n, 3] the reference shape of the fixed target (``task.target``)."""
+
+    def reference_for(self, target: np.ndarray) -> np.ndarray:
+        """[..., n, 3] reference shapes of targets [..., 3]."""
+        return self._rest + self._shape[:, None] * (target[..., None, :] - self._rest_tip)
 
     def act(self, state: np.ndarray, noise: np.ndarray | None) -> np.ndarray:
-        p, _, _ = split_state(state, self.n_sections)
-        forces = np.clip(self.gain * (self.reference - p), -self.f_max, self.f_max)
+        p, _, g = split_state(state, self.n_sections)
+        forces = np.clip(self.gain * (self.reference_for(g) - p), -self.f_max, self.f_max)
         return forces.reshape(state.shape[0], -1)
 
 

@@ -1,10 +1,11 @@
 """The episode runner: B episodes at a time on one :class:`~softarm.envs.core.ArmBatch` (the paper's III.C-D).
 
-The batch runs with ``autoreset=False``; a slot whose episode ends is put at rest and takes the
-next episode index, so the block stays full. Episode ``i`` depends only on (policy, scenario,
-seed, i): the env is deterministic given the actions and every episode starts at rest, and the
-only randomness is the policy's action noise, drawn from the stream of (seed, i)
-(:mod:`softarm.evaluation.noise`).
+The batch runs with ``autoreset=False``; a slot whose episode ends starts the next episode index,
+so the block stays full. Episode ``i`` depends only on (policy, scenario, seed, i): the env is
+deterministic given the actions, and the only randomness is the policy's action noise, drawn from
+the stream of (seed, i) (:mod:`softarm.evaluation.noise`), and, where the config draws them, the
+episode's own target, start, push and failure, drawn from its task stream (seed, i)
+(:func:`softarm.envs.task.episode_draws`).
 """
 
 from __future__ import annotations
@@ -16,10 +17,11 @@ import numpy as np
 import pyarrow as pa
 
 from softarm.config import EnvConfig
+from softarm.envs import task as tasks_
 from softarm.envs.core import ArmBatch, StepResult, check_n_sections, check_scenario, split_state
 from softarm.evaluation import noise
 from softarm.evaluation.policies import Controller
-from softarm.lake.evaluation import EpisodeRows, StepRows, episodes_table, steps_table
+from softarm.lake.evaluation import EpisodeRows, EpisodeTaskRows, StepRows, episodes_table, steps_table
 
 SATURATED = 0.99
 """A force component counts as saturated at |f| >= SATURATED * f_max (tanh never reaches 1)."""
@@ -29,23 +31,39 @@ class EpisodeAccumulator:
     """Per-slot running metrics of the episodes in B slots; pure numpy, no env.
 
     ``onset_step`` is the 0-based control step during which the disturbance acts (None
-    outside the disturbance scenario). An episode whose step count reaches L has seen
-    the impulse when L > onset_step; its settling time is L - onset_step control steps
-    (the impulse step counts as the first), defined only for a success after the onset.
+    outside the disturbance scenario; per slot, set by :meth:`start`, where episodes draw it).
+    An episode whose step count reaches L has seen the impulse when L > onset_step; its settling
+    time is L - onset_step control steps (the impulse step counts as the first), defined only for
+    a success after the onset. ``success_radius`` counts the steps within it; ``hold_steps`` (1:
+    ``reach``) dates a success's arrival, the settle step, L - hold_steps + 1.
     """
 
-    def __init__(self, num_slots: int, onset_step: int | None = None) -> None:
-        self.onset_step = onset_step
+    def __init__(
+        self,
+        num_slots: int,
+        onset_step: int | None = None,
+        success_radius: float = 0.0,
+        hold_steps: int = 1,
+    ) -> None:
+        self.onset_step = None if onset_step is None else np.full(num_slots, onset_step, dtype=np.int64)
+        self.success_radius = success_radius
+        self.hold_steps = hold_steps
         self.ret = np.zeros(num_slots)
         self.action_sum = np.zeros(num_slots)
         self.saturated_sum = np.zeros(num_slots)
         self.min_distance = np.full(num_slots, np.inf)
+        self.distance_sum = np.zeros(num_slots)
+        self.within_sum = np.zeros(num_slots)
 
-    def start(self, slots: np.ndarray) -> None:
+    def start(self, slots: np.ndarray, onset_step: np.ndarray | None = None) -> None:
         self.ret[slots] = 0.0
         self.action_sum[slots] = 0.0
         self.saturated_sum[slots] = 0.0
         self.min_distance[slots] = np.inf
+        self.distance_sum[slots] = 0.0
+        self.within_sum[slots] = 0.0
+        if onset_step is not None and self.onset_step is not None:
+            self.onset_step[slots] = onset_step
 
     def observe(self, result: StepResult, active: np.ndarray, saturated: np.ndarray) -> None:
         """Add one step of ``result`` to the slots where ``active`` (bool [B]) holds; ``saturated``
@@ -54,6 +72,9 @@ class EpisodeAccumulator:
         self.saturated_sum += np.where(active, saturated, 0.0)
         self.action_sum += np.where(active, result.action_norm, 0.0)
         self.min_distance = np.where(active, np.minimum(self.min_distance, result.tip_distance), self.min_distance)
+        self.distance_sum += np.where(active, result.tip_distance, 0.0)
+        within = (result.tip_distance <= self.success_radius) & ~result.unstable
+        self.within_sum += (active & within).astype(np.float64)
 
     def finish(self, result: StepResult, slots: np.ndarray, episodes: np.ndarray) -> EpisodeRows:
         """Rows of the episodes ``episodes`` [len(slots)] that ended in ``result`` at ``slots``."""
@@ -61,7 +82,8 @@ class EpisodeAccumulator:
         success = result.success[slots].astype(bool)
         settling: np.ndarray | None = None
         if self.onset_step is not None:
-            settling = np.where(success & (length > self.onset_step), length - self.onset_step, -1)
+            onset = self.onset_step[slots]
+            settling = np.where(success & (length > onset), length - onset, -1)
         return EpisodeRows(
             episode=episodes,
             success=success,
@@ -76,6 +98,27 @@ class EpisodeAccumulator:
             saturation=self.saturated_sum[slots] / length,
         )
 
+    def task_rows(self, result: StepResult, slots: np.ndarray, tasks: tasks_.EpisodeTasks) -> EpisodeTaskRows:
+        """The task columns of the episodes that ended in ``result`` at ``slots``, whose parameters
+        are ``tasks`` (those of the slots, taken before they start another episode)."""
+        length = result.episode_step[slots].astype(np.int64)
+        success = result.success[slots].astype(bool)
+        return EpisodeTaskRows(
+            target=tasks.target,
+            target_theta=tasks.theta,
+            target_phi=tasks.phi,
+            start_theta=tasks.start_theta,
+            start_phi=tasks.start_phi,
+            onset_step=tasks.push_step,
+            push_impulse=tasks.push_impulse,
+            push_angle=tasks.push_angle,
+            failed_actuator=tasks.failed_actuator,
+            failure_step=tasks.failure_step,
+            settle_step=np.where(success, length - self.hold_steps + 1, -1),
+            mean_distance=self.distance_sum[slots] / length,
+            within_fraction=self.within_sum[slots] / length,
+        )
+
 
 @dataclass(frozen=True)
 class EvalResult:
@@ -88,8 +131,23 @@ class EvalResult:
 
 
 def _concatenate(batches: list, cls):
-    """One ``cls`` batch of the field-wise concatenation of ``batches`` (None fields stay None)."""
-    return cls(*(None if parts[0] is None else np.concatenate(parts) for parts in zip(*batches)))
+    """One ``cls`` batch of the field-wise concatenation of ``batches`` (None fields stay None, a
+    field that is itself a batch of arrays is concatenated field-wise)."""
+    return cls(
+        *(
+            None
+            if parts[0] is None
+            else _concatenate(parts, type(parts[0]))
+            if isinstance(parts[0], tuple)
+            else np.concatenate(parts)
+            for parts in zip(*batches)
+        )
+    )
+
+
+def _take(batch, rows: np.ndarray):
+    """``batch`` (a NamedTuple of arrays, fields possibly None or batches) at ``rows``."""
+    return type(batch)(*(None if c is None else _take(c, rows) if isinstance(c, tuple) else c[rows] for c in batch))
 
 
 def run_episodes(
@@ -124,7 +182,13 @@ def run_episodes(
     slots_n = min(batch_size, episodes)
     env = ArmBatch(n, slots_n, scenario, config, autoreset=False)
     env.reset()
-    acc = EpisodeAccumulator(slots_n, env.disturbance_step)
+    task = config.task
+    acc = EpisodeAccumulator(
+        slots_n,
+        int(env.tasks.push_step[0]) if scenario == "disturbance" else None,
+        success_radius=task.success_radius,
+        hold_steps=task.hold_steps if task.success == "hold" else 1,
+    )
     dim = env.action_dim
     slot_episode = np.full(slots_n, -1, dtype=np.int64)
     keys = np.zeros((slots_n, 2), dtype=np.uint64)
@@ -133,7 +197,6 @@ def run_episodes(
     next_episode = episode_start
     finished: list[EpisodeRows] = []
     step_rows: list[StepRows] = []
-    rest_nodes = env.rest_positions.reshape(-1)
 
     def record(
         slots: np.ndarray,
@@ -144,7 +207,7 @@ def run_episodes(
         distance: np.ndarray,
         nodes: np.ndarray,
     ) -> None:
-        p, f, _ = split_state(state, n)
+        p, f, g = split_state(state, n)
         step_rows.append(
             StepRows(
                 episode=slot_episode[slots].copy(),
@@ -155,6 +218,7 @@ def run_episodes(
                 action_magnitude=action,
                 forces=f.reshape(len(slots), -1),
                 nodes=nodes,
+                target=g.copy(),
             )
         )
 
@@ -163,14 +227,20 @@ def run_episodes(
         take = slots[: max(0, min(len(slots), end - next_episode))]
         slot_episode[slots] = -1
         slot_step[slots] = 0
+        if env.draws:  # the episode's own parameters; an idle slot rests in any (the middle draws)
+            idle = slots[take.size :]
+            if idle.size:
+                env.reset_arms(idle, np.full((idle.size, tasks_.N_DRAWS), 0.5))
         if take.size:
             new = np.arange(next_episode, next_episode + take.size)
             next_episode += take.size
             slot_episode[take] = new
             keys[take] = noise.episode_keys(seed, new)
-            acc.start(take)
+            if env.draws:
+                env.reset_arms(take, tasks_.episode_draws(seed, new, tasks_.EVALUATION))
+            acc.start(take, env.tasks.push_step[take])
             rec = take[new < step_episodes]
-            if rec.size:  # the rest state the episode starts from
+            if rec.size:  # the state the episode starts from
                 zeros = np.zeros(rec.size)
                 record(
                     rec,
@@ -178,8 +248,8 @@ def run_episodes(
                     np.full(rec.size, np.nan),
                     zeros,
                     env.state()[rec],
-                    np.full(rec.size, env.rest_tip_distance),
-                    np.tile(rest_nodes, (rec.size, 1)),
+                    env.tip_distance[rec],
+                    env.sim.positions[rec].reshape(rec.size, -1),
                 )
 
     assign(np.arange(slots_n))
@@ -209,16 +279,17 @@ def run_episodes(
             )
         done = np.flatnonzero(active & (result.terminated | result.truncated))
         if done.size:
-            finished.append(acc.finish(result, done, slot_episode[done].copy()))
-            env.reset_arms(done)
+            rows = acc.finish(result, done, slot_episode[done].copy())
+            finished.append(rows._replace(tasks=acc.task_rows(result, done, env.tasks.take(done))))
+            if not env.draws:
+                env.reset_arms(done)
             assign(done)
             if progress is not None:
                 progress(done.size)
 
     deterministic = policy.noise is None
     rows = _concatenate(finished, EpisodeRows)
-    order = np.argsort(rows.episode, kind="stable")
-    rows = EpisodeRows(*(None if column is None else column[order] for column in rows))
+    rows = _take(rows, np.argsort(rows.episode, kind="stable"))
     return EvalResult(
         episodes=episodes_table(
             rows, seed, deterministic, env.disturbance_step, env.failed_actuator, config.failure.step

@@ -37,10 +37,35 @@ class EpisodeRows(NamedTuple):
     disturbance scenario."""
     saturation: np.ndarray
     """Fraction of the episode's applied force components at the box's edge, |f| >= 0.99 f_max."""
+    tasks: EpisodeTaskRows | None = None
+    """The episodes' own task and its metrics; None: their columns are nulls, and the onset and
+    failure columns come from :func:`episodes_table`'s arguments."""
+
+
+class EpisodeTaskRows(NamedTuple):
+    """What each of E episodes aimed at and suffered (softarm.envs.task), and its tracking metrics.
+    Arrays [E] unless noted; NaN / -1 where a value does not apply (a null in the lake)."""
+
+    target: np.ndarray
+    """[E, 3] target at the start [m]."""
+    target_theta: np.ndarray
+    target_phi: np.ndarray
+    start_theta: np.ndarray
+    start_phi: np.ndarray
+    onset_step: np.ndarray
+    """Control step of the push (int64)."""
+    push_impulse: np.ndarray
+    push_angle: np.ndarray
+    failed_actuator: np.ndarray
+    failure_step: np.ndarray
+    settle_step: np.ndarray
+    """Step the tip entered the ball for the stay that succeeded (int64)."""
+    mean_distance: np.ndarray
+    within_fraction: np.ndarray
 
 
 class StepRows(NamedTuple):
-    """R recorded control steps (n sections, 13 nodes), in any order. Arrays are [R] unless noted."""
+    """R recorded control steps (n sections, n_elements + 1 nodes), in any order. Arrays are [R] unless noted."""
 
     episode: np.ndarray
     step: np.ndarray
@@ -56,7 +81,9 @@ class StepRows(NamedTuple):
     forces: np.ndarray
     """[R, 3n] applied forces [N]."""
     nodes: np.ndarray
-    """[R, 39] node positions [m]."""
+    """[R, 3 (n_elements + 1)] node positions [m]."""
+    target: np.ndarray | None = None
+    """[R, 3] target at the step [m]; None: nulls."""
 
 
 def episodes_table(
@@ -75,6 +102,7 @@ def episodes_table(
         return pa.array(np.full(count, value or 0), pa.int64(), mask=np.full(count, value is None))
 
     settling = rows.settling_time
+    own = {} if rows.tasks is None else _task_columns(rows.tasks)
     return check_table(
         EPISODES,
         pa.table(
@@ -100,8 +128,37 @@ def episodes_table(
                 "failure_step": constant(None if failed_actuator is None else failure_step),
                 "saturation": pa.array(rows.saturation, pa.float64()),
             }
+            | own
         ),
     )
+
+
+def _task_columns(tasks: EpisodeTaskRows) -> dict[str, pa.Array]:
+    """The episodes table's columns of ``tasks`` (NaN and negative values as nulls)."""
+
+    def real(values: np.ndarray) -> pa.Array:
+        return pa.array(values, pa.float64(), mask=np.isnan(values))
+
+    def integer(values: np.ndarray) -> pa.Array:
+        return pa.array(values, pa.int64(), mask=values < 0)
+
+    return {
+        "target_x": real(tasks.target[:, 0]),
+        "target_y": real(tasks.target[:, 1]),
+        "target_z": real(tasks.target[:, 2]),
+        "target_theta": real(tasks.target_theta),
+        "target_phi": real(tasks.target_phi),
+        "start_theta": real(tasks.start_theta),
+        "start_phi": real(tasks.start_phi),
+        "onset_step": integer(tasks.onset_step),
+        "push_impulse": real(tasks.push_impulse),
+        "push_angle": real(tasks.push_angle),
+        "failed_actuator": integer(tasks.failed_actuator),
+        "failure_step": integer(tasks.failure_step),
+        "settle_step": integer(tasks.settle_step),
+        "mean_distance": real(tasks.mean_distance),
+        "within_fraction": real(tasks.within_fraction),
+    }
 
 
 def steps_table(rows: StepRows | None, eval_seed: int, deterministic: bool, control_dt: float) -> pa.Table:
@@ -137,6 +194,11 @@ def steps_table(rows: StepRows | None, eval_seed: int, deterministic: bool, cont
                 "forces": lists(rows.forces),
                 "nodes": lists(rows.nodes),
             }
+            | (
+                {}
+                if rows.target is None
+                else {f"target_{axis}": pa.array(rows.target[order, i]) for i, axis in enumerate("xyz")}
+            )
         ),
     )
 

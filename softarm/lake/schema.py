@@ -78,10 +78,43 @@ EPISODES = TableSpec(
             pa.field("failed_actuator", pa.int64()),
             pa.field("failure_step", pa.int64()),
             pa.field("saturation", pa.float64()),
+            # The episode's own task (softarm.envs.task): its target at the start, the target's arc
+            # angles (null for the fixed target), a perturbed start's bend (null at rest), the push
+            # drawn (null outside the disturbance scenario), and the tracking and hold metrics.
+            pa.field("target_x", pa.float64()),
+            pa.field("target_y", pa.float64()),
+            pa.field("target_z", pa.float64()),
+            pa.field("target_theta", pa.float64()),
+            pa.field("target_phi", pa.float64()),
+            pa.field("start_theta", pa.float64()),
+            pa.field("start_phi", pa.float64()),
+            pa.field("push_impulse", pa.float64()),
+            pa.field("push_angle", pa.float64()),
+            pa.field("settle_step", pa.int64()),
+            pa.field("mean_distance", pa.float64()),
+            pa.field("within_fraction", pa.float64()),
         ]
     ),
-    added=("saturation",),
+    added=(
+        "saturation",
+        "target_x",
+        "target_y",
+        "target_z",
+        "target_theta",
+        "target_phi",
+        "start_theta",
+        "start_phi",
+        "push_impulse",
+        "push_angle",
+        "settle_step",
+        "mean_distance",
+        "within_fraction",
+    ),
 )
+"""``settle_step``: the control step (1-based) at which the tip entered the success ball for the stay that
+made the episode a success (its length under ``reach``, length - hold_steps + 1 under ``hold``; null
+without a success). ``mean_distance``: the tip-target distance averaged over the episode's steps [m];
+``within_fraction``: the fraction of its steps that ended with the tip within the success radius."""
 
 STEPS = TableSpec(
     name="steps",
@@ -101,9 +134,14 @@ STEPS = TableSpec(
             pa.field("action_magnitude", pa.float64(), nullable=False),
             pa.field("forces", pa.list_(pa.float64()), nullable=False),
             pa.field("nodes", pa.list_(pa.float64()), nullable=False),
+            pa.field("target_x", pa.float64()),
+            pa.field("target_y", pa.float64()),
+            pa.field("target_z", pa.float64()),
         ]
     ),
+    added=("target_x", "target_y", "target_z"),
 )
+"""``target_x/y/z``: the target at the step [m] (it moves with ``task.target_mode: moving``)."""
 
 TRAINING_TIMING_COLUMNS = ("wall_time_s", "env_steps_per_s", "samples_per_s")
 """Columns of :data:`TRAINING` read off the clock; every other column is reproducible bit for bit."""

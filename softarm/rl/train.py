@@ -26,6 +26,7 @@ from softarm.budgets import PRESETS, TrainBudget, resolve_preset
 from softarm.config import ARCHS, SEED_MAX, EnvConfig, to_dict
 from softarm.configfile import env_config, load_config
 from softarm.envs.core import ArmBatch, check_n_sections, state_dim
+from softarm.envs.task import TaskStream
 from softarm.lake.schema import TRAINING, TRAINING_TIMING_COLUMNS
 from softarm.rl.checkpoint import link_checkpoint, save_checkpoint
 from softarm.rl.hparams import Hyperparams, resolve_hparams
@@ -99,7 +100,9 @@ class Learner:
         np.random.seed(spec.seed)
         self.spec = spec
         self.set_precision(resolve_precision(spec.hparams.precision))
-        self.env = ArmBatch(spec.n, spec.budget.num_arms, "nominal", spec.env)
+        # The episodes' targets and starts, where the env draws them, come from the training's own
+        # stream (its counter is in the env state, so in the checkpoint).
+        self.env = ArmBatch(spec.n, spec.budget.num_arms, "nominal", spec.env, task_stream=TaskStream(spec.seed))
         self.agent = build_agent(spec.arch, spec.n, spec.hparams, observation=spec.env.observation)
         self.optimizer = make_optimizer(self.agent, spec.hparams)
         self.norm = RunningNorm(state_dim(spec.n), spec.hparams.normalize_obs)

@@ -72,3 +72,28 @@ def test_make_policy_builds_every_kind(trained):
 def test_make_policy_names_the_flag_of_a_bad_spec(spec, error, message):
     with pytest.raises(error, match=message):
         make_policy(spec)
+
+
+@pytest.mark.parametrize("n", [2, 8, 12])
+def test_scripted_policy_reaches_and_holds_sampled_targets(n):
+    """Its reference is each episode's own target (g read off the state): it reaches every target of
+    the family, over the whole range of bending angles, and holds most for 50 steps."""
+    from softarm.evaluation.runner import run_episodes
+
+    reach = EnvConfig(task=TaskParams(target_mode="sampled"))
+    episodes = run_episodes(ScriptedPolicy(n, reach), n, "nominal", 8, 0, config=reach).episodes
+    assert np.ptp(episodes.column("target_theta").to_numpy()) > 0.8
+    assert all(episodes.column("success").to_pylist())
+    hold = EnvConfig(task=TaskParams(target_mode="sampled", success="hold"))
+    held = run_episodes(ScriptedPolicy(n, hold), n, "nominal", 8, 0, config=hold).episodes
+    assert np.mean(held.column("success").to_pylist()) >= 0.75
+
+
+def test_scripted_policy_follows_a_moving_target():
+    from softarm.evaluation.runner import run_episodes
+
+    moving = EnvConfig(task=TaskParams(target_mode="moving", success="none"))
+    tracked = run_episodes(ScriptedPolicy(8, moving), 8, "nominal", 4, 0, config=moving).episodes
+    still = run_episodes(RandomPolicy(8, moving), 8, "nominal", 4, 0, config=moving).episodes
+    assert np.mean(tracked.column("within_fraction").to_numpy()) > 0.2
+    assert np.mean(tracked.column("mean_distance").to_numpy()) < 0.5 * np.mean(still.column("mean_distance").to_numpy())
