@@ -55,3 +55,28 @@ def test_scripted_controller_reaches_the_target_for_every_n(n):
 def test_random_policy_almost_never_succeeds():
     rates = [run_episodes(n, RandomPolicy(n, CONFIG), 16, seed=n).mean() for n in (2, 8, 12)]
     assert max(rates) < 0.05
+
+
+def test_the_discrete_arms_own_figures():
+    """The clamp holds node 0 and element 0's directors: the first half element is rigid, so the
+    12-element arm is stiffer than the continuum beam (docs/physics.md)."""
+    from softarm.physics_study import beam_figures, first_bending_mode, static_tip_deflection
+
+    beam = beam_figures(CONFIG)
+    assert beam["EI_Nm2"] == pytest.approx(4.909, abs=1e-3)
+    assert beam["first_mode_rad_s"] == pytest.approx(2.78, abs=0.005)
+    deflection, _ = static_tip_deflection(CONFIG, force=0.01)
+    assert deflection / 0.01 / beam["compliance_m_per_N"] == pytest.approx(0.884, abs=0.002)
+    assert first_bending_mode(CONFIG) == pytest.approx(3.005, abs=0.01)
+
+
+def test_a_finer_rod_converges_toward_the_beam():
+    from softarm.physics_study import beam_figures, static_tip_deflection, with_elements
+
+    fine = with_elements(CONFIG, 24)
+    assert (fine.physics.n_elements, fine.physics.dt, fine.substeps) == (24, 2.5e-4, 8)
+    deflection, _ = static_tip_deflection(fine, force=0.01)
+    assert deflection / 0.01 / beam_figures(CONFIG)["compliance_m_per_N"] == pytest.approx(0.944, abs=0.002)
+    batch = ArmBatch(4, 1, config=fine)
+    np.testing.assert_array_equal(batch.nodes, [6, 12, 18, 24])
+    assert batch.rest_positions.shape == (25, 3)

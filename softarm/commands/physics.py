@@ -16,11 +16,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--config", help="config.yaml whose env section to study (default: built-in)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random force sequence")
     parser.add_argument("--json", action="store_true", help="print JSON")
+    parser.add_argument(
+        "--spatial",
+        action="store_true",
+        help="also the spatial study: 12, 24 and 48 elements (tip compliance, first mode, trajectory; ~1 min)",
+    )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from softarm.physics_study import convergence, full_force_stability
+    from softarm.physics_study import convergence, full_force_stability, spatial_convergence
 
     config = env_config(load_config(args.config))
     result = {
@@ -31,10 +36,15 @@ def run(args: argparse.Namespace) -> int:
         ],
         "stability": [full_force_stability(config, n) for n in GRID],
     }
+    if args.spatial:
+        result["spatial"] = spatial_convergence(config)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
         print(format_table(result["convergence"]))
         print()
         print(format_table(result["stability"]))
+        if args.spatial:
+            print()
+            print(format_table(result["spatial"]))
     return 0
