@@ -64,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
     steps = result.steps.to_pydict()
     nodes = np.asarray(steps["nodes"]).reshape(len(steps["step"]), -1, 3)
     tip = nodes[:, -1]
-    target = np.asarray(cfg.task.target)
+    # The target at each step: the episode's own (sampled or moving), recorded with the steps.
+    target = np.stack([steps["target_x"], steps["target_y"], steps["target_z"]], axis=1)
     episode = result.episodes.to_pylist()[0]
     picks = np.unique(np.linspace(0, len(nodes) - 1, args.frames).round().astype(int))
     reach = cfg.physics.length * 1.05
@@ -75,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         ax = fig.add_subplot(projection="3d")
         ax.plot(*nodes[i].T, "o-", color="tab:blue", lw=3, ms=3)
         ax.plot(*tip[: i + 1].T, "k--", lw=1)
-        ax.scatter(*target, marker="*", s=150, color="red")
+        ax.scatter(*target[i], marker="*", s=150, color="red")
         ax.set(xlim=(-0.1, reach), ylim=(-reach / 2, reach / 2), zlim=(-reach / 2, reach / 2))
         ax.set_title(
             f"{label}, n={n}, {args.scenario}\nt = {steps['time_s'][i]:.3f} s, d = {steps['distance'][i]:.3f} m",
