@@ -40,7 +40,16 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def os_error_text(err: OSError) -> str:
+    """One line for an OSError: what failed and on which path, e.g. ``No space left on device: DIR``."""
+    reason = err.strerror or " ".join(str(err).split()) or type(err).__name__
+    names = [str(name) for name in (err.filename, err.filename2) if name is not None]
+    return f"{reason}: {' -> '.join(names)}" if names else reason
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; a bad input is one line on stderr and exit status 2, a failing file system
+    (full, read-only, not allowed) one line naming the path and exit status 1."""
     argv = sys.argv[1:] if argv is None else argv
     parser = build_parser(argv[0] if argv else None)
     args = parser.parse_args(argv)
@@ -49,6 +58,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError) as err:
         print(f"softarm {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:
+        print(f"softarm {args.command}: error: {os_error_text(err)}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

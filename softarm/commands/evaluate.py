@@ -188,6 +188,7 @@ def _evaluate_one(
     import polars as pl
     from tqdm import tqdm
 
+    from softarm.commands import writing
     from softarm.evaluation.runner import run_episodes
     from softarm.lake.evaluation import write_evaluation
     from softarm.lake.query import format_frame, summarize
@@ -209,7 +210,10 @@ def _evaluate_one(
             batch_size=args.batch_size,
             progress=bar.update,
         )
-    paths = write_evaluation(out or args.out, result.episodes, result.steps, cell, episode_start, episodes, args.seed)
+    with writing(out or args.out):  # a full or read-only file system: one line naming the lake
+        paths = write_evaluation(
+            out or args.out, result.episodes, result.steps, cell, episode_start, episodes, args.seed
+        )
     summary = summarize(pl.from_arrow(result.episodes).with_columns(**{k: pl.lit(v) for k, v in cell.items()}))
     print(format_frame(summary))
     for table, path in paths.items():

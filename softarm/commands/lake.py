@@ -49,29 +49,79 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     m.set_defaults(func=run_log_mlflow)
 
 
+def _unprintable(frame, fmt: str) -> str | None:
+    """Why ``frame`` cannot be written as ``fmt``, naming the first column that cannot; None if it can.
+
+    CSV holds no nested values (a list, array or struct column, such as steps.nodes) and no bytes;
+    polars' JSON writer holds no bytes (a BLOB) at any depth (it panics on one)."""
+    import polars as pl
+
+    def holds_bytes(dtype) -> bool:
+        if dtype == pl.Binary:
+            return True
+        if isinstance(dtype, (pl.List, pl.Array)):
+            return holds_bytes(dtype.inner)
+        if isinstance(dtype, pl.Struct):
+            return any(holds_bytes(field.dtype) for field in dtype.fields)
+        return False
+
+    for name, dtype in frame.schema.items():
+        if fmt == "csv" and (dtype.is_nested() or holds_bytes(dtype)):
+            return f"--format csv cannot hold column {name!r} of type {dtype}: use --format json or table"
+        if fmt == "json" and holds_bytes(dtype):
+            return (
+                f"--format json cannot hold column {name!r} of type {dtype} (a BLOB): use --format table, "
+                f"or hex() or base64() in the query"
+            )
+    return None
+
+
 def _print(frame, fmt: str) -> None:
+    import polars as pl
+
     from softarm.lake.query import format_frame
 
-    if fmt == "csv":
-        print(frame.write_csv(), end="")
-    elif fmt == "json":
-        print(frame.write_json())
-    else:
-        print(format_frame(frame))
+    problem = _unprintable(frame, fmt)
+    if problem:
+        raise ValueError(problem)
+    try:
+        text = frame.write_csv() if fmt == "csv" else frame.write_json() + "\n" if fmt == "json" else None
+    except pl.exceptions.PolarsError as err:  # a type the writer has no text for
+        raise ValueError(f"--format {fmt} cannot hold the result: {_first_line(err)}") from None
+    print(format_frame(frame) if text is None else text, end="" if text is not None else "\n")
+
+
+def _first_line(err: BaseException) -> str:
+    return (str(err).strip().splitlines() or [type(err).__name__])[0]
 
 
 def run_summary(args: argparse.Namespace) -> int:
+    import polars as pl
+
     from softarm.lake.query import SUMMARY_KEYS, lake_summary
 
     by = tuple(k.strip() for k in args.by.split(",")) if args.by else SUMMARY_KEYS
-    _print(lake_summary(args.lake, args.where, by), args.format)
+    try:
+        summary = lake_summary(args.lake, args.where, by)
+    except pl.exceptions.PolarsError as err:
+        if not args.where:
+            raise
+        # The expression checks against the columns' types; a cast fails only on the rows' values.
+        raise ValueError(f"--where {args.where!r} fails on the lake's rows: {_first_line(err)}") from None
+    _print(summary, args.format)
     return 0
 
 
 def run_sql(args: argparse.Namespace) -> int:
+    import polars as pl
+
     from softarm.lake.query import sql
 
-    _print(sql(args.lake, args.query), args.format)
+    try:
+        result = sql(args.lake, args.query)
+    except pl.exceptions.PolarsError as err:  # DuckDB answered with a type polars cannot hold
+        raise ValueError(f"the query's result cannot be read: {_first_line(err)}") from None
+    _print(result, args.format)
     return 0
 
 

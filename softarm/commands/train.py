@@ -36,13 +36,15 @@ def run(args: argparse.Namespace) -> int:
     import math
     import sys
 
+    from softarm.commands import writing
     from softarm.rl.train import TrainingInterrupted, resolve_spec, train
 
     if not (math.isfinite(args.checkpoint_minutes) and args.checkpoint_minutes >= 0):
         raise ValueError(f"--checkpoint-minutes must be a number >= 0, got {args.checkpoint_minutes}")
     spec = resolve_spec(args.arch, args.n, args.seed, args.budget, args.config)
     try:
-        summary = train(spec, args.out, progress=not args.no_progress, checkpoint_minutes=args.checkpoint_minutes)
+        with writing(args.out):  # a full or read-only file system: one line naming the run folder
+            summary = train(spec, args.out, progress=not args.no_progress, checkpoint_minutes=args.checkpoint_minutes)
     except TrainingInterrupted as stopped:
         print(f"softarm train: {stopped}", file=sys.stderr)
         return 128 + stopped.signum

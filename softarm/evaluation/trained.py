@@ -17,7 +17,7 @@ import torch
 from softarm.config import EnvConfig, from_mapping
 from softarm.envs.core import state_dim
 from softarm.evaluation.noise import NoiseKind
-from softarm.rl.checkpoint import load_checkpoint
+from softarm.rl.checkpoint import CheckpointError, load_checkpoint
 from softarm.rl.hparams import Hyperparams
 from softarm.rl.networks import build_agent, policy_log_std, squash
 from softarm.rl.rollout import RunningNorm
@@ -89,6 +89,35 @@ class TrainedPolicy:
         return squash(u, self.f_max)
 
 
+def check_policy_fields(payload: dict[str, Any]) -> None:
+    """ValueError naming the field unless ``payload`` has what :class:`TrainedPolicy` reads, of the
+    right kind: a file that passed the checkpoint checks may still be crafted (``seed: -5``)."""
+    from softarm.config import ARCHS, MAX_SECTIONS, SEED_MAX
+
+    for key, kind in (("config", dict), ("model", dict), ("normalizer", dict)):
+        if not isinstance(payload.get(key), kind):
+            raise ValueError(f"no {key} mapping" if key not in payload else f"{key} is not a mapping")
+    for key in ("train", "env"):
+        if not isinstance(payload["config"].get(key), dict):
+            raise ValueError(f"config.{key} is not a mapping")
+    if payload.get("arch") not in ARCHS:
+        raise ValueError(f"arch must be one of {', '.join(ARCHS)}, got {payload.get('arch')!r}")
+    for key, low, high in (("n_sections", 1, MAX_SECTIONS), ("seed", 0, SEED_MAX), ("update", 0, 2**63 - 1)):
+        value = payload.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise ValueError(f"{key} must be an integer in {low}..{high}, got {value!r}")
+
+
+def _unloadable(err: Exception) -> str:
+    """The first line of why a crafted payload did not build into a policy, without PyTorch's advice."""
+    if isinstance(err, KeyError):
+        return f"no {err.args[0]!r}" if err.args else "a key is missing"
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    reasons = [line for line in lines if not line.startswith("Error(s) in loading state_dict")]
+    first = (reasons or lines or [type(err).__name__])[0].split(": copying a param")[0]
+    return first if len(first) <= 200 else first[:200] + " ..."
+
+
 def load_policy(
     path: str | Path,
     deterministic: bool = False,
@@ -96,8 +125,17 @@ def load_policy(
     n_sections: int | None = None,
     env_config: EnvConfig | None = None,
 ) -> TrainedPolicy:
-    """The policy (actor only) of the checkpoint at ``path``; ValueError if it is not of ``arch`` / ``n_sections``."""
-    policy = TrainedPolicy(load_checkpoint(Path(path)), deterministic=deterministic, env_config=env_config)
+    """The policy (actor only) of the checkpoint at ``path``; ValueError if it is not of ``arch`` / ``n_sections``,
+    a :class:`~softarm.rl.checkpoint.CheckpointError` naming the file and the field if its fields do not make a
+    policy (missing, of the wrong kind or size: a crafted file)."""
+    if Path(path).is_dir():
+        raise ValueError(f"checkpoint {path} is a directory, not a checkpoint file")
+    payload = load_checkpoint(Path(path))
+    try:
+        check_policy_fields(payload)
+        policy = TrainedPolicy(payload, deterministic=deterministic, env_config=env_config)
+    except (KeyError, TypeError, ValueError, RuntimeError, IndexError) as err:
+        raise CheckpointError(f"checkpoint {path} does not hold a softarm policy: {_unloadable(err)}") from None
     if arch is not None and policy.arch != arch:
         raise ValueError(f"checkpoint {path} is arch {policy.arch!r}, expected {arch!r}")
     if n_sections is not None and policy.n_sections != n_sections:

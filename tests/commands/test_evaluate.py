@@ -240,7 +240,7 @@ BAD = [
         "--episodes must be <= 1, got 2",
     ),
     (["CKPT", "--scenario", "nominal", "--seed-label", str(2**32)], "--seed-label must be <= 4294967295"),
-    (["CRAFTED", "--scenario", "nominal"], "lake partition seed=-5 must be an integer in 0..4294967295"),
+    (["CRAFTED", "--scenario", "nominal"], "seed must be an integer in 0..4294967295, got -5"),
 ]
 
 
