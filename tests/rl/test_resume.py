@@ -96,6 +96,13 @@ def test_sigterm_checkpoints_the_last_completed_update(tiny, tmp_path):
 def test_every_per_agent_arch_resumes_bit_identically(arch, tmp_path):
     config = write_config(tmp_path / "c.yaml", budget=TINY)
     spec = resolve_spec(arch, 3, 0, "smoke", config)
+    final = _stopped_at_update_3_and_resumed(spec, tmp_path)
+    assert load_checkpoint(final)["arch"] == arch
+
+
+def _stopped_at_update_3_and_resumed(spec, tmp_path):
+    """Train ``spec`` straight and once stopped by SIGTERM after update 3 and resumed; asserts the
+    final checkpoints are the same bytes and returns the resumed one."""
     train(spec, tmp_path / "reference", progress=False, tracker=Offline())
 
     def terminate(step):
@@ -107,7 +114,7 @@ def test_every_per_agent_arch_resumes_bit_identically(arch, tmp_path):
     train(spec, tmp_path / "run", progress=False, tracker=Offline())
     final = "checkpoints/update_00005.pt"
     assert (tmp_path / "run" / final).read_bytes() == (tmp_path / "reference" / final).read_bytes()
-    assert load_checkpoint(tmp_path / "run" / final)["arch"] == arch
+    return tmp_path / "run" / final
 
 
 def test_a_second_sigterm_still_checkpoints_a_second_sigint_stops_at_once(tiny, tmp_path):
@@ -290,17 +297,6 @@ def test_local_observation_and_neighbour_messages_resume_bit_identically(tmp_pat
         train={"messages": "neighbours", "message_rounds": 2},
     )
     spec = resolve_spec("mappo", 4, 0, "smoke", config)
-    train(spec, tmp_path / "reference", progress=False, tracker=Offline())
-
-    def terminate(step):
-        if step == 3:
-            os.kill(os.getpid(), signal.SIGTERM)
-
-    with pytest.raises(TrainingInterrupted):
-        train(spec, tmp_path / "run", progress=False, tracker=Offline(terminate))
-    train(spec, tmp_path / "run", progress=False, tracker=Offline())
-    final = "checkpoints/update_00005.pt"
-    assert (tmp_path / "run" / final).read_bytes() == (tmp_path / "reference" / final).read_bytes()
-    payload = load_checkpoint(tmp_path / "run" / final)
+    payload = load_checkpoint(_stopped_at_update_3_and_resumed(spec, tmp_path))
     assert payload["config"]["env"]["observation"] == {"kind": "local", "neighbours": 1}
     assert payload["model"]["encoder.0.weight"].shape[-2] == 9 + 14
