@@ -10,19 +10,28 @@ held lock and an HTTP store may not answer at all; opening a SQLite store that i
 holds ``<file>.lock``, so two jobs never build its tables at once); if the store stays unusable,
 :class:`Tracker` prints one warning and turns itself off; the caller's Parquet files keep the
 metrics, and ``softarm lake log-mlflow`` logs them later (:func:`ensure_training_run`).
+
+That one warning is all a job log gets: what MLflow, SQLAlchemy and alembic log from the store
+threads (a traceback per failed statement when a database goes away mid-run) is dropped. A new
+SQLite store is built under a temporary name and linked into place whole, so a job killed while
+building it (a minute under load) leaves no half-built store behind. SIGTERM or SIGINT during a
+store call (an opening that waits for a locked store included) ends it within ``STOP_GRACE_S``.
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
+import logging
 import math
 import os
 import random
+import re
 import signal
 import sys
 import threading
 import time
+import uuid
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
@@ -49,19 +58,93 @@ def flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
     return flat
 
 
+STORE_THREAD = "softarm-mlflow"
+"""The name of the threads store calls run in (:func:`_bounded`)."""
+STOP_GRACE_S = 5.0
+"""Most seconds a store call goes on once SIGTERM or SIGINT is pending: then it is given up (one
+warning, tracking off) and the signal acts, well within Slurm's default KillWait of 30 s."""
+_DEFERRED = (signal.SIGTERM, signal.SIGINT)
+
+
+_held: list[list[int]] = []
+"""The signals each :func:`_signals_deferred` block in progress has caught, innermost last."""
+
+
 @contextlib.contextmanager
 def _signals_deferred() -> Iterator[None]:
     """Hold SIGTERM/SIGINT until the block ends, so a kill never interrupts a store transaction
-    (one cut short would keep its SQLite lock and block the final status update)."""
-    deferred = {signal.SIGTERM, signal.SIGINT}
+    (one cut short would keep its SQLite lock and block the final status update); the waits in
+    the block end early once one has come (:func:`_stop_pending`).
+
+    The block's own handlers only note a signal, and it goes to the handlers in place when the
+    block ends (the trainer's checkpoint-and-stop, or the default: the process ends). Python runs
+    handlers in the main thread whichever thread the kernel gave the signal to, so this holds in a
+    process of many threads, where blocking the signal in the main thread would not.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, deferred)
+    caught: list[int] = []
+    previous = {}
+    for signum in _DEFERRED:
+        handler = signal.getsignal(signum)
+        if handler is not None:  # None: a handler not installed from Python, left as it is
+            previous[signum] = signal.signal(signum, lambda signum, frame: caught.append(signum))
+    _held.append(caught)
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        _held.pop()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        for signum in dict.fromkeys(caught):
+            signal.raise_signal(signum)
+
+
+_stop_checks: list[Callable[[], bool]] = []
+"""The ``stopping`` of each :class:`Tracker` whose store call is in progress."""
+
+
+def _stop_pending() -> bool:
+    """Whether SIGTERM or SIGINT came while :func:`_signals_deferred` holds them, or the caller of
+    the store call in progress was told to stop before (its ``Tracker.stopping``)."""
+    return any(_held) or any(check() for check in _stop_checks)
+
+
+def _pause(seconds: float) -> None:
+    """Sleep ``seconds``, or until a stop signal is pending."""
+    end = time.monotonic() + seconds
+    while (left := end - time.monotonic()) > 0 and not _stop_pending():
+        time.sleep(min(0.05, left))
+
+
+class _QuietStoreThreads(logging.Filter):
+    """Drops the records logged from a store thread: the Tracker's one warning reports the failure."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not record.threadName.startswith(STORE_THREAD)
+
+
+_QUIET = _QuietStoreThreads()
+_NOISY = ("mlflow", "sqlalchemy", "alembic", "huey", "urllib3", "requests")
+
+
+def _quiet_store_threads() -> None:
+    """Put :data:`_QUIET` on every handler a record of MLflow, SQLAlchemy, alembic or urllib3 can
+    reach: theirs (MLflow gives them its own), the root logger's and logging's last resort.
+
+    MLflow logs each failed statement with a traceback (``SQLAlchemy database error``), and a
+    call is retried: a database gone mid-run wrote hundreds of lines to a job's log. Records
+    from other threads (the job's own) pass."""
+    loggers = [logging.getLogger(), *(logging.getLogger(name) for name in _NOISY)]
+    loggers += [
+        logger
+        for name, logger in list(logging.Logger.manager.loggerDict.items())
+        if isinstance(logger, logging.Logger) and name.split(".", 1)[0] in _NOISY
+    ]
+    for handler in {id(h): h for h in [logging.lastResort, *(h for lg in loggers for h in lg.handlers)] if h}.values():
+        if _QUIET not in handler.filters:
+            handler.addFilter(_QUIET)
 
 
 def ensure_experiment(client) -> str:
@@ -85,10 +168,11 @@ class _NoAnswer(Exception):
 
 
 def _bounded(fn: Callable[[], T], seconds: float) -> T:
-    """``fn()`` in a daemon thread, waited for at most ``seconds`` (then :class:`_NoAnswer`).
+    """``fn()`` in a daemon thread, waited for at most ``seconds`` (then :class:`_NoAnswer`), and
+    at most ``STOP_GRACE_S`` once SIGTERM or SIGINT is pending.
 
-    SIGTERM/SIGINT are held meanwhile, and the thread inherits that mask, so a kill never cuts a
-    store transaction short; a thread left behind by a timeout ends with the process.
+    SIGTERM/SIGINT are held meanwhile (:func:`_signals_deferred`), so a kill never cuts a store
+    transaction short; a thread left behind by a timeout ends with the process.
     """
     outcome: dict[str, Any] = {}
 
@@ -98,12 +182,20 @@ def _bounded(fn: Callable[[], T], seconds: float) -> T:
         except BaseException as err:
             outcome["error"] = err
 
+    stopping = False
     with _signals_deferred():
-        worker = threading.Thread(target=target, name="softarm-mlflow", daemon=True)
+        worker = threading.Thread(target=target, name=STORE_THREAD, daemon=True)
         worker.start()
-        worker.join(max(seconds, 0.0))
+        deadline = time.monotonic() + max(seconds, 0.0)
+        while worker.is_alive():
+            now = time.monotonic()
+            if not stopping and _stop_pending():
+                stopping, deadline = True, min(deadline, now + STOP_GRACE_S)
+            if now >= deadline:
+                break
+            worker.join(min(0.05, deadline - now))
     if worker.is_alive():
-        raise _NoAnswer(f"no answer within {seconds:.0f} s")
+        raise _NoAnswer("a stop signal came first" if stopping else f"no answer within {seconds:.0f} s")
     if "error" in outcome:
         raise outcome["error"]
     return outcome["value"]
@@ -112,6 +204,7 @@ def _bounded(fn: Callable[[], T], seconds: float) -> T:
 def _reason(err: Exception) -> str:
     """One short line for the warning: the error's first sentence, or what a network error means."""
     text = " ".join(str(err).split())
+    text = re.sub(r"^\(raised as a result of [^)]*\) ", "", text)  # SQLAlchemy's preface to the error
     for marker, meaning in (
         ("Connection refused", "connection refused"),
         ("timed out", "no answer in time"),
@@ -138,35 +231,97 @@ def _slow_to_open(uri: str) -> bool:
     return scheme in ("sqlite", "postgresql", "mysql", "mssql")
 
 
+def _built(path: str | Path) -> bool:
+    return Path(path).is_file() and Path(path).stat().st_size > 0
+
+
+def _build_sqlite(path: str, seconds: float) -> None:
+    """Build MLflow's tables for the SQLite store ``path`` in a temporary file beside it, then
+    link that into place, within ``seconds`` (:class:`_NoAnswer`); the caller holds the lock.
+
+    A kill during the build leaves only the temporary (``.<name>.<host>-<pid>.<hex>.tmp``), which a
+    later build removes once its writer is gone (:func:`softarm.atomic.temporary_is_stale`); the
+    store itself appears whole or not at all. A build that outlives ``seconds`` links its file only
+    where no other job's store is there yet (``os.link`` never replaces a file).
+    """
+    from softarm.atomic import HOST, temporary_is_stale
+
+    target = Path(path)
+    for stale in target.parent.glob(f".{target.name}.*.tmp"):
+        if temporary_is_stale(stale):
+            for leftover in (stale, Path(f"{stale}-journal")):
+                leftover.unlink(missing_ok=True)
+    tmp = target.parent / f".{target.name}.{HOST}-{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
+
+    def build() -> None:
+        from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
+        from mlflow.tracking import MlflowClient
+
+        uri = f"sqlite:///{tmp}"
+        try:
+            MlflowClient(tracking_uri=uri).search_experiments(max_results=1)  # every table, the Default experiment
+            with contextlib.suppress(Exception):  # its connections, so that none writes to the temporary
+                SqlAlchemyStore._engine_map.pop(uri).dispose()
+            with open(tmp, "rb") as handle:
+                os.fsync(handle.fileno())
+            if target.is_file() and target.stat().st_size == 0:
+                target.unlink()
+            try:
+                os.link(tmp, target)
+            except FileExistsError:  # another job's store got there first: it stays
+                pass
+            except OSError:  # a file system without hard links
+                if not target.exists():
+                    os.replace(tmp, target)
+            folder = os.open(target.parent, os.O_RDONLY)
+            try:
+                os.fsync(folder)
+            finally:
+                os.close(folder)
+        finally:
+            for leftover in (tmp, Path(f"{tmp}-journal")):
+                leftover.unlink(missing_ok=True)
+
+    _bounded(build, seconds)
+
+
 @contextlib.contextmanager
 def _opening(uri: str, seconds: float) -> Iterator[None]:
-    """While this process opens a SQLite store, hold ``<file>.lock`` if the file is not built yet;
-    other stores need no lock.
+    """While this process opens a SQLite store, hold ``<file>.lock`` if the file is not built yet,
+    and build it (:func:`_build_sqlite`); other stores need no lock.
 
     MLflow builds and migrates a new file's tables with no lock of its own, and two jobs doing it
     at once leave one with "duplicate column name" (it takes a minute under load here). So every
     opening first takes the lock (it waits while another job builds the file), and keeps it only
     to build a file that is missing or empty; the openings of a built store (3-4 s each under
-    load) then run side by side. ``flock`` never meets SQLite's own ``fcntl`` locks. Waiting is
-    bounded by ``seconds`` (then :class:`_NoAnswer`).
+    load) then run side by side. ``flock`` never meets SQLite's own ``fcntl`` locks. Waiting and
+    building are bounded by ``seconds``, and by ``STOP_GRACE_S`` once a stop is pending (:class:`_NoAnswer`).
     """
     path = _sqlite_path(uri)
     if path is None:
         yield
         return
     with open(f"{path}.lock", "a") as handle:
-        deadline = time.monotonic() + seconds
+        deadline, stopping = time.monotonic() + seconds, False
         while True:
             try:
                 fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 break
             except BlockingIOError:
-                if time.monotonic() >= deadline:
-                    raise _NoAnswer(f"another job has been opening it for over {seconds:.0f} s") from None
+                now = time.monotonic()
+                if not stopping and _stop_pending():
+                    stopping, deadline = True, min(deadline, now + STOP_GRACE_S)
+                if now >= deadline:
+                    raise _NoAnswer(
+                        "a stop signal came while another job was opening it"
+                        if stopping
+                        else f"another job has been opening it for over {seconds:.0f} s"
+                    ) from None
                 time.sleep(0.05)
         try:
-            if Path(path).is_file() and Path(path).stat().st_size > 0:  # built, by a job before this one
-                fcntl.flock(handle, fcntl.LOCK_UN)
+            if not _built(path):
+                _build_sqlite(path, deadline - time.monotonic())
+            fcntl.flock(handle, fcntl.LOCK_UN)  # built: the openings run side by side
             yield
         finally:
             fcntl.flock(handle, fcntl.LOCK_UN)
@@ -203,23 +358,39 @@ class Tracker:
         self.flush_every_s = flush_every_s
         self.fallback = fallback
         """What the one warning says happens instead when the store is unusable."""
+        self.stopping: Callable[[], bool] = lambda: False
+        """Whether the caller has been told to stop (a trainer's SIGTERM, caught before a store call):
+        then each store call, as under a signal that comes during it, gets ``STOP_GRACE_S`` at most."""
         self._last_flush = time.monotonic()
 
     def _call(self, what: str, fn: Callable[[], T]) -> T | None:
+        """``fn()`` on the store (opened first if need be), its retries, waits and failures bounded;
+        SIGTERM/SIGINT are held meanwhile and end it within ``STOP_GRACE_S``."""
         if not self.enabled:
             return None
+        import mlflow.tracking  # noqa: F401 - imported before the signals are held (seconds under load)
+
+        _quiet_store_threads()
+        _stop_checks.append(self.stopping)
+        try:
+            with _signals_deferred():
+                return self._call_held(what, fn)
+        finally:
+            _stop_checks.remove(self.stopping)
+
+    def _call_held(self, what: str, fn: Callable[[], T]) -> T | None:
         if self._client is not None:
             return self._retried(what, fn, self.timeout_s)
         try:
             with _opening(self.uri, self.open_timeout_s):
                 bound = self.open_timeout_s if _slow_to_open(self.uri) else self.timeout_s
                 return self._retried(what, fn, bound)
-        except (OSError, _NoAnswer) as err:  # the lock file: no folder for it, or held too long
+        except Exception as err:  # the lock file (no folder for it, held too long), or building the store
             return self._give_up(what, err)
 
     def _retried(self, what: str, fn: Callable[[], T], bound: float) -> T | None:
         """``fn()`` (the client opened first if need be), retried with backoff for at most ``bound`` seconds."""
-        from mlflow.exceptions import MlflowException  # imported outside the time bound
+        from mlflow.exceptions import MlflowException
         from mlflow.tracking import MlflowClient
 
         deadline = time.monotonic() + bound
@@ -241,9 +412,10 @@ class Tracker:
                     or isinstance(err, _NoAnswer)
                     or attempt == self.attempts - 1
                     or time.monotonic() + pause >= deadline
+                    or _stop_pending()
                 ):
                     return self._give_up(what, err)
-                time.sleep(pause)
+                _pause(pause)
         return None
 
     def _give_up(self, what: str, err: Exception) -> None:

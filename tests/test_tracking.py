@@ -1,3 +1,4 @@
+import contextlib
 import json
 import os
 import socket
@@ -64,7 +65,7 @@ def test_two_trainings_share_one_sqlite_store(tmp_path):
         assert len(client.get_metric_history(run_id, "entropy")) == 3
 
 
-def test_opening_a_sqlite_store_waits_for_another_job_building_it(tmp_path, capsys):
+def test_opening_a_sqlite_store_waits_for_another_job_building_it(tmp_path, capsys, monkeypatch):
     """The race the test above meets under load: a second job must not migrate a file the first is building."""
     import fcntl
     import threading
@@ -94,10 +95,15 @@ def test_opening_a_sqlite_store_waits_for_another_job_building_it(tmp_path, caps
             return False
 
     other = f"sqlite:///{tmp_path / 'other.db'}"
-    # Held while the first opening builds the file; free while a later one opens the built file.
+    # Held while the first opening builds the file; free while it and a later one open the built file.
+    import softarm.tracking as tracking
+
+    build, held_while_building = tracking._build_sqlite, []
+    monkeypatch.setattr(tracking, "_build_sqlite", lambda *a: (held_while_building.append(lock_is_held()), build(*a)))
     first = Tracker(other)
-    assert first._call("probe", lambda: (ensure_experiment(first._get_client()), lock_is_held())[1]) is True
-    assert Tracker(other)._call("probe", lock_is_held) is False
+    assert first._call("probe", lambda: (ensure_experiment(first._get_client()), lock_is_held())[1]) is False
+    assert held_while_building == [True]
+    assert Tracker(other)._call("probe", lock_is_held) is False and held_while_building == [True]
 
 
 def test_tracker_sends_metrics_periodically_and_skips_nan(tmp_path):
@@ -211,3 +217,125 @@ def test_a_store_that_never_answers_is_given_up_in_bounded_time(capsys):
     err = capsys.readouterr().err
     assert err.count("warning: MLflow store") == 1 and uri in err
     assert elapsed < 30, elapsed
+
+
+KILL_MID_BUILD = """
+import os, signal, sys
+import sqlalchemy
+
+statements = 0
+
+
+@sqlalchemy.event.listens_for(sqlalchemy.engine.Engine, "after_cursor_execute")
+def kill_mid_build(*args):
+    global statements
+    statements += 1
+    if statements == int(sys.argv[2]):  # inside the migrations, which take a minute under load
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+from softarm.tracking import Tracker
+
+Tracker(sys.argv[1]).open_experiment()
+"""
+
+
+def test_a_kill_while_a_new_sqlite_store_is_built_leaves_none_half_built(tmp_path, capsys):
+    """Killed at the 900th of its ~1700 statements, MLflow 3 left a file every later opening failed on
+    ("table _alembic_tmp_experiments already exists"): tracking was off for good."""
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    kill = [sys.executable, "-c", KILL_MID_BUILD, uri, "900"]
+    proc = subprocess.run(kill, cwd=ROOT, capture_output=True, timeout=300)
+    assert proc.returncode == -9, proc.stderr.decode()[-2000:]
+    assert not (tmp_path / "mlflow.db").exists()  # only its temporary, beside it
+    assert Tracker(uri).open_experiment() is not None
+    assert "unusable" not in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mlflow.db", "mlflow.db.lock"]  # the temporary removed
+    assert Tracker(uri).start("after", params={}, tags={}) is not None
+
+
+STORE_GOES_AWAY = """
+import os, sys
+from softarm.tracking import Tracker
+
+folder = sys.argv[1]
+tracker = Tracker(f"sqlite:///{folder}/m.db", flush_every_s=0.0, timeout_s=3)
+assert tracker.start("run", params={"a": 1}, tags={}) is not None
+tracker.log_metrics({"m": 1.0}, step=1)
+os.rename(f"{folder}/m.db", f"{folder}/gone.db")  # the store goes away: every later statement fails
+os.mkdir(f"{folder}/m.db")
+for step in range(2, 30):
+    tracker.log_metrics({"m": float(step)}, step=step)
+tracker.finish()
+assert not tracker.enabled
+"""
+
+
+def test_a_store_that_goes_away_mid_run_is_one_warning_in_the_job_log(tmp_path):
+    """MLflow logs each failed statement with a traceback: 346 lines here before (a PostgreSQL
+    stopped mid-run, 646 lines and 11 tracebacks)."""
+    proc = subprocess.run(
+        [sys.executable, "-c", STORE_GOES_AWAY, str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("softarm: warning: MLflow store sqlite:///"), proc.stderr[-3000:]
+    assert "readonly database" in lines[0] or "unable to open" in lines[0]
+
+
+@pytest.mark.parametrize("held", ["the store's lock", "the building job's lock"])
+def test_sigterm_while_opening_a_locked_store_wins_within_seconds(tmp_path, capsys, held):
+    """Before, the opening ran to its bound (35 s in a training, over Slurm's 30 s KillWait)."""
+    import fcntl
+    import signal
+    import threading
+
+    from softarm.tracking import STOP_GRACE_S
+
+    uri = f"sqlite:///{tmp_path / 'm.db'}"
+    assert Tracker(uri).open_experiment() is not None
+    received: list[int] = []
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: received.append(signum))
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGTERM))
+    try:
+        with contextlib.ExitStack() as stack:
+            if held == "the store's lock":
+                lock = stack.enter_context(sqlite3.connect(tmp_path / "m.db", isolation_level=None))
+                lock.execute("BEGIN EXCLUSIVE")  # another process writing (MLflow waits 20 s per statement)
+            else:
+                (tmp_path / "m.db").unlink()
+                building = stack.enter_context(open(tmp_path / "m.db.lock", "a"))
+                fcntl.flock(building, fcntl.LOCK_EX)  # another job building the store
+            capsys.readouterr()
+            start = time.monotonic()
+            timer.start()
+            assert Tracker(uri, open_timeout_s=20).open_experiment() is None
+            elapsed = time.monotonic() - start
+            if held == "the store's lock":
+                lock.execute("ROLLBACK")
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGTERM, previous)
+    assert received == [signal.SIGTERM]  # delivered, once the store call had let go
+    assert elapsed < 0.5 + STOP_GRACE_S + 2, elapsed
+    err = capsys.readouterr().err
+    assert err.count("warning: MLflow store") == 1 and "stop signal" in err, err
+
+
+def test_a_trainer_told_to_stop_before_a_store_call_cuts_the_call_short(tmp_path, capsys):
+    """A SIGTERM the trainer caught while importing MLflow (seconds under load), before the opening."""
+    from softarm.tracking import STOP_GRACE_S
+
+    uri = f"sqlite:///{tmp_path / 'm.db'}"
+    assert Tracker(uri).open_experiment() is not None
+    capsys.readouterr()
+    with sqlite3.connect(tmp_path / "m.db", isolation_level=None) as lock:
+        lock.execute("BEGIN EXCLUSIVE")
+        tracker = Tracker(uri, open_timeout_s=20)
+        tracker.stopping = lambda: True
+        start = time.monotonic()
+        assert tracker.start("run", params={}, tags={}) is None
+        elapsed = time.monotonic() - start
+        lock.execute("ROLLBACK")
+    assert elapsed < STOP_GRACE_S + 2, elapsed
+    assert capsys.readouterr().err.count("warning: MLflow store") == 1

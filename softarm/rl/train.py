@@ -369,6 +369,7 @@ def train(
 
         commit = git_commit()
         tracker = tracker or Tracker()
+        tracker.stopping = lambda: stop.signum is not None  # a SIGTERM before a store call cuts it short too
         run_id = open_tracking(run, spec, tracker, commit, learner.precision)
 
         saved = learner.update  # the newest update on disk
