@@ -39,6 +39,24 @@ def test_bad_config_stops_before_any_job(workdir, override, expected):
     assert_stopped_before_any_job(snakemake(workdir, "-n", overrides=override), expected, workdir)
 
 
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("budget: smoke\ngrid: {n: [2]}\nbudget: paper\n", ["override.yaml: duplicate key 'budget' (line 3)"]),
+        (
+            "train:\n  a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n"
+            + "".join(f"  a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 10)}]\n" for i in range(1, 10)),
+            ["config holds over 10000 values once its YAML aliases are expanded"],
+        ),
+    ],
+    ids=["duplicate key", "alias bomb"],
+)
+def test_a_config_file_snakemake_reads_leniently_stops_the_run_at_once(workdir, text, expected):
+    (workdir / "override.yaml").write_text(text)
+    result = snakemake(workdir, "-n", "--configfile", "override.yaml", timeout=120)
+    assert_stopped_before_any_job(result, expected, workdir)
+
+
 def test_defaults_fill_missing_sections(workdir):
     config = (workdir / "config.yaml").read_text()
     (workdir / "config.yaml").write_text(

@@ -5,9 +5,13 @@ import os
 from softarm.atomic import symlinks_out
 from softarm.budgets import resolve_preset
 from softarm.config import ARCH_PAIRS, ARCHS as ALL_ARCHS, BASELINES as ALL_BASELINES, SCENARIOS as ALL_SCENARIOS, to_dict
-from softarm.configfile import validate_workflow_config
+from softarm.configfile import load_config, validate_workflow_config
 from softarm.rl.rundir import WORKFLOW_RUNS, RunDir
 
+# Snakemake reads a config file leniently (a key given twice keeps its last value): each is read
+# again, strictly (softarm.configfile.load_config), so that one stops the run naming the file.
+for configfile_path in workflow.configfiles:
+    load_config(configfile_path)
 # The schema checks the structure; softarm checks the env, train and budget values and their
 # cross-field rules for every n of the grid, so a bad value stops the run before any job.
 validate_workflow_config(config)
