@@ -260,9 +260,9 @@ def run_episodes(
             break
         actions = np.asarray(policy.act(env.state(), noise.draw(policy.noise, keys, slot_step, dim)), dtype=np.float64)
         actions[~active] = 0.0
-        applied = env.applied_forces(actions)
-        saturated = (np.abs(applied) >= SATURATED * config.task.f_max).reshape(slots_n, -1).mean(axis=1)
         result = env.step(actions)
+        # env.f: the forces this step applied (clipped, a failed actuator at 0), as the state holds them
+        saturated = (np.abs(env.f) >= SATURATED * config.task.f_max).reshape(slots_n, -1).mean(axis=1)
         slot_step = result.episode_step.copy()
         control_steps += int(active.sum())
         acc.observe(result, active, saturated)
