@@ -21,6 +21,7 @@ validate(config, schema="workflow/schemas/config.schema.yaml")
 
 include: "workflow/rules/common.smk"
 
+
 # A published folder holds the lake but no checkpoints: its lake partitions are then sources.
 if not config["from_lake"]:
 
@@ -30,10 +31,11 @@ if not config["from_lake"]:
 
 include: "workflow/rules/tables.smk"
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/studies.smk"
 
 
 rule all:
-    localrule: True
+    default_target: True
     input:
         all_targets(),
-    default_target: True
+    localrule: True

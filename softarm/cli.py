@@ -26,10 +26,18 @@ COMMANDS = {
 """Command name -> the module that registers it."""
 
 
+class ExactFlagParser(argparse.ArgumentParser):
+    """A parser, and the parsers of its subcommands, that take each flag by its full name only:
+    an abbreviation would be a second name for a flag (``--seed`` would stand for ``--seed-label``)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **{"allow_abbrev": False, **kwargs})
+
+
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The parser with every command, or with only ``command``'s module (a job runs one
     command; registering the others would import their dependencies for nothing)."""
-    parser = argparse.ArgumentParser(
+    parser = ExactFlagParser(
         prog="softarm",
         description="Centralised PPO vs distributed MAPPO control of a PyElastica soft arm.",
     )

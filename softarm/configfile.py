@@ -8,6 +8,10 @@ them into frozen dataclasses (``from_mapping`` rejects unknown keys by name):
 - ``budgets``: overrides of the presets ``smoke``, ``default``, ``paper`` (:mod:`softarm.budgets`);
 - ``budget``, ``grid``, ``tracking``: read by the workflow.
 
+This module imports only :mod:`softarm.config`, so every layer can read a config; the check of
+a whole workflow config, which needs the sections' owners (the learners' hyperparameters among
+them), is :mod:`softarm.configcheck`'s, above them.
+
 Numbers are read as a person writes them: PyYAML follows YAML 1.1, where ``2.0e6`` and ``1e-3``
 are strings (it wants ``2.0e+6``), and Snakemake's ``--config 'env={...}'`` gives every nested
 value as a string; :func:`resolve_scalars` reads those as the numbers, booleans and nulls of
@@ -43,6 +47,7 @@ SECTIONS = (
     "checkpoint_minutes",
     "from_lake",
     "report",
+    "study",
 )
 """The top-level keys of ``config.yaml`` (workflow/schemas/config.schema.yaml describes each)."""
 MAX_CONFIG_BYTES = 1 << 20
@@ -206,36 +211,3 @@ def env_config(config: dict[str, Any]) -> EnvConfig:
         if str(err).startswith(("physics.", "task.", "disturbance.", "failure.", "observation.")):
             raise ValueError(f"env.{err}") from None
         raise
-
-
-def validate_workflow_config(config: dict[str, Any]) -> None:
-    """Every check a job of the workflow would make of ``config``, made once before any job.
-
-    The schema has checked the structure; here softarm checks the names of the grid against its
-    own, and its typed parameter sets check the env, train and budget values and their cross-field
-    rules (``physics.dt`` divides ``task.control_dt``; ``failure.actuator`` names an actuator,
-    ``physics.n_elements`` has a forcing node and ``observation.neighbours`` is at most n - 1, for
-    every n of ``grid.n``; the task family's ranges).
-    ValueError names the key.
-    """
-    from softarm.budgets import PRESETS, resolve_preset
-    from softarm.config import ARCHS, BASELINES, SCENARIOS
-    from softarm.rl.hparams import resolve_hparams
-
-    for key, names in (("archs", ARCHS), ("scenarios", SCENARIOS), ("baselines", BASELINES)):
-        unknown = [name for name in config["grid"].get(key, ()) if name not in names]
-        if unknown:
-            raise ValueError(f"grid.{key} must hold only {', '.join(names)}; got {unknown[0]!r}")
-    env = env_config(config)
-    for n in config["grid"]["n"]:
-        try:
-            env.check_sections(n)
-            env.observation.check(n)
-        except ValueError as err:
-            raise ValueError(f"env.{err} (n = {n} is in grid.n)") from None
-    resolve_hparams(config)
-    resolve_preset(config, config["budget"])
-    for name in config.get("budgets") or {}:
-        if name not in PRESETS:
-            raise ValueError(f"budgets.{name} is not a budget preset (one of {', '.join(PRESETS)})")
-        resolve_preset(config, name)

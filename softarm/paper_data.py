@@ -4,7 +4,9 @@
 source: one row per (scenario, metric, policy, n) with the printed mean and, where the paper
 prints ``mean ± sd``, the sd (empty otherwise). Success rates are in percent, as printed.
 The paper's Scenario 2 centralised success at n = 2 reads 43.36 (the text says 73 %, and
-43.36 is the scenario 3 action magnitude); it is kept as printed.
+43.36 is the scenario 3 action magnitude); it is kept as printed. Its metrics are
+:data:`softarm.metrics.PAPER_METRICS`, its policies the ``paper`` names of
+:data:`softarm.report.labels.POLICIES`.
 """
 
 from __future__ import annotations
@@ -12,25 +14,6 @@ from __future__ import annotations
 import csv
 from importlib import resources
 
-METRICS = ("action_magnitude", "final_distance", "episode_length", "success_rate")
-"""The paper's table rows, in order."""
-METRIC_LABELS = {
-    "action_magnitude": "Mean Action Mag",
-    "final_distance": "Mean Final Distance",
-    "episode_length": "Mean Episode Length",
-    "success_rate": "Success Rate (%)",
-    "saturation": "Force Saturation (%)",  # ours: the paper reports none
-}
-POLICY_OF_ARCH = {"ppo": "centralised", "mappo": "distributed"}
-"""The paper's name for each of its learners: centralised PPO, distributed MAPPO."""
-POLICY_LABELS = {
-    "centralised": "Centralised",
-    "distributed": "Distributed",
-    "ippo": "IPPO",
-    "mappo_nomsg": "MAPPO, no msg",
-    "scripted": "Scripted (reference)",
-}
-"""Row labels of the tables, by ``POLICY_OF_ARCH.get(arch, arch)`` (the ablations by arch)."""
 PAPER_N = (2, 3, 4, 6, 8, 12)
 
 

@@ -9,9 +9,22 @@ which stays inside [0, 1] and behaves at 0 % and 100 %.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import contextlib
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
+
+
+@contextlib.contextmanager
+def global_seed(seed: int) -> Iterator[None]:
+    """numpy's global generator seeded with ``seed`` inside the block, and as it was after it: for
+    libraries that draw from it whatever they are given (rliable's bootstrap, seaborn's jitter)."""
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        yield
+    finally:
+        np.random.set_state(state)
 
 
 def wilson_interval(

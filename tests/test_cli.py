@@ -82,7 +82,18 @@ class Hostile(NamedTuple):
     """``crafted field`` (CKPT holds it), or the file system's failure: full_disk, read_only."""
 
 
-EVALUATE = ("evaluate", "--scenario", "nominal", "--seed", "0", "--episodes", "2", "--step-episodes", "0", "--quiet")
+EVALUATE = (
+    "evaluate",
+    "--scenario",
+    "nominal",
+    "--eval-seed",
+    "0",
+    "--episodes",
+    "2",
+    "--step-episodes",
+    "0",
+    "--quiet",
+)
 CRAFTED = "does not hold a softarm policy: "
 HOSTILE = {
     "--where cast that fails on the rows": Hostile(
@@ -209,3 +220,27 @@ def test_the_checkpoints_the_crafted_ones_come_from_evaluate(tmp_path, capsys, p
     assert cli.main([*EVALUATE, "--checkpoint", str(ckpt), "--out", str(tmp_path / "lake")]) == 0
     assert "episodes: " in capsys.readouterr().out
     assert isinstance(payload["model"]["log_std"], torch.Tensor)
+
+
+RANDOM_EVALUATION = ("evaluate", "--policy", "random", "--n", "2", "--scenario", "nominal", "--eval-seed", "0")
+
+
+@pytest.mark.parametrize(
+    "argv, flag",
+    [
+        # --seed names training seeds only: evaluate's action-noise seed is --eval-seed, and an
+        # abbreviation may not pass for --seed-label.
+        ((*RANDOM_EVALUATION, "--seed", "1"), "--seed"),
+        ((*RANDOM_EVALUATION, "--expect-n", "2"), "--expect-n"),
+        ((*RANDOM_EVALUATION, "--arch-label", "random"), "--arch-label"),
+        ((*RANDOM_EVALUATION, "--episo", "1"), "--episo"),
+        (("render", "--policy", "random", "--n", "2", "--seed", "0", "--out", "x.gif"), "--seed"),
+        (("physics", "--seed", "0"), "--seed"),
+        (("workflow", "write-config", "--mapping", "{}", "--out", "x.yaml", "--json", "{}"), "--json"),
+    ],
+)
+def test_a_flag_has_one_name_only(argv, flag, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(list(argv))
+    assert exit_.value.code == 2
+    assert f"unrecognized arguments: {flag}" in capsys.readouterr().err

@@ -7,13 +7,13 @@ import pytest
 import yaml
 
 from softarm.config import EnvConfig, ObservationParams, PhysicsParams, from_mapping, to_dict
+from softarm.configcheck import validate_workflow_config
 from softarm.configfile import (
     SECTIONS,
     env_config,
     load_config,
     resolve_scalar,
     resolve_scalars,
-    validate_workflow_config,
 )
 
 ROOT = Path(__file__).resolve().parents[1]

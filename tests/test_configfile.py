@@ -13,13 +13,8 @@ import pytest
 import yaml
 
 from softarm import cli
-from softarm.configfile import (
-    MAX_CONFIG_BYTES,
-    MAX_CONFIG_VALUES,
-    load_config,
-    resolve_scalars,
-    validate_workflow_config,
-)
+from softarm.configcheck import validate_workflow_config
+from softarm.configfile import MAX_CONFIG_BYTES, MAX_CONFIG_VALUES, load_config, resolve_scalars
 
 ROOT = Path(__file__).resolve().parents[1]
 BOMB = "".join(

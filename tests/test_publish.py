@@ -1,11 +1,14 @@
 """softarm.publish: what a published results folder holds, and that it appears whole or not at all."""
 
+import json
 import shutil
+from dataclasses import fields
 
 import pytest
+import torch
 
 from softarm.cli import main
-from softarm.publish import publish
+from softarm.publish import Manifest, publish
 
 RUN = "results/runs/mappo/n2/seed0"
 KEPT = [
@@ -28,6 +31,9 @@ LEFT_OUT = [
     "mlflow.db",
     "logs/train/mappo_n2_seed0.log",
     "benchmarks/tables/scenario1.tsv",
+    "results/lake/episodes/arch=mappo/n=2/seed=0/scenario=nominal/.snakemake_timestamp",
+    "results/tables/.snakemake_timestamp",
+    ".snakemake/metadata/x",
 ]
 
 
@@ -48,8 +54,33 @@ def test_publishes_what_the_reports_read_and_nothing_else(workdir, tmp_path):
     for name in LEFT_OUT:
         assert not (out / name).exists(), name
     assert sum(sizes.values()) == sum((workdir / name).stat().st_size for name in KEPT)
+    assert not list(out.rglob(".snakemake*"))  # Snakemake's state is run debris
     assert ".snakemake/" in (out / ".gitignore").read_text()
     assert [p.name for p in tmp_path.iterdir() if p.name != "workflow"] == ["published"]  # no staging left
+    assert ".snakemake_timestamp" in (out / ".gitignore").read_text()
+
+
+def test_the_manifest_records_what_made_the_folder(workdir, tmp_path):
+    summary = workdir / RUN / "train_summary.json"
+    summary.write_text('{"git_commit": "abc1234", "config_hash": "8a0e137d05de2d50"}')
+    out = tmp_path / "published"
+    assert main(["workflow", "publish", "--from", str(workdir), "--out", str(out), "--command", "snakemake -c2",
+                 "--wall-time", "61.5"]) == 0  # fmt: skip
+    manifest = Manifest.read(out)
+    assert (manifest.command, manifest.commit, manifest.config_hash) == ("snakemake -c2", "abc1234", "8a0e137d05de2d50")
+    assert manifest.wall_time_s == 61.5 and manifest.regenerate is None
+    assert manifest.cpu_capability == torch.backends.cpu.get_cpu_capability()
+    assert sorted(json.loads((out / "manifest.json").read_text())) == sorted(f.name for f in fields(Manifest))
+
+
+def test_the_manifest_leaves_unknowns_null(workdir, tmp_path):
+    other = workdir / "results/runs/ppo/n2/seed0/train_summary.json"
+    other.parent.mkdir(parents=True)
+    other.write_text('{"git_commit": null, "config_hash": "0000000000000000"}')
+    (workdir / RUN / "train_summary.json").write_text('{"git_commit": null, "config_hash": "1111111111111111"}')
+    publish(workdir, tmp_path / "published")
+    manifest = Manifest.read(tmp_path / "published")
+    assert (manifest.command, manifest.commit, manifest.config_hash, manifest.wall_time_s) == (None,) * 4
 
 
 def test_an_existing_folder_is_refused_and_kept(workdir, tmp_path, capsys):
@@ -112,3 +143,25 @@ def test_add_merges_new_seeds_into_a_published_folder(workdir, tmp_path, capsys)
     assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == snapshot  # nothing copied
     assert main(["workflow", "publish", "--from", str(seeds), "--add", "--out", str(tmp_path / "none")]) == 2
     assert "is not a published folder" in capsys.readouterr().err
+
+
+def test_add_with_n_takes_only_those_cells(workdir, tmp_path, capsys):
+    out = tmp_path / "published"
+    publish(workdir, out)
+    seeds = tmp_path / "seeds"
+    for n in (2, 6):
+        for name in KEPT:
+            if name.startswith(("results/lake", "results/curves", "results/runs", "benchmarks/train")):
+                name = name.replace("seed=0", "seed=1").replace("seed0", "seed1")
+                name = name.replace("n=2", f"n={n}").replace("/n2/", f"/n{n}/").replace("_n2_", f"_n{n}_")
+                (seeds / name).parent.mkdir(parents=True, exist_ok=True)
+                (seeds / name).write_bytes(name.encode())
+    assert main(["workflow", "publish", "--from", str(seeds), "--add", "--n", "6", "--out", str(out)]) == 0
+    added = sorted(
+        str(p.relative_to(out)) for p in out.rglob("*") if p.is_file() and ("seed1" in str(p) or "seed=1" in str(p))
+    )
+    assert added and all("n=6" in name or "/n6/" in name or "_n6_" in name for name in added), added
+    assert len(added) == 5  # episodes, training, curves, the run summary, the benchmark
+    capsys.readouterr()
+    assert main(["workflow", "publish", "--from", str(seeds), "--n", "6", "--out", str(tmp_path / "new")]) == 2
+    assert "--n: only with --add" in capsys.readouterr().err

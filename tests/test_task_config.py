@@ -3,8 +3,9 @@
 import pytest
 
 from softarm.config import EnvConfig, from_mapping, to_dict
-from softarm.configfile import env_config, load_config, validate_workflow_config
-from softarm.rl.train import same_configuration
+from softarm.configcheck import validate_workflow_config
+from softarm.configfile import env_config, load_config
+from softarm.rl.resume import same_configuration
 from tests.test_config import ROOT
 
 WORKFLOW = {"budget": "default", "grid": {"n": [2, 12], "archs": ["ppo"]}}

@@ -11,8 +11,9 @@ from pathlib import Path
 import polars as pl
 import pytest
 
+from softarm.rl.rundir import RunDir
 from softarm.rl.train import METRIC_COLUMNS, resolve_spec, train
-from softarm.tracking import EXPERIMENT, Tracker, ensure_experiment
+from softarm.tracking import EXPERIMENT, Tracker, ensure_experiment, ensure_training_run
 from tests.rl.rl_helpers import ROOT, train_command, write_config
 
 TINY = {"updates": 3, "rollout_steps": 64, "num_arms": 4, "checkpoint_every": 2}
@@ -65,6 +66,28 @@ def test_two_trainings_share_one_sqlite_store(tmp_path):
         assert len(client.get_metric_history(run_id, "entropy")) == 3
 
 
+def test_a_training_the_store_missed_is_logged_from_its_files_as_it_would_have_logged_itself(tmp_path):
+    import mlflow
+
+    uri = f"sqlite:///{tmp_path / 'm.db'}"
+    spec = resolve_spec("ppo", 2, 0, "smoke", write_config(tmp_path / "c.yaml", budget=TINY))
+    itself = train(spec, tmp_path / "logged", progress=False, tracker=Tracker(uri))["mlflow_run_id"]
+    missed = train(spec, tmp_path / "missed", progress=False, tracker=Tracker("garbage://nowhere", attempts=1))
+    assert missed["mlflow_run_id"] is None
+    run_id = ensure_training_run(RunDir(tmp_path / "missed"), Tracker(uri))
+    assert run_id is not None and ensure_training_run(RunDir(tmp_path / "missed"), Tracker(uri)) == run_id  # once
+    client = mlflow.tracking.MlflowClient(uri)
+    backfilled, own = client.get_run(run_id), client.get_run(itself)
+    assert backfilled.info.run_name == own.info.run_name == "ppo-n2-s0"
+    assert backfilled.data.tags["softarm.logged_from"] == "metrics.parquet"
+
+    def ours(run) -> dict[str, str]:
+        return {k: v for k, v in run.data.tags.items() if not k.startswith(("mlflow.", "softarm."))}
+
+    assert ours(backfilled) == ours(own) and ours(own)["budget"] == "smoke"
+    assert [m.step for m in client.get_metric_history(run_id, "entropy")] == [1, 2, 3]
+
+
 def test_opening_a_sqlite_store_waits_for_another_job_building_it(tmp_path, capsys, monkeypatch):
     """The race the test above meets under load: a second job must not migrate a file the first is building."""
     import fcntl
@@ -96,10 +119,10 @@ def test_opening_a_sqlite_store_waits_for_another_job_building_it(tmp_path, caps
 
     other = f"sqlite:///{tmp_path / 'other.db'}"
     # Held while the first opening builds the file; free while it and a later one open the built file.
-    import softarm.tracking as tracking
+    import softarm.tracking.opening as opening
 
-    build, held_while_building = tracking._build_sqlite, []
-    monkeypatch.setattr(tracking, "_build_sqlite", lambda *a: (held_while_building.append(lock_is_held()), build(*a)))
+    build, held_while_building = opening._build_sqlite, []
+    monkeypatch.setattr(opening, "_build_sqlite", lambda *a: (held_while_building.append(lock_is_held()), build(*a)))
     first = Tracker(other)
     assert first._call("probe", lambda: (ensure_experiment(first._get_client()), lock_is_held())[1]) is False
     assert held_while_building == [True]

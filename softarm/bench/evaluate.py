@@ -14,7 +14,7 @@ import tempfile
 import time
 
 from softarm.bench import one_core
-from softarm.config import EnvConfig
+from softarm.config import SCENARIOS, EnvConfig
 from softarm.evaluation.policies import PolicySpec, make_policy
 from softarm.evaluation.runner import run_episodes
 from softarm.lake.evaluation import write_evaluation
@@ -25,7 +25,7 @@ GOALS_S = {"scripted": 120.0, "random": 600.0}
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--n", type=int, default=4, help="sections per arm (default 4)")
-    parser.add_argument("--scenario", default="nominal")
+    parser.add_argument("--scenario", default="nominal", help=f"{', '.join(SCENARIOS)} (default nominal)")
     parser.add_argument(
         "--fast-episodes",
         type=int,

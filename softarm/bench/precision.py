@@ -25,9 +25,10 @@ def run(args: argparse.Namespace) -> dict:
     from softarm.budgets import TrainBudget
     from softarm.config import EnvConfig, from_mapping
     from softarm.rl.checkpoint import load_checkpoint
+    from softarm.rl.distribution import gaussian_log_prob, policy_log_std
     from softarm.rl.hparams import Hyperparams
-    from softarm.rl.networks import forward_precision, policy_log_std
-    from softarm.rl.rollout import gae, gaussian_log_prob
+    from softarm.rl.precision import forward_precision
+    from softarm.rl.rollout import gae
     from softarm.rl.train import Learner, RunSpec
 
     torch.set_num_threads(1)

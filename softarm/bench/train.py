@@ -59,7 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="eager against torch.compile'd (inductor) forward passes, per (arch, n) and precision, instead",
     )
     parser.add_argument(
-        "--arch",
+        "--archs",
         nargs="+",
         default=list(PAPER_ARCHS),
         choices=PAPER_ARCHS,
@@ -217,7 +217,7 @@ def run_compile(args: argparse.Namespace) -> dict:
         warnings.filterwarnings("ignore", "dynamo_pgo force disabled")
         table = [
             measure_compile(arch, n, args.updates, config, p, args.compile_mode)
-            for arch in dict.fromkeys(args.arch)
+            for arch in dict.fromkeys(args.archs)
             for n in sorted(args.n)
             for p in precisions
         ]
@@ -300,8 +300,8 @@ def run(args: argparse.Namespace) -> dict:
     torch.set_num_threads(1)
     if args.compile:
         return run_compile(args)
-    if set(args.arch) != set(PAPER_ARCHS):
-        raise ValueError(f"--arch applies to --compile only: the projection needs {', '.join(PAPER_ARCHS)}")
+    if set(args.archs) != set(PAPER_ARCHS):
+        raise ValueError(f"--archs applies to --compile only: the projection needs {', '.join(PAPER_ARCHS)}")
     config = load_config(args.config)
     precision = resolve_precision(args.precision).effective
     paper = resolve_preset(config, "paper").train

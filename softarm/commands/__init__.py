@@ -26,3 +26,16 @@ def writing(path: str | Path) -> Iterator[None]:
         if cause.filename is None:
             cause.filename = str(path)
         raise cause from None
+
+
+def labelled_lake(option: str, value: str) -> tuple[str, Path]:
+    """``LABEL=LAKE`` of ``option`` (``--base``, ``--setting``) as (label, lake): a ValueError names
+    the option for a malformed one, a FileNotFoundError for a lake that does not exist."""
+    from softarm.report.compare import LABEL
+
+    label, sep, lake = value.partition("=")
+    if not sep or not LABEL.fullmatch(label):
+        raise ValueError(f"{option} {value!r}: expected LABEL=LAKE with a lower-case LABEL such as fp32=results/lake")
+    if not Path(lake).is_dir():
+        raise FileNotFoundError(f"{option} lake {lake} does not exist")
+    return label, Path(lake)

@@ -23,7 +23,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     targets = parser.add_subparsers(dest="target", required=True, metavar="TARGET")
     for target, module_name in TARGETS.items():
         sub = targets.add_parser(target, help=f"benchmark {target}")
-        sub.add_argument("--json", action="store_true", help="print the result as JSON")
+        sub.add_argument(
+            "--format", choices=("table", "json"), default="table", help="a Markdown table, or JSON (default table)"
+        )
         try:
             module = importlib.import_module(module_name)
         except ModuleNotFoundError:
@@ -46,7 +48,7 @@ def _runner(module):
 
         with one_core():
             result = module.run(args)
-        if args.json:
+        if args.format == "json":
             print(json.dumps(result, indent=2))
         else:
             print(format_table(result["table"]))

@@ -7,10 +7,9 @@ import os
 import sys
 from pathlib import Path
 
-from softarm.config import BASELINES
+from softarm.config import BASELINES, SCENARIOS
+from softarm.layout import WorkflowDir
 from softarm.rl.rundir import RunDir
-
-DEFAULT_LAKE = "results/lake"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -54,15 +53,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _common(p: argparse.ArgumentParser, curve: bool = False) -> None:
-    p.add_argument("--scenario", required=True, help="nominal, disturbance or actuator_failure")
+    p.add_argument("--scenario", required=True, help=", ".join(SCENARIOS))
     p.add_argument(
         "--episodes",
         type=int,
         help="episodes E (default: the budget's "
         f"{'curve_episodes' if curve else 'episodes'}, softarm.budgets with the config's overrides)",
     )
-    p.add_argument("--seed", type=int, required=True, help="evaluation seed (the action noise streams)")
-    p.add_argument("--out", type=Path, default=Path(DEFAULT_LAKE), help=f"lake root (default {DEFAULT_LAKE})")
+    p.add_argument(
+        "--eval-seed", type=int, required=True, help="evaluation seed: the action noise streams (the lake's eval_seed)"
+    )
+    p.add_argument("--out", type=Path, default=WorkflowDir().lake, help="lake root (default: %(default)s)")
     p.add_argument("--config", type=Path, help="config.yaml (env overrides and budgets)")
     p.add_argument("--budget", help="budget preset for the defaults (default: the config's 'budget', else default)")
     p.add_argument("--deterministic", action="store_true", help="use the mean action instead of sampling")
@@ -73,17 +74,13 @@ def _common(p: argparse.ArgumentParser, curve: bool = False) -> None:
     )
     p.add_argument("--batch-size", type=int, default=1000, help="arms simulated at once (default 1000)")
     p.add_argument(
-        "--arch-label",
-        "--expect-arch",
-        dest="arch_label",
-        help="arch partition label; for a checkpoint, the arch it must have",
+        "--arch", help="the arch the checkpoint must be, which the lake records (with --policy: the policy's name)"
     )
     p.add_argument(
         "--seed-label",
         type=int,
-        help="training-seed partition label (default: the checkpoint's training seed; --seed for a baseline)",
+        help="training-seed partition label (default: the checkpoint's training seed; --eval-seed for a baseline)",
     )
-    p.add_argument("--expect-n", type=int, help="n the checkpoint must have (same as --n)")
     p.add_argument("--no-mlflow", action="store_true", help="do not log to MLflow (or set SOFTARM_NO_MLFLOW=1)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -108,16 +105,15 @@ def _positive(name: str, value: int, low: int, high: int | None = None) -> None:
 def _check_arguments(args: argparse.Namespace, curve: bool) -> None:
     """The plain checks of the arguments, each error naming its flag, before anything is read:
     every value that becomes a lake partition or column within what the lake holds."""
-    from softarm.config import MAX_SECTIONS, SCENARIOS
-    from softarm.lake.schema import INT64_MAX, MAX_SEED
+    from softarm.config import MAX_SECTIONS, SEED_MAX
+    from softarm.lake.schema import INT64_MAX
 
     if args.scenario not in SCENARIOS:
         raise ValueError(f"--scenario must be one of {', '.join(SCENARIOS)}; got {args.scenario!r}")
-    _positive("--seed", args.seed, 0, MAX_SEED)
-    for flag, value in (("--n", args.n), ("--expect-n", args.expect_n)):
-        if value is not None and not 1 <= value <= MAX_SECTIONS:
-            raise ValueError(f"{flag} must be in 1..{MAX_SECTIONS}, got {value}")
-    flags = [("--seed-label", args.seed_label, MAX_SEED)]
+    _positive("--eval-seed", args.eval_seed, 0, SEED_MAX)
+    if args.n is not None and not 1 <= args.n <= MAX_SECTIONS:
+        raise ValueError(f"--n must be in 1..{MAX_SECTIONS}, got {args.n}")
+    flags = [("--seed-label", args.seed_label, SEED_MAX)]
     if not curve:
         flags += [("--episode-start", args.episode_start, INT64_MAX), ("--update", args.update, INT64_MAX)]
     for flag, value, high in flags:
@@ -146,12 +142,6 @@ def _settings(args: argparse.Namespace, curve: bool) -> tuple[dict, int, int]:
     return cfg, episodes, steps
 
 
-def _expected_n(args: argparse.Namespace) -> int | None:
-    if args.n is not None and args.expect_n is not None and args.n != args.expect_n:
-        raise ValueError(f"--n {args.n} and --expect-n {args.expect_n} disagree")
-    return args.expect_n if args.expect_n is not None else args.n
-
-
 def _policy(
     args: argparse.Namespace, cfg: dict, checkpoint: Path | None, baseline: str | None, deterministic: bool = False
 ):
@@ -164,8 +154,8 @@ def _policy(
         PolicySpec(
             checkpoint=checkpoint,
             policy=baseline,
-            n=_expected_n(args),
-            arch=args.arch_label,
+            n=args.n,
+            arch=args.arch,
             deterministic=args.deterministic or deterministic,
             env_config=env_config(cfg) if args.config else None,
         )
@@ -191,8 +181,9 @@ def _evaluate_one(
     from softarm.commands import writing
     from softarm.evaluation.runner import run_episodes
     from softarm.lake.evaluation import write_evaluation
-    from softarm.lake.query import format_frame, summarize
+    from softarm.lake.query import format_frame
     from softarm.lake.schema import EPISODES
+    from softarm.lake.summary import summarize
     from softarm.tracking import MLFLOW_DISABLE_ENV, log_cell_summary
 
     EPISODES.partition_dir(**cell)  # a value the lake cannot hold (a crafted checkpoint's) stops it here
@@ -203,7 +194,7 @@ def _evaluate_one(
             int(cell["n"]),
             cell["scenario"],
             episodes,
-            args.seed,
+            args.eval_seed,
             episode_start=episode_start,
             config=policy.env_config,
             step_episodes=step_episodes,
@@ -212,7 +203,7 @@ def _evaluate_one(
         )
     with writing(out or args.out):  # a full or read-only file system: one line naming the lake
         paths = write_evaluation(
-            out or args.out, result.episodes, result.steps, cell, episode_start, episodes, args.seed
+            out or args.out, result.episodes, result.steps, cell, episode_start, episodes, args.eval_seed
         )
     summary = summarize(pl.from_arrow(result.episodes).with_columns(**{k: pl.lit(v) for k, v in cell.items()}))
     print(format_frame(summary))
@@ -227,7 +218,7 @@ def _evaluate_one(
             params={
                 "episodes": episodes,
                 "episode_start": episode_start,
-                "eval_seed": args.seed,
+                "eval_seed": args.eval_seed,
                 "deterministic": policy.noise is None,
                 "source": source,
                 "batch_size": args.batch_size,
@@ -257,7 +248,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     cell = {
         "arch": cell["arch"],
         "n": cell["n"],
-        "seed": args.seed if seed_label is None else seed_label,
+        "seed": args.eval_seed if seed_label is None else seed_label,
         "scenario": args.scenario,
         "update": cell["update"],
     }
@@ -290,7 +281,7 @@ def run_curve(args: argparse.Namespace) -> int:
         cell = {
             "arch": policy.arch,
             "n": policy.n_sections,
-            "seed": args.seed if seed_label is None else seed_label,
+            "seed": args.eval_seed if seed_label is None else seed_label,
             "scenario": args.scenario,
             "update": int(policy.update),
         }

@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from softarm.commands.evaluate import DEFAULT_LAKE
-from softarm.rl.rundir import WORKFLOW_RUNS
+from softarm.layout import RUNS, WorkflowDir
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -14,7 +13,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub = p.add_subparsers(dest="lake_command", required=True, metavar="ACTION")
 
     s = sub.add_parser("summary", help="per-cell metric table of the episodes table")
-    s.add_argument("--lake", type=Path, default=Path(DEFAULT_LAKE), help=f"lake root (default {DEFAULT_LAKE})")
+    s.add_argument("--lake", type=Path, default=WorkflowDir().lake, help="lake root (default: %(default)s)")
     s.add_argument("--where", help="SQL filter on episodes rows, e.g. \"scenario = 'nominal' AND n >= 4\"")
     s.add_argument("--by", help="comma-separated grouping keys (default arch,n,seed,scenario,update,deterministic)")
     s.add_argument("--format", choices=("table", "csv", "json"), default="table")
@@ -26,24 +25,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "no other file, database or extension is reachable)",
     )
     q.add_argument("query")
-    q.add_argument("--lake", type=Path, default=Path(DEFAULT_LAKE), help=f"lake root (default {DEFAULT_LAKE})")
+    q.add_argument("--lake", type=Path, default=WorkflowDir().lake, help="lake root (default: %(default)s)")
     q.add_argument("--format", choices=("table", "csv", "json"), default="table")
     q.set_defaults(func=run_sql)
 
     t = sub.add_parser("ingest-training", help="copy a run's metrics.parquet into LAKE/training/")
     t.add_argument("--run", type=Path, required=True, help="training run directory (holds metrics.parquet)")
-    t.add_argument("--arch", required=True)
-    t.add_argument("--n", type=int, required=True)
-    t.add_argument("--seed", type=int, required=True)
-    t.add_argument("--out", type=Path, default=Path(DEFAULT_LAKE), help=f"lake root (default {DEFAULT_LAKE})")
+    t.add_argument("--arch", required=True, help="the run's learner")
+    t.add_argument("--n", type=int, required=True, help="the run's sections")
+    t.add_argument("--seed", type=int, required=True, help="the run's training seed")
+    t.add_argument("--out", type=Path, default=WorkflowDir().lake, help="lake root (default: %(default)s)")
     t.set_defaults(func=run_ingest)
 
     m = sub.add_parser("log-mlflow", help="log every evaluated cell of the lakes to MLflow, nested under its training")
     m.add_argument("--lake", type=Path, action="append", required=True, help="lake root (repeatable)")
     m.add_argument(
         "--runs",
-        default=WORKFLOW_RUNS,
-        help=f"training run directory of a cell, a pattern of arch, n, seed (default {WORKFLOW_RUNS})",
+        default=RUNS,
+        help=f"training run directory of a cell, a pattern of arch, n, seed (default {RUNS})",
     )
     m.add_argument("--out", type=Path, required=True, help="JSON list of the logged runs (written last)")
     m.set_defaults(func=run_log_mlflow)
@@ -98,7 +97,7 @@ def _first_line(err: BaseException) -> str:
 def run_summary(args: argparse.Namespace) -> int:
     import polars as pl
 
-    from softarm.lake.query import SUMMARY_KEYS, lake_summary
+    from softarm.lake.summary import SUMMARY_KEYS, lake_summary
 
     by = tuple(k.strip() for k in args.by.split(",")) if args.by else SUMMARY_KEYS
     try:
@@ -128,17 +127,17 @@ def run_sql(args: argparse.Namespace) -> int:
 def run_ingest(args: argparse.Namespace) -> int:
     import pyarrow.parquet as pq
 
-    from softarm.config import ARCHS
+    from softarm.config import ARCHS, SEED_MAX
     from softarm.envs.core import check_n_sections
     from softarm.lake.io import write_table
-    from softarm.lake.schema import MAX_SEED, TRAINING
+    from softarm.lake.schema import TRAINING
     from softarm.rl.rundir import RunDir
 
     check_n_sections(args.n)
     if args.arch not in ARCHS:
         raise ValueError(f"--arch must be one of {', '.join(ARCHS)}; got {args.arch!r}")
-    if not 0 <= args.seed <= MAX_SEED:
-        raise ValueError(f"--seed must be in 0..{MAX_SEED}, got {args.seed}")
+    if not 0 <= args.seed <= SEED_MAX:
+        raise ValueError(f"--seed must be in 0..{SEED_MAX}, got {args.seed}")
     source = RunDir(args.run).metrics
     if not source.is_file():
         raise FileNotFoundError(f"training metrics {source} do not exist")
@@ -155,8 +154,10 @@ def run_log_mlflow(args: argparse.Namespace) -> int:
 
     from softarm.atomic import write_text
     from softarm.config import BASELINES
-    from softarm.lake.query import SUMMARY_KEYS, scan, summarize
+    from softarm.lake.query import scan
     from softarm.lake.schema import CELL_KEYS
+    from softarm.lake.summary import SUMMARY_KEYS, summarize
+    from softarm.rl.rundir import RunDir
     from softarm.tracking import ensure_training_run, log_cell_summary
 
     logged, parents = [], {}
@@ -169,7 +170,7 @@ def run_log_mlflow(args: argparse.Namespace) -> int:
             # A training the store missed (down, or another store) is logged first from its files.
             run_dir = args.runs.format(**cell)
             if not baseline and run_dir not in parents:
-                parents[run_dir] = ensure_training_run(run_dir)
+                parents[run_dir] = ensure_training_run(RunDir(run_dir))
             parent = None if baseline else parents[run_dir]
             run_id = log_cell_summary(
                 row, cell, partition, parent, params={"episodes": row["episodes"], "eval_seed": row["eval_seed"]}

@@ -14,8 +14,10 @@ GRID = (2, 3, 4, 6, 8, 12)
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("physics", help="dt convergence and full-force stability study")
     parser.add_argument("--config", help="config.yaml whose env section to study (default: built-in)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the random force sequence")
-    parser.add_argument("--json", action="store_true", help="print JSON")
+    parser.add_argument("--force-seed", type=int, default=0, help="seed of the random force sequence (default 0)")
+    parser.add_argument(
+        "--format", choices=("table", "json"), default="table", help="Markdown tables, or JSON (default table)"
+    )
     parser.add_argument(
         "--spatial",
         action="store_true",
@@ -30,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     config = env_config(load_config(args.config))
     result = {
         "convergence": [
-            convergence(config, n, seed=args.seed, sequence=sequence)
+            convergence(config, n, seed=args.force_seed, sequence=sequence)
             for sequence in ("random", "reaching")
             for n in GRID
         ],
@@ -38,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     }
     if args.spatial:
         result["spatial"] = spatial_convergence(config)
-    if args.json:
+    if args.format == "json":
         print(json.dumps(result, indent=2))
     else:
         print(format_table(result["convergence"]))

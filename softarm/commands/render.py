@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from softarm.atomic import atomic_write
-from softarm.config import BASELINES
+from softarm.config import BASELINES, SCENARIOS
 
 
 def register(subparsers) -> None:
@@ -15,9 +15,11 @@ def register(subparsers) -> None:
     source.add_argument("--checkpoint", type=Path, help="trained policy file")
     source.add_argument("--policy", choices=BASELINES, help="a baseline instead of a checkpoint")
     parser.add_argument("--n", type=int, help="sections (required with --policy)")
-    parser.add_argument("--scenario", default="nominal", help="nominal, disturbance or actuator_failure")
+    parser.add_argument("--scenario", default="nominal", help=f"{', '.join(SCENARIOS)} (default nominal)")
     parser.add_argument("--episode", type=int, default=0, help="episode index (its noise stream; default 0)")
-    parser.add_argument("--seed", type=int, default=0, help="evaluation seed (default 0)")
+    parser.add_argument(
+        "--eval-seed", type=int, default=0, help="evaluation seed: the action noise streams (default 0)"
+    )
     parser.add_argument("--deterministic", action="store_true", help="mean action instead of sampling")
     parser.add_argument("--config", type=Path, help="config.yaml whose env section is used")
     parser.add_argument("--frames", type=int, default=50, help="frames in the GIF at most (default 50)")
@@ -59,7 +61,14 @@ def run(args: argparse.Namespace) -> int:
     n, cfg = policy.n_sections, policy.env_config
     label = f"{policy.arch} update {policy.update}" if args.checkpoint is not None else policy.arch
     result = run_episodes(
-        policy, n, args.scenario, 1, args.seed, episode_start=args.episode, config=cfg, step_episodes=args.episode + 1
+        policy,
+        n,
+        args.scenario,
+        1,
+        args.eval_seed,
+        episode_start=args.episode,
+        config=cfg,
+        step_episodes=args.episode + 1,
     )
     steps = result.steps.to_pydict()
     nodes = np.asarray(steps["nodes"]).reshape(len(steps["step"]), -1, 3)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from softarm.config import MAX_SECTIONS
+from softarm.budgets import DEFAULT_PRESET, PRESETS
+from softarm.config import ARCHS, MAX_SECTIONS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -14,11 +15,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Train one (arch, n, seed) run. Rerunning the same command resumes it bit for bit.",
     )
     parser.add_argument(
-        "--arch", required=True, help="ppo (centralised), mappo (distributed), or the ablations ippo, mappo_nomsg"
+        "--arch",
+        required=True,
+        help=f"the learner: {', '.join(ARCHS)} (PPO centralised, MAPPO and its ablations distributed)",
     )
     parser.add_argument("--n", required=True, type=int, help=f"sections / agents, 1..{MAX_SECTIONS}")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("--budget", default="default", help="smoke, default or paper (default: default)")
+    parser.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    parser.add_argument(
+        "--budget", default=DEFAULT_PRESET, help=f"budget preset: {', '.join(PRESETS)} (default: {DEFAULT_PRESET})"
+    )
     parser.add_argument("--out", required=True, help="run folder: checkpoints/, metrics.parquet, train_summary.json")
     parser.add_argument("--config", default=None, help="config.yaml with env, train and budgets sections")
     parser.add_argument(

@@ -1,6 +1,6 @@
 """``softarm workflow``: plumbing steps of the Snakemake workflow that are neither training,
-evaluation nor report: writing a config section for the jobs, creating the MLflow store, and
-publishing a finished workflow's results."""
+evaluation nor report: writing a config section for the jobs, creating the MLflow store, opening
+the MLflow UI on its runs, and publishing a finished workflow's results."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub = parser.add_subparsers(dest="step", required=True, metavar="STEP")
 
     write = sub.add_parser("write-config", help="write a JSON mapping as a YAML config file")
-    write.add_argument("--json", required=True, help="the mapping, as JSON")
+    write.add_argument("--mapping", required=True, help="the mapping, as JSON")
     write.add_argument("--out", required=True, help="YAML path")
     write.set_defaults(func=_write_config)
 
@@ -27,6 +27,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     init.add_argument("--uri", help="tracking URI (default: MLFLOW_TRACKING_URI or sqlite:///mlflow.db here)")
     init.add_argument("--out", required=True, help="JSON file recording the URI and experiment id")
     init.set_defaults(func=_init_tracking)
+
+    ui = sub.add_parser(
+        "ui",
+        help="start `mlflow ui` on the workflow's store and print the page of its training runs "
+        "(MLflow's own start page, in a new browser, is its GenAI one)",
+    )
+    ui.add_argument("--uri", help="tracking URI (default: MLFLOW_TRACKING_URI or sqlite:///mlflow.db here)")
+    ui.add_argument("--host", default="127.0.0.1", help="address the server listens on (default: %(default)s)")
+    ui.add_argument("--port", type=int, default=5000, help="its port (default: %(default)s)")
+    ui.add_argument("--open", action="store_true", help="open the page in the default browser too")
+    ui.set_defaults(func=_ui)
 
     publish = sub.add_parser(
         "publish",
@@ -41,6 +52,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="add the lake partitions, run summaries and benchmarks that the published folder --out "
         "lacks (e.g. more seeds); a file it has must be identical",
     )
+    publish.add_argument(
+        "--n", nargs="+", type=int, help="with --add: only the cells of these section counts (default: every cell)"
+    )
+    publish.add_argument("--command", help="manifest.json: the command that made the workflow directory")
+    publish.add_argument("--wall-time", type=float, help="manifest.json: that command's wall time, in seconds")
+    publish.add_argument("--regenerate", help="manifest.json: the command that remakes the tables from the lake")
     publish.set_defaults(func=_publish)
 
 
@@ -48,11 +65,11 @@ def _write_config(args: argparse.Namespace) -> int:
     import yaml
 
     try:
-        mapping = json.loads(args.json)
+        mapping = json.loads(args.mapping)
     except json.JSONDecodeError as err:
-        raise ValueError(f"--json is not valid JSON: {err}") from None
+        raise ValueError(f"--mapping is not valid JSON: {err}") from None
     if not isinstance(mapping, dict):
-        raise ValueError("--json must hold a mapping")
+        raise ValueError("--mapping must hold a mapping")
     write_text(args.out, yaml.safe_dump(mapping, sort_keys=True))
     return 0
 
@@ -74,10 +91,22 @@ def _init_tracking(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ui(args: argparse.Namespace) -> int:
+    from softarm.tracking import default_tracking_uri
+    from softarm.tracking.ui import serve
+
+    return serve(args.uri or default_tracking_uri(), args.host, args.port, args.open)
+
+
 def _publish(args: argparse.Namespace) -> int:
     from softarm.publish import add, publish
 
-    sizes = (add if args.add else publish)(args.workdir, args.out)
+    if args.add:
+        sizes = add(args.workdir, args.out, args.n)
+    elif args.n:
+        raise ValueError("--n: only with --add (a new folder holds the whole workflow directory)")
+    else:
+        sizes = publish(args.workdir, args.out, args.command, args.wall_time, args.regenerate)
     for part, size in sizes.items():
         print(f"{size / 1e6:8.2f} MB  {part}")
     print(f"{sum(sizes.values()) / 1e6:8.2f} MB  in {args.out}")

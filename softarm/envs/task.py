@@ -7,7 +7,7 @@ episode's uniform draws into its parameters (:func:`sample_tasks`), so that whoe
 draws decides where the randomness comes from:
 
 - evaluation: the draws of episode i under evaluation seed s are :func:`episode_draws` (s, i,
-  ``EVALUATION``), a counter-based stream like the action noise (:mod:`softarm.evaluation.noise`),
+  ``EVALUATION``), a counter-based stream like the action noise (:mod:`softarm.streams`),
   so episode i depends on (policy, scenario, seed, i) only and shards stay independent;
 - training: the k-th episode a training starts takes :func:`episode_draws` (training seed, k,
   ``TRAINING``) (:class:`TaskStream`, whose counter is checkpointed). The two streams differ even
@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 
 from softarm.config import EnvConfig
-from softarm.evaluation.noise import counter_uniform
+from softarm.streams import counter_uniform
 
 EVALUATION = 1
 """Stream of the evaluation episodes' draws (the second spawn key)."""

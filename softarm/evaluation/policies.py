@@ -2,7 +2,7 @@
 baselines that need no learning, and the factory that builds any of them from a :class:`PolicySpec`.
 
 A controller maps global states s [B, 6n+3] and per-row noise to joint actions [B, 3n] (N). Its
-``noise`` says which noise it takes (:mod:`softarm.evaluation.noise`): the runner draws it from
+``noise`` says which noise it takes (:mod:`softarm.streams`): the runner draws it from
 the per-episode streams, so a controller holds no random state and episode i of a cell is the
 same whatever the batch or the shard. Trained controllers are in :mod:`softarm.evaluation.trained`.
 """
@@ -15,16 +15,15 @@ from typing import Protocol
 
 import numpy as np
 
-from softarm.config import EnvConfig
-from softarm.envs.core import forcing_nodes, split_state
-from softarm.evaluation.noise import NoiseKind
-
-BASELINES = ("random", "scripted")
+from softarm.config import BASELINES, EnvConfig
+from softarm.envs.core import forcing_nodes
+from softarm.envs.observations import split_state
+from softarm.streams import NoiseKind
 
 
 class Controller(Protocol):
     arch: str
-    """The lake's ``arch`` label: "ppo" or "mappo" (trained), "random" or "scripted"."""
+    """The lake's ``arch`` label: a learner of ``ARCHS`` (trained) or a baseline of ``BASELINES``."""
     n_sections: int
     env_config: EnvConfig
     """The env the controller acts in."""
@@ -95,7 +94,7 @@ class PolicySpec:
     checkpoint: Path | None = None
     """A trained policy file (exclusive with ``policy``)."""
     policy: str | None = None
-    """A baseline, "random" or "scripted" (exclusive with ``checkpoint``)."""
+    """A baseline of ``BASELINES`` (exclusive with ``checkpoint``)."""
     n: int | None = None
     """Sections: required for a baseline; for a checkpoint, the n it must have."""
     arch: str | None = None
@@ -121,7 +120,7 @@ def make_policy(spec: PolicySpec) -> Controller:
     if spec.n is None:
         raise ValueError("--policy needs --n")
     if spec.arch is not None and spec.arch != spec.policy:
-        raise ValueError(f"--arch-label {spec.arch!r} does not match --policy {spec.policy!r}")
+        raise ValueError(f"--arch {spec.arch!r} does not match --policy {spec.policy!r}")
     if spec.policy == "scripted":
         return ScriptedPolicy(spec.n, spec.env_config)
     if spec.deterministic:

@@ -3,7 +3,7 @@
 The batch runs with ``autoreset=False``; a slot whose episode ends starts the next episode index,
 so the block stays full. Episode ``i`` depends only on (policy, scenario, seed, i): the env is
 deterministic given the actions, and the only randomness is the policy's action noise, drawn from
-the stream of (seed, i) (:mod:`softarm.evaluation.noise`), and, where the config draws them, the
+the stream of (seed, i) (:mod:`softarm.streams`), and, where the config draws them, the
 episode's own target, start, push and failure, drawn from its task stream (seed, i)
 (:func:`softarm.envs.task.episode_draws`).
 """
@@ -16,10 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 import pyarrow as pa
 
+from softarm import streams
 from softarm.config import EnvConfig
 from softarm.envs import task as tasks_
-from softarm.envs.core import ArmBatch, StepResult, check_n_sections, check_scenario, split_state
-from softarm.evaluation import noise
+from softarm.envs.core import ArmBatch, StepResult, check_n_sections, check_scenario
+from softarm.envs.observations import split_state
 from softarm.evaluation.policies import Controller
 from softarm.lake.evaluation import EpisodeRows, EpisodeTaskRows, StepRows, episodes_table, steps_table
 
@@ -235,7 +236,7 @@ def run_episodes(
             new = np.arange(next_episode, next_episode + take.size)
             next_episode += take.size
             slot_episode[take] = new
-            keys[take] = noise.episode_keys(seed, new)
+            keys[take] = streams.episode_keys(seed, new)
             if env.draws:
                 env.reset_arms(take, tasks_.episode_draws(seed, new, tasks_.EVALUATION))
             acc.start(take, env.tasks.push_step[take])
@@ -258,7 +259,9 @@ def run_episodes(
         active = slot_episode >= 0
         if not active.any():
             break
-        actions = np.asarray(policy.act(env.state(), noise.draw(policy.noise, keys, slot_step, dim)), dtype=np.float64)
+        actions = np.asarray(
+            policy.act(env.state(), streams.draw(policy.noise, keys, slot_step, dim)), dtype=np.float64
+        )
         actions[~active] = 0.0
         result = env.step(actions)
         # env.f: the forces this step applied (clipped, a failed actuator at 0), as the state holds them

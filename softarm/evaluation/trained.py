@@ -1,7 +1,7 @@
 """Trained controllers: the actor of a checkpoint as a :class:`~softarm.evaluation.policies.Controller`.
 
 The learners' actors are Tanh-Gaussians: force = f_max * tanh(u), u ~ N(mu(s), sigma)
-(:func:`softarm.rl.networks.squash`). Here z comes from the episode's noise stream and
+(:func:`softarm.rl.distribution.squash`). Here z comes from the episode's noise stream and
 u = mu + sigma * z, the distribution the learner sampled from, row by row; a deterministic
 controller takes u = mu.
 """
@@ -15,12 +15,13 @@ import numpy as np
 import torch
 
 from softarm.config import EnvConfig, from_mapping
-from softarm.envs.core import state_dim
-from softarm.evaluation.noise import NoiseKind
+from softarm.envs.observations import state_dim
 from softarm.rl.checkpoint import CheckpointError, load_checkpoint
+from softarm.rl.distribution import policy_log_std, squash
 from softarm.rl.hparams import Hyperparams
-from softarm.rl.networks import build_agent, policy_log_std, squash
+from softarm.rl.networks import build_agent
 from softarm.rl.rollout import RunningNorm
+from softarm.streams import NoiseKind
 
 
 class TrainedPolicy:

@@ -1,7 +1,7 @@
-"""Reading the lake and the per-cell summary over it (shared with the report).
+"""Reading the lake (shared with the report; its summaries are :mod:`softarm.lake.summary`).
 
-- :func:`scan` gives a table as a polars LazyFrame (hive partitions as columns);
-- :func:`summarize` gives the per-cell metric table of episodes rows;
+- :func:`table_files` checks which files make a table, and :func:`scan` gives the table as a
+  polars LazyFrame of exactly those (hive partitions as columns);
 - :func:`sql` runs DuckDB SQL with the tables registered as ``episodes``, ``steps``, ``training``,
   on a connection that reads those tables and nothing else.
 """
@@ -11,7 +11,6 @@ from __future__ import annotations
 import os
 import re
 import stat
-from collections.abc import Sequence
 from pathlib import Path
 
 import polars as pl
@@ -19,7 +18,6 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from softarm.lake.schema import (
-    CELL_KEYS,
     INT64_MAX,
     PARTITION_TYPES,
     PLAIN_NAME,
@@ -27,10 +25,6 @@ from softarm.lake.schema import (
     partition_schema,
     schema_mismatch,
 )
-from softarm.stats import wilson_interval
-
-SUMMARY_KEYS = (*CELL_KEYS, "deterministic")
-"""Default grouping of :func:`summarize`: one evaluated cell, sampled or mean actions apart."""
 
 
 def table_files(lake: str | Path, table: str) -> list[Path]:
@@ -173,132 +167,6 @@ def scan(lake: str | Path, table: str) -> pl.LazyFrame:
 
 _FILE = "__softarm_lake_file__"
 """The column of the file each row comes from, while :func:`scan` adds the partition keys."""
-
-
-def unique_episodes(episodes: pl.DataFrame | pl.LazyFrame) -> pl.DataFrame | pl.LazyFrame:
-    """``episodes`` with each episode once: one is identified by (cell, ``deterministic``,
-    ``eval_seed``, ``episode``) and is the same row wherever it was computed, so rows repeated by
-    overlapping evaluations (a learning-curve point and the final evaluation of one checkpoint)
-    count once."""
-    names = episodes.collect_schema().names()
-    identity = [k for k in (*SUMMARY_KEYS, "eval_seed", "episode") if k in names]
-    return episodes.unique(subset=identity, keep="first", maintain_order=True)
-
-
-_MEAN_SD = (
-    ("final_distance", "final_distance"),
-    ("episode_length", "episode_length"),
-    ("mean_action_magnitude", "action_magnitude"),
-    ("settling_time", "settling_time"),
-    ("saturation", "saturation"),
-)
-"""Episode columns summarised by mean and sd, and their names in the summary."""
-
-
-def summarize(episodes: pl.DataFrame | pl.LazyFrame, by: Sequence[str] = SUMMARY_KEYS) -> pl.DataFrame:
-    """Per-group metrics of episodes rows (the paper's Tables I-II plus what they omit).
-
-    Columns: the ``by`` keys present, ``episodes``, ``success_rate`` with its Wilson 95 %
-    interval ``success_low``/``success_high``, ``final_distance_mean``/``_sd`` [m],
-    ``episode_length_mean``/``_sd`` [steps], ``action_magnitude_mean``/``_sd`` [N],
-    ``settling_time_mean``/``_sd`` [steps] over the episodes that settled, ``saturation_mean``/``_sd``
-    (fraction of force components at the box's edge; null for episodes evaluated before it was
-    recorded), ``settled``
-    (their count), ``unstable_rate``, ``return_mean``, and ``seeds`` (distinct trainings) where
-    a group pools seeds. Standard deviations are sample ones (ddof=1). Episodes repeated by
-    overlapping evaluations count once (:func:`unique_episodes`).
-    """
-    frame = unique_episodes(episodes.lazy()).collect()
-    keys = [k for k in by if k in frame.columns]
-    pooled = "seed" in frame.columns and "seed" not in keys  # seeds pooled in a group: say how many
-    groups = frame.partition_by(keys, as_dict=True, maintain_order=True) if keys else {(): frame}
-    rows = []
-    for key, part in sorted(groups.items()):
-        # numpy, not polars' group_by: its sums split by thread count, and a table must not depend
-        # on how many cores the job that wrote it had.
-        row = dict(zip(keys, key), episodes=part.height)
-        if pooled:
-            row["seeds"] = part["seed"].n_unique()
-        row["successes"] = int(part["success"].sum())
-        row["success_rate"] = row["successes"] / part.height
-        for column, name in _MEAN_SD:
-            # A frame of episodes older than a column of ``EPISODES.added`` may lack it: all null.
-            known = part[column].drop_nulls() if column in part.columns else pl.Series([], dtype=pl.Float64)
-            values = known.cast(pl.Float64).to_numpy()
-            row[f"{name}_mean"] = float(values.mean()) if values.size else None
-            row[f"{name}_sd"] = float(values.std(ddof=1)) if values.size > 1 else None
-        row["settled"] = part["settling_time"].count()
-        row["unstable_rate"] = float(part["unstable"].mean())
-        row["return_mean"] = float(part["return"].cast(pl.Float64).to_numpy().mean())
-        rows.append(row)
-    floats = {f"{n}_{s}": pl.Float64 for _, n in _MEAN_SD for s in ("mean", "sd")}
-    if rows:
-        out = pl.DataFrame(rows, schema_overrides=floats)
-    else:  # nothing matched: the same columns, no rows
-        ints = ("episodes", *(["seeds"] if pooled else []), "successes")
-        out = pl.DataFrame(
-            schema={
-                **frame.select(keys).schema,
-                **dict.fromkeys(ints, pl.Int64),
-                "success_rate": pl.Float64,
-                **floats,
-                "settled": pl.Int64,
-                "unstable_rate": pl.Float64,
-                "return_mean": pl.Float64,
-            }
-        )
-    low, high = wilson_interval(out["successes"].to_numpy(), out["episodes"].to_numpy())
-    return out.with_columns(success_low=pl.Series(low), success_high=pl.Series(high)).select(
-        *keys,
-        "episodes",
-        *(["seeds"] if pooled else []),
-        "success_rate",
-        "success_low",
-        "success_high",
-        "final_distance_mean",
-        "final_distance_sd",
-        "episode_length_mean",
-        "episode_length_sd",
-        "action_magnitude_mean",
-        "action_magnitude_sd",
-        "settling_time_mean",
-        "settling_time_sd",
-        "saturation_mean",
-        "saturation_sd",
-        "settled",
-        "unstable_rate",
-        "return_mean",
-    )
-
-
-def lake_summary(lake: str | Path, where: str | None = None, by: Sequence[str] = SUMMARY_KEYS) -> pl.DataFrame:
-    """:func:`summarize` of the lake's episodes, filtered first by the SQL expression ``where``.
-
-    ``by`` and ``where`` are checked against the table's columns first (``where`` on an empty
-    frame of them): a ValueError names an unknown column, a type mismatch or a subquery.
-    """
-    frame = scan(lake, "episodes")
-    schema = frame.collect_schema()
-    unknown = [k for k in by if k not in schema]
-    if unknown:
-        raise ValueError(f"--by: unknown column {unknown[0]!r} (columns: {', '.join(schema.names())})")
-    if where:
-        try:
-            expr = pl.sql_expr(where)
-            pl.DataFrame(schema=schema).lazy().filter(expr).collect()
-        except Exception as err:  # polars raises several error types for a bad expression
-            raise ValueError(f"bad --where expression {where!r}: {_where_problem(err, schema.names())}") from None
-        frame = frame.filter(expr)
-    return summarize(frame, by)
-
-
-def _where_problem(err: Exception, columns: list[str]) -> str:
-    reason = (str(err).strip().splitlines() or [type(err).__name__])[0]
-    if "_POLARS_TMP_SQL" in reason:  # how polars fails on a subquery it cannot resolve
-        return "subqueries are not supported"
-    if isinstance(err, pl.exceptions.ColumnNotFoundError):
-        return f"{reason.split(';')[0]} (columns: {', '.join(columns)})"
-    return reason
 
 
 SQL_LOCKDOWN = (

@@ -15,13 +15,10 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from softarm.config import ARCHS, BASELINES, MAX_SECTIONS, SCENARIOS
+from softarm.config import ARCHS, BASELINES, MAX_SECTIONS, SCENARIOS, SEED_MAX
 
 INT64_MAX = 2**63 - 1
 """The largest integer a partition key or an int64 column holds."""
-
-MAX_SEED = 2**32 - 1
-"""The largest seed (numpy's): of a training (the ``seed`` partition) and of an evaluation (``eval_seed``)."""
 
 PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
 """What a name partition value (arch, scenario) is: read by every reader as written."""
@@ -187,7 +184,7 @@ PARTITION_TYPES = {
 
 def partition_range(key: str) -> tuple[int, int]:
     """The values an integer partition key may take: what every reader reads as it was written."""
-    return {"n": (1, MAX_SECTIONS), "seed": (0, MAX_SEED)}.get(key, (0, INT64_MAX))
+    return {"n": (1, MAX_SECTIONS), "seed": (0, SEED_MAX)}.get(key, (0, INT64_MAX))
 
 
 def partition_names(key: str) -> tuple[str, ...]:
@@ -208,7 +205,7 @@ def check_partition_value(key: str, value: object) -> None:
 
 COLUMN_RANGES = {
     "episode": (0, INT64_MAX),
-    "eval_seed": (0, MAX_SEED),
+    "eval_seed": (0, SEED_MAX),
     "step": (0, INT64_MAX),
     "update": (0, INT64_MAX),
     "env_steps": (0, INT64_MAX),

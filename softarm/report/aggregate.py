@@ -18,70 +18,46 @@ has no spread between trainings to show, and the table says so instead.
 
 rliable assumes that higher is better; the final distance and the episode length enter negated
 and leave in their units.
-Per-n comparisons on episodes (the tables' CIs, ``softarm.stats``' two-level bootstrap over seeds
-and episodes) stay where they are: rliable works on one score per run and has no episode level.
+Per-n comparisons on episodes (the tables' CIs, :mod:`softarm.report.improvement`: the two-level
+bootstrap over seeds and episodes) are not rliable's: it works on one score per run.
 
 rliable draws its bootstrap indices from numpy's global generator, whatever ``random_state`` it
-is given; every call here runs under :func:`_global_seed`, so the tables are reproducible and
+is given; every call here runs under :func:`global_seed`, so the tables are reproducible and
 the caller's generator is left as it was.
 """
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator, Sequence
+import functools
+from collections.abc import Sequence
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import polars as pl
 
 from softarm.atomic import write_text
 from softarm.config import ARCH_PAIRS, ARCHS
-from softarm.stats import run_mean_difference, run_probability_of_improvement
+from softarm.lake.summary import scores
+from softarm.metrics import FINAL_DISTANCE, METRICS, RUN_SCORES, SUCCESS_RATE, Metric
+from softarm.report.labels import POLICIES, REFERENCE, SCENARIOS
+from softarm.report.plotting import save_figure
+from softarm.report.render import interval, markdown_table, write_csv
+from softarm.stats import global_seed, run_mean_difference, run_probability_of_improvement
 
-REFERENCE = "scripted"
-"""The controller every learner is ranked against: it needs no training, so it has one run per n."""
-METRICS = {
-    "success_rate": ("success", 1.0),
-    "final_distance": ("final_distance", -1.0),
-    "episode_length": ("episode_length", -1.0),
-}
-"""Score name -> (episode column, sign that makes higher better)."""
-PROFILE_METRICS = ("success_rate", "final_distance")
+PROFILE_METRICS = (SUCCESS_RATE, FINAL_DISTANCE)
 """The metrics with performance profiles."""
-TIES = {"success_rate": 0.01}
-"""Run scores closer than this count as ties in P(X > Y): success rates within 1 percentage point."""
-UNITS = {"success_rate": ("pp", 100.0), "final_distance": ("mm", 1000.0), "episode_length": ("steps", 1.0)}
-"""Each score's difference unit and its factor from the score's own unit (a rate, metres, steps)."""
-
-
-@contextlib.contextmanager
-def _global_seed(seed: int) -> Iterator[None]:
-    state = np.random.get_state()
-    np.random.seed(seed)
-    try:
-        yield
-    finally:
-        np.random.set_state(state)
+"""How the tables name each run score, in its unit."""
 
 
 def run_scores(episodes: pl.DataFrame) -> pl.DataFrame:
-    """One row per (scenario, arch, n, seed) of the learners and the reference: mean success,
-    final distance and episode length over the run's episodes."""
-    return (
-        episodes.filter(pl.col("arch").is_in([*ARCHS, REFERENCE]))
-        .group_by(["scenario", "arch", "n", "seed"])
-        .agg(
-            pl.col("success").cast(pl.Float64).mean().alias("success_rate"),
-            pl.col("final_distance").mean(),
-            pl.col("episode_length").cast(pl.Float64).mean(),
-        )
-        .sort(["scenario", "arch", "n", "seed"])
-    )
+    """One row per run (scenario, arch, n, seed) of the learners and the reference: its
+    :func:`softarm.lake.summary.scores`."""
+    return scores(episodes.filter(pl.col("arch").is_in([*ARCHS, REFERENCE])), by=("scenario", "arch", "n", "seed"))
 
 
-def _metrics(scores: pl.DataFrame) -> list[str]:
-    return [metric for metric in METRICS if metric in scores.columns]
+def _metrics(scores: pl.DataFrame) -> list[Metric]:
+    return [metric for metric in RUN_SCORES if metric.name in scores.columns]
 
 
 def _archs(present: set[str]) -> list[str]:
@@ -89,25 +65,24 @@ def _archs(present: set[str]) -> list[str]:
     return [arch for arch in (*ARCHS, REFERENCE) if arch in present]
 
 
-def score_matrices(scores: pl.DataFrame, scenario: str, metric: str) -> tuple[dict[str, np.ndarray], list[int]]:
+def score_matrices(scores: pl.DataFrame, scenario: str, metric: Metric) -> tuple[dict[str, np.ndarray], list[int]]:
     """arch -> [seeds, n] matrix of ``metric`` (higher is better) in ``scenario``, and the n.
 
     Every arch must have the same n, and the same number of seeds at every n (rliable's matrices
     are rectangular): otherwise a ValueError names the cells that break it.
     """
     part = scores.filter(pl.col("scenario") == scenario)
-    sign = METRICS[metric][1]
     archs = _archs(set(part["arch"].to_list()))
     learners = part.filter(pl.col("arch") != REFERENCE)
     ns = sorted(set((learners if not learners.is_empty() else part)["n"].to_list()))
     matrices = {}
     for arch in archs:
         cells = part.filter(pl.col("arch") == arch)
-        columns = [cells.filter(pl.col("n") == n).sort("seed")[metric].to_numpy() for n in ns]
+        columns = [cells.filter(pl.col("n") == n).sort("seed")[metric.name].to_numpy() for n in ns]
         sizes = {n: column.size for n, column in zip(ns, columns)}
         if len(set(sizes.values())) != 1 or 0 in sizes.values():
             raise ValueError(f"{scenario} {arch}: seeds per n differ ({sizes}); rliable needs a complete grid")
-        matrices[arch] = sign * np.column_stack(columns)
+        matrices[arch] = metric.sign * np.column_stack(columns)
     return matrices, ns
 
 
@@ -121,9 +96,9 @@ def aggregates(scores: pl.DataFrame, n_boot: int, seed: int = 0) -> list[dict]:
     rows = []
     for scenario in sorted(set(scores["scenario"].to_list())):
         for metric in _metrics(scores):
-            sign = METRICS[metric][1]
+            sign = metric.sign
             matrices, ns = score_matrices(scores, scenario, metric)
-            with _global_seed(seed):
+            with global_seed(seed):
                 points, intervals = library.get_interval_estimates(matrices, iqm_and_mean, reps=n_boot)
             for arch, matrix in matrices.items():
                 (iqm, mean), (lows, highs) = points[arch], intervals[arch]
@@ -133,7 +108,7 @@ def aggregates(scores: pl.DataFrame, n_boot: int, seed: int = 0) -> list[dict]:
                 rows.append(
                     {
                         "scenario": scenario,
-                        "metric": metric,
+                        "metric": metric.name,
                         "arch": arch,
                         "iqm": float(sign * iqm),
                         "iqm_low": float(iqm_ci[0]),
@@ -151,8 +126,8 @@ def aggregates(scores: pl.DataFrame, n_boot: int, seed: int = 0) -> list[dict]:
 def improvements(
     scores: pl.DataFrame, n_boot: int, seed: int = 0, pairs: Sequence[tuple[str, str]] = ARCH_PAIRS
 ) -> list[dict]:
-    """Per (scenario, metric, (X, Y)): rliable's P(X > Y) over tasks with its 95 % CI (success
-    rates within ``TIES`` counted as ties, :func:`run_probability_of_improvement`), and the
+    """Per (scenario, metric, (X, Y)): rliable's P(X > Y) over tasks with its 95 % CI (run scores
+    within the metric's ``tie`` counted as ties, :func:`run_probability_of_improvement`), and the
     difference of means X - Y over runs in the metric's unit with its CI (:func:`run_mean_difference`).
 
     The pairs are ``pairs`` and every learner against the reference. With one run per cell on
@@ -164,21 +139,21 @@ def improvements(
             matrices, ns = score_matrices(scores, scenario, metric)
             wanted = [*pairs, *((arch, REFERENCE) for arch in ARCHS)]
             present = {f"{x},{y}": (matrices[x], matrices[y]) for x, y in wanted if x in matrices and y in matrices}
-            sign, (_, factor) = METRICS[metric][1], UNITS[metric]
             for key, (x_matrix, y_matrix) in present.items():
                 x, y = key.split(",")
                 y_fixed = y == REFERENCE
                 spread = x_matrix.shape[0] > 1 and (y_fixed or y_matrix.shape[0] > 1)
                 p, p_low, p_high = run_probability_of_improvement(
-                    x_matrix, y_matrix, tie=TIES.get(metric, 0.0), n_boot=n_boot, seed=seed
+                    x_matrix, y_matrix, tie=metric.tie, n_boot=n_boot, seed=seed
                 )
+                in_unit = metric.sign * metric.scale  # back from higher-is-better, into the unit
                 diff, diff_low, diff_high = run_mean_difference(
-                    sign * factor * x_matrix, sign * factor * y_matrix, n_boot, seed=seed, y_fixed=y_fixed
+                    in_unit * x_matrix, in_unit * y_matrix, n_boot, seed=seed, y_fixed=y_fixed
                 )
                 rows.append(
                     {
                         "scenario": scenario,
-                        "metric": metric,
+                        "metric": metric.name,
                         "x": x,
                         "y": y,
                         "p_x_better": p,
@@ -195,25 +170,55 @@ def improvements(
     return rows
 
 
-def profile_thresholds(scores: pl.DataFrame, metric: str, points: int = 101) -> np.ndarray:
-    """tau for the profiles of ``metric``: [0, 1] for success, [0, the largest distance] for distance."""
-    if metric == "success_rate":
+def profile_thresholds(scores: pl.DataFrame, metric: Metric, points: int = 101) -> np.ndarray:
+    """tau (points,) for the profiles of ``metric``: [0, 1] for success, [0, the largest score] else."""
+    if metric is SUCCESS_RATE:
         return np.linspace(0.0, 1.0, points)
-    return np.linspace(0.0, float(scores["final_distance"].max()), points)
+    return np.linspace(0.0, float(scores[metric.name].max()), points)
 
 
 def performance_profiles(
-    scores: pl.DataFrame, scenario: str, metric: str, taus: np.ndarray, n_boot: int, seed: int = 0
+    scores: pl.DataFrame, scenario: str, metric: Metric, taus: np.ndarray, n_boot: int, seed: int = 0
 ) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """arch -> (profile, low, high) over ``taus``: the fraction of runs x tasks with success > tau,
-    or with final distance < tau, and its 95 % stratified-bootstrap band."""
+    """arch -> (profile, low, high), each of the shape of ``taus``: the fraction of runs x tasks
+    with success > tau, or with final distance < tau, and its 95 % stratified-bootstrap band."""
     from rliable import library
 
     matrices, _ = score_matrices(scores, scenario, metric)
-    sign = METRICS[metric][1]
-    with _global_seed(seed):
-        profiles, bands = library.create_performance_profile(matrices, sign * taus, reps=n_boot)
+    with global_seed(seed):
+        profiles, bands = library.create_performance_profile(matrices, metric.sign * taus, reps=n_boot)
     return {arch: (profiles[arch], bands[arch][0], bands[arch][1]) for arch in matrices}
+
+
+def profiles_figure(
+    profiles: dict[tuple[str, str], dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]],
+    taus: dict[str, np.ndarray],
+    out: Path,
+) -> Path:
+    """rliable's performance profiles: per scenario (columns) and metric (rows, by name), the
+    fraction of runs x n beating each threshold, per arch, with 95 % bands."""
+    scenarios = [s for s in SCENARIOS.values() if any(key[0] == s.name for key in profiles)]
+    fig, axes = plt.subplots(
+        len(taus), len(scenarios), figsize=(4 * len(scenarios), 3.4 * len(taus)), squeeze=False, sharey="row"
+    )
+    for j, scenario in enumerate(scenarios):
+        for i, name in enumerate(taus):
+            ax, success = axes[i, j], name == SUCCESS_RATE.name
+            x = 100 * taus[name] if success else taus[name]
+            for arch, (profile, low, high) in profiles[(scenario.name, name)].items():
+                ax.plot(x, profile, color=POLICIES[arch].colour, label=POLICIES[arch].legend)
+                ax.fill_between(x, low, high, color=POLICIES[arch].colour, alpha=0.2)
+            ax.set_ylim(-0.02, 1.02)
+            ax.set_xlabel("success threshold tau (%)" if success else "distance threshold tau (m)")
+            if i == 0:
+                ax.set_title(scenario.label)
+            if j == 0:
+                ax.set_ylabel(
+                    "fraction of runs with success > tau" if success else "fraction of runs with distance < tau"
+                )
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Performance profiles over runs (seeds x n), rliable; bands: 95 % stratified bootstrap")
+    return save_figure(fig, out)
 
 
 AGGREGATE_FIELDS = (
@@ -246,46 +251,40 @@ IMPROVEMENT_FIELDS = (
 )
 
 
-def write_aggregate(episodes: pl.DataFrame, out_stem: Path, figure: Path, n_boot: int, seed: int = 0) -> list[Path]:
+def write_aggregate(
+    episodes: pl.DataFrame, out_stem: Path, figure: Path, n_boot: int, bootstrap_seed: int = 0
+) -> list[Path]:
     """STEM.md (both tables), STEM.csv (IQM and mean), STEM_improvement.csv, and the profiles figure."""
-    from softarm.report.figures import performance_profiles_figure
-    from softarm.report.tables import write_csv
-
     scores = run_scores(episodes)
     if scores.is_empty():
         raise ValueError("the lake holds no learner episodes to aggregate")
-    rows, pairs = aggregates(scores, n_boot, seed), improvements(scores, n_boot, seed)
+    rows, pairs = aggregates(scores, n_boot, bootstrap_seed), improvements(scores, n_boot, bootstrap_seed)
     paths = [
-        out_stem.with_suffix(".md"),
-        out_stem.with_suffix(".csv"),
-        out_stem.with_name(out_stem.name + "_improvement.csv"),
+        write_text(out_stem.with_suffix(".md"), aggregate_markdown(rows, pairs)),
+        write_csv(out_stem.with_suffix(".csv"), rows, AGGREGATE_FIELDS),
+        write_csv(out_stem.with_name(out_stem.name + "_improvement.csv"), pairs, IMPROVEMENT_FIELDS),
     ]
-    write_text(paths[0], aggregate_markdown(rows, pairs))
-    write_csv(paths[1], rows, AGGREGATE_FIELDS)
-    write_csv(paths[2], pairs, IMPROVEMENT_FIELDS)
-    taus = {metric: profile_thresholds(scores, metric) for metric in PROFILE_METRICS}
+    taus = {metric.name: profile_thresholds(scores, metric) for metric in PROFILE_METRICS}
     profiles = {
-        (scenario, metric): performance_profiles(scores, scenario, metric, taus[metric], n_boot, seed)
+        (scenario, metric.name): performance_profiles(
+            scores, scenario, metric, taus[metric.name], n_boot, bootstrap_seed
+        )
         for scenario in sorted(set(scores["scenario"].to_list()))
         for metric in PROFILE_METRICS
     }
-    return [*paths, performance_profiles_figure(profiles, taus, figure)]
+    return [*paths, profiles_figure(profiles, taus, figure)]
 
 
 ONE_RUN_P = "With one training per cell, P is the share of n at which that training of X beat Y's. "
 
 
-def _interval(low: float | None, high: float | None, fmt) -> str:
-    return "" if low is None or high is None else f" [{fmt(low)}, {fmt(high)}]"
+def _in_unit(metric: Metric, value: float) -> str:
+    """A run score in the lake's unit, printed in the metric's."""
+    return f"{metric.scale * value:.{metric.unit_decimals}f}"
 
 
 def aggregate_markdown(rows: list[dict], pairs: list[dict]) -> str:
-    fmt = {
-        "success_rate": lambda v: f"{100 * v:.1f}",
-        "final_distance": lambda v: f"{1000 * v:.1f}",
-        "episode_length": lambda v: f"{v:.0f}",
-    }
-    unit = {"success_rate": "success (%)", "final_distance": "final distance (mm)", "episode_length": "length (steps)"}
+    """Both tables: IQM and mean per (scenario, metric, arch), then P(X > Y) with the difference."""
     one_run = all(r["runs"] == 1 for r in rows if r["arch"] != REFERENCE)
     spread = (
         "**One training per cell: no interval is printed.** A bootstrap over one run per n has no "
@@ -293,24 +292,30 @@ def aggregate_markdown(rows: list[dict], pairs: list[dict]) -> str:
         if one_run
         else "[95 % stratified-bootstrap CI] over training runs (seeds resampled within each n)."
     )
-    lines = [
+    body = []
+    for r in rows:
+        metric = METRICS[r["metric"]]
+        f = functools.partial(_in_unit, metric)
+        exact = r["runs"] == 1
+        iqm = f(r["iqm"]) + ("" if exact else interval(r["iqm_low"], r["iqm_high"], f))
+        mean = f(r["mean"]) + ("" if exact else interval(r["mean_low"], r["mean_high"], f))
+        body.append([r["scenario"], metric.heading, r["arch"], iqm, mean, f"{r['runs']} x {r['tasks']}"])
+    lines = markdown_table(
         "**Aggregates over runs (rliable).** A run is one training seed at one n, scored by the mean "
         "over its evaluation episodes; IQM (interquartile mean) and mean over runs x n. "
         f"{REFERENCE} is the reference controller (no training: one exact run per n). {spread}",
-        "",
-        "| scenario | metric | arch | IQM | mean | runs x n |",
-        "|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        f = fmt[r["metric"]]
-        exact = r["runs"] == 1
-        iqm = f(r["iqm"]) + ("" if exact else _interval(r["iqm_low"], r["iqm_high"], f))
-        mean = f(r["mean"]) + ("" if exact else _interval(r["mean_low"], r["mean_high"], f))
-        lines.append(
-            f"| {r['scenario']} | {unit[r['metric']]} | {r['arch']} | {iqm} | {mean} | {r['runs']} x {r['tasks']} |"
-        )
-    lines += [
-        "",
+        ["scenario", "metric", "arch", "IQM", "mean", "runs x n"],
+        body,
+    )
+    body = []
+    for r in pairs:
+        metric = METRICS[r["metric"]]
+        p = f"{r['p_x_better']:.2f}" + interval(r["ci_low"], r["ci_high"], lambda v: f"{v:.2f}")
+        d = functools.partial(_difference, metric)
+        diff = d(r["difference"]) + interval(r["difference_low"], r["difference_high"], d) + f" {metric.unit}"
+        body.append([r["scenario"], metric.heading, r["x"], r["y"], p, diff, f"{r['runs_x']}, {r['runs_y']}"])
+    lines.append("")
+    lines += markdown_table(
         "**Probability of improvement over runs (rliable), with the difference of means.** P(X > Y): "
         "the chance that a run of X beats a run of Y at the same n (higher success; lower final distance "
         "or episode length; a tie, or success rates within 1 percentage point, counts 1/2), averaged "
@@ -318,16 +323,12 @@ def aggregate_markdown(rows: list[dict], pairs: list[dict]) -> str:
         "runs - mean of Y's runs), in percentage points, mm or steps (negative distance or length: X "
         f"lower). {ONE_RUN_P if one_run else ''}"
         "[95 % stratified-bootstrap CIs over runs where each trained side has several.]",
-        "",
-        "| scenario | metric | X | Y | P(X > Y) | difference X - Y | runs X, Y |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for r in pairs:
-        units, _ = UNITS[r["metric"]]
-        p = f"{r['p_x_better']:.2f}" + _interval(r["ci_low"], r["ci_high"], lambda v: f"{v:.2f}")
-        decimals = 1 if r["metric"] != "episode_length" else 0
-        d = lambda v, k=decimals: f"{v:+.{k}f}"  # noqa: E731
-        diff = d(r["difference"]) + _interval(r["difference_low"], r["difference_high"], d) + f" {units}"
-        runs = f"{r['runs_x']}, {r['runs_y']}"
-        lines.append(f"| {r['scenario']} | {unit[r['metric']]} | {r['x']} | {r['y']} | {p} | {diff} | {runs} |")
+        ["scenario", "metric", "X", "Y", "P(X > Y)", "difference X - Y", "runs X, Y"],
+        body,
+    )
     return "\n".join(lines) + "\n"
+
+
+def _difference(metric: Metric, value: float) -> str:
+    """A difference already in the metric's unit, signed."""
+    return f"{value:+.{metric.unit_decimals}f}"

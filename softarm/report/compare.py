@@ -18,25 +18,26 @@ import functools
 import re
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import polars as pl
 
-from softarm.atomic import atomic_write, write_text
+from softarm.atomic import write_text
 from softarm.config import ARCHS
-from softarm.report.data import seed_groups
-from softarm.report.figures import COLORS, LABELS, error_bars
-from softarm.report.tables import write_csv
-from softarm.stats import bootstrap_ci, probability_of_improvement, wilson_interval
+from softarm.lake.summary import summarize
+from softarm.metrics import FINAL_DISTANCE, SUCCESS_RATE
+from softarm.report.data import read_table, seed_groups
+from softarm.report.labels import POLICIES
+from softarm.report.plotting import error_bars, save_figure
+from softarm.report.render import write_csv
+from softarm.report.sample_efficiency import checkpoint_scores, sooner, sooner_markdown, steps_to_level
+from softarm.stats import bootstrap_ci, probability_of_improvement
 
 MIN_SEEDS = 2
 """Seeds in both lakes below which a cell is not judged (its CI holds no training-to-training spread)."""
 LABEL = re.compile(r"[a-z][a-z0-9_]*")
-METRICS = (("success", "success", False), ("distance", "final_distance", True))
-"""(name in the table, episodes column, lower is better)."""
+COMPARED = {"success": SUCCESS_RATE, "distance": FINAL_DISTANCE}
+"""The metrics compared, by the prefix of their columns."""
 
 
 def fields(base: str, other: str) -> tuple[str, ...]:
@@ -48,8 +49,8 @@ def fields(base: str, other: str) -> tuple[str, ...]:
         "seeds",
         f"episodes_{base}",
         f"episodes_{other}",
-        *(f"{m}_{lake}{s}" for m, _, _ in METRICS for lake in (base, other) for s in ("", "_low", "_high")),
-        *(f"p_{other}_better_{m}{s}" for m, _, _ in METRICS for s in ("", "_low", "_high")),
+        *(f"{m}_{lake}{s}" for m in COMPARED for lake in (base, other) for s in ("", "_low", "_high")),
+        *(f"p_{other}_better_{m}{s}" for m in COMPARED for s in ("", "_low", "_high")),
         "verdict",
     )
 
@@ -89,22 +90,22 @@ def compare(episodes: dict[str, pl.DataFrame], base: str, other: str, n_boot: in
         parts = {lake: part.filter(pl.col("seed").is_in(seeds)) for lake, part in parts.items()}
         row["seeds"] = len(seeds)
         for lake, part in parts.items():
-            success = part["success"].cast(pl.Float64).to_numpy()
-            low, high = wilson_interval(int(success.sum()), success.size)
+            cell = summarize(part, by=()).row(0, named=True)
             row |= {
-                f"episodes_{lake}": part.height,
-                f"success_{lake}": 100 * success.mean(),
-                f"success_{lake}_low": 100 * float(low),
-                f"success_{lake}_high": 100 * float(high),
+                f"episodes_{lake}": cell["episodes"],
+                f"success_{lake}": 100 * cell["success_rate"],
+                f"success_{lake}_low": 100 * cell["success_low"],
+                f"success_{lake}_high": 100 * cell["success_high"],
             }
-            mean, low, high = bootstrap_ci(seed_groups(part, "final_distance"), n_boot=n_boot)
+            # The mean beside its interval: the bootstrap's estimate, over the seeds in order.
+            mean, low, high = bootstrap_ci(seed_groups(part, FINAL_DISTANCE.column), n_boot=n_boot)
             row |= {f"distance_{lake}": mean, f"distance_{lake}_low": low, f"distance_{lake}_high": high}
         directions = []
-        for metric, column, lower in METRICS:
+        for metric, measure in COMPARED.items():
             p, low, high = probability_of_improvement(
-                seed_groups(parts[other], column),
-                seed_groups(parts[base], column),
-                lower_is_better=lower,
+                seed_groups(parts[other], measure.column),
+                seed_groups(parts[base], measure.column),
+                lower_is_better=not measure.higher_is_better,
                 n_boot=n_boot,
             )
             row |= {
@@ -121,9 +122,9 @@ def compare(episodes: dict[str, pl.DataFrame], base: str, other: str, n_boot: in
 def compare_sooner(per_seed: dict[str, pl.DataFrame], base: str, other: str, n_boot: int = 1000) -> list[dict]:
     """Per arch of both lakes: P(a training of ``other`` reaches the level in fewer env steps than
     one of ``base`` at the same n), pooled over the n where the lakes share at least MIN_SEEDS
-    seeds, on those seeds only. ``per_seed``: label -> ``sample_efficiency.steps_to_level``."""
-    from softarm.report.sample_efficiency import sooner
-
+    seeds, on those seeds only. ``per_seed``: label -> ``sample_efficiency.steps_to_level``. The
+    rows are :func:`~softarm.report.sample_efficiency.sooner`'s (X the other lake, Y the base), with
+    ``arch`` and ``seeds_per_n``."""
     rows = []
     for arch in ARCHS:
         parts = {label: per_seed[label].filter(pl.col("arch") == arch) for label in (base, other)}
@@ -138,28 +139,25 @@ def compare_sooner(per_seed: dict[str, pl.DataFrame], base: str, other: str, n_b
                     for label, cell in cells.items()
                 ]
         if kept:
-            row = sooner(pl.concat(kept), other, base, n_boot)
-            rows.append(
-                {"arch": arch, "p_sooner": row["p_x_sooner"], "low": row["ci_low"], "high": row["ci_high"]}
-                | {"seeds_per_n": seeds_per_n}
-            )
+            rows.append({"arch": arch, **sooner(pl.concat(kept), other, base, n_boot), "seeds_per_n": seeds_per_n})
     return rows
 
 
-def sooner_markdown(rows: list[dict], base: str, other: str, level: float) -> str:
-    lines = [
-        f"**Sample efficiency, {base} vs {other}** (nominal curves). P({other} sooner): the chance that a training of "
-        f"{other} reaches {100 * level:.0f} % success in fewer env steps than one of {base} at the same n (ties, the "
-        "same checkpoint or neither reaching it, 1/2), pooled over n, [95 % stratified-bootstrap CI over seeds]; "
-        f"only seeds of both lakes, and n with at least {MIN_SEEDS} of them.",
-        "",
-        f"| arch | P({other} sooner) [95 % CI] | n (seeds) |",
-        "|---|---|---|",
-    ]
-    for r in rows:
-        ns = ", ".join(f"{n} ({k})" for n, k in r["seeds_per_n"].items())
-        lines.append(f"| {r['arch']} | {r['p_sooner']:.2f} [{r['low']:.2f}, {r['high']:.2f}] | {ns} |")
-    return "\n".join(lines) + "\n"
+def sooner_section(lakes: dict[str, tuple[Path, Path]], level: float, n_boot: int = 1000) -> str:
+    """The sample-efficiency table of two lakes, ``lakes`` = {base: (lake, curves), other: (lake,
+    curves)}: each curves lake's checkpoints at the env steps of its lake's training table."""
+    base, other = lakes
+    per_seed = {
+        label: steps_to_level(checkpoint_scores(read_table(curves, "episodes"), read_table(lake, "training")), level)
+        for label, (lake, curves) in lakes.items()
+    }
+    rows = compare_sooner(per_seed, base, other, n_boot=n_boot)
+    if not rows:
+        curves = [str(curves) for _, curves in lakes.values()]
+        raise ValueError(
+            f"the curves {curves[0]} and {curves[1]} share no arch with {MIN_SEEDS} seeds or more at one n"
+        )
+    return sooner_markdown(rows, level, lakes=(base, other), min_seeds=MIN_SEEDS)
 
 
 def _with_interval(row: dict, key: str, fmt: str) -> str:
@@ -219,9 +217,9 @@ def figure(rows: list[dict], out: Path, base: str, other: str) -> Path:
                         capsize=3,
                         marker="o" if lake == base else "s",
                         ls="none",
-                        color=COLORS.get(arch),
-                        mfc="white" if lake == other else COLORS.get(arch),
-                        label=f"{LABELS.get(arch, arch)}, {lake}",
+                        color=POLICIES[arch].colour,
+                        mfc="white" if lake == other else POLICIES[arch].colour,
+                        label=f"{POLICIES[arch].legend}, {lake}",
                     )
             for metric, marker in (("success", "o"), ("distance", "s")):
                 key = f"p_{other}_better_{metric}"
@@ -234,8 +232,8 @@ def figure(rows: list[dict], out: Path, base: str, other: str) -> Path:
                     capsize=3,
                     marker=marker,
                     ls="none",
-                    color=COLORS.get(arch),
-                    label=f"{LABELS.get(arch, arch)}, {metric}",
+                    color=POLICIES[arch].colour,
+                    label=f"{POLICIES[arch].legend}, {metric}",
                 )
         for ax in (ax_success, ax_distance, ax_p):
             ax.set_xticks(range(len(ns)), [str(n) for n in ns])
@@ -245,15 +243,14 @@ def figure(rows: list[dict], out: Path, base: str, other: str) -> Path:
         ax_p.set_ylabel(f"P({other} better than {base})")
     axes[0, 0].legend(fontsize=7), axes[0, 2].legend(fontsize=7)
     fig.suptitle(f"{base} vs {other}: final checkpoints (95 % CIs)")
-    out = atomic_write(out, lambda handle: fig.savefig(handle, format="png", dpi=120, bbox_inches="tight"))
-    plt.close(fig)
-    return out
+    return save_figure(fig, out)
 
 
 def write_comparison(
     rows: list[dict], out_stem: Path, figure_path: Path, base: str, other: str, note: str = "", extra: str = ""
 ) -> list[Path]:
-    """STEM.csv and STEM.md (``extra``, e.g. :func:`sooner_markdown`, after the table) and the figure."""
+    """STEM.csv and STEM.md (``extra``, e.g. the sample-efficiency table of :func:`compare_sooner`'s rows,
+    after the table) and the figure."""
     out_stem.parent.mkdir(parents=True, exist_ok=True)
     csv_path = out_stem.with_suffix(".csv")
     write_csv(csv_path, rows, fields(base, other))

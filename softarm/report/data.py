@@ -14,6 +14,7 @@ import numpy as np
 import polars as pl
 
 from softarm.lake.query import scan
+from softarm.report.labels import REFERENCE
 
 
 def read_table(root: str | Path, table: str) -> pl.DataFrame:
@@ -40,3 +41,17 @@ def seed_groups(frame: pl.DataFrame, column: str) -> list[np.ndarray]:
     return [
         part[column].cast(pl.Float64).to_numpy() for _, part in sorted(frame.group_by("seed"), key=lambda kv: kv[0][0])
     ]
+
+
+def scripted_nominal(root: str | Path, ns: list[int] | None = None) -> pl.DataFrame | None:
+    """The final scripted nominal episodes of the lake at ``root`` (at the n of ``ns``; all: None),
+    or None where it has none (no episodes table, or no scripted cell)."""
+    try:
+        episodes = final_episodes(root)
+    except FileNotFoundError:
+        return None
+    keep = (pl.col("arch") == REFERENCE) & (pl.col("scenario") == "nominal")
+    if ns:
+        keep &= pl.col("n").is_in(ns)
+    scripted = episodes.filter(keep)
+    return None if scripted.is_empty() else scripted

@@ -11,11 +11,15 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import polars as pl
 
 from softarm.atomic import write_text
+from softarm.config import ARCHS
 from softarm.evaluation.runner import SATURATED
+from softarm.report.labels import POLICIES
+from softarm.report.plotting import save_figure
 from softarm.rl.checkpoint import load_checkpoint
 from softarm.rl.rundir import RunDir
 
@@ -55,8 +59,6 @@ def log_std_rows(runs: list[Path]) -> pl.DataFrame:
 def write_log_std(runs: list[Path], out_stem: Path, figure: Path) -> list[Path]:
     """STEM.csv (every dimension at every checkpoint), STEM.md (first and last checkpoint per
     training: mean, min and max over dimensions) and the figure."""
-    from softarm.report.figures import log_std_figure
-
     rows = log_std_rows(runs)
     csv_path, md = out_stem.with_suffix(".csv"), out_stem.with_suffix(".md")
     buffer = io.StringIO()
@@ -87,3 +89,27 @@ def write_log_std(runs: list[Path], out_stem: Path, figure: Path) -> list[Path]:
             )
     write_text(md, "\n".join(lines) + "\n")
     return [csv_path, md, log_std_figure(rows, figure)]
+
+
+def log_std_figure(rows: pl.DataFrame, out: Path) -> Path:
+    """Log-std per action dimension against update, one panel per n: each dimension a thin line,
+    the mean over dimensions a thick one, per arch."""
+    ns = sorted(set(rows["n"].to_list()))
+    fig, axes = plt.subplots(1, len(ns), figsize=(3.4 * len(ns), 3.4), squeeze=False, sharey=True)
+    for j, n in enumerate(ns):
+        ax = axes[0, j]
+        for arch in ARCHS:
+            policy = POLICIES[arch]
+            cell = rows.filter((pl.col("n") == n) & (pl.col("arch") == arch))
+            # In (seed, dim) order: overlapping translucent lines blend in the order they are drawn.
+            for _, part in cell.sort("seed", "dim", "update").group_by(["seed", "dim"], maintain_order=True):
+                ax.plot(part["update"], part["log_std"], color=policy.colour, alpha=0.25, linewidth=0.6)
+            if not cell.is_empty():
+                mean = cell.group_by("update").agg(pl.col("log_std").mean()).sort("update")
+                ax.plot(mean["update"], mean["log_std"], color=policy.colour, linewidth=2, label=policy.legend)
+        ax.set_title(f"n = {n}")
+        ax.set_xlabel("update")
+    axes[0, 0].set_ylabel("log-std of u (pre-tanh)")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Exploration noise per action dimension (thin: each dimension and seed; thick: mean)", y=1.03)
+    return save_figure(fig, out)

@@ -15,29 +15,26 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import polars as pl
 
 from softarm.atomic import write_text
 from softarm.config import ARCH_PAIRS, ARCHS
+from softarm.lake.summary import scores
+from softarm.report.labels import POLICIES
+from softarm.report.plotting import save_figure, seed_band, seed_band_note, seeds_per_cell
+from softarm.report.render import markdown_table, write_csv
 
 KEYS = ["arch", "n", "seed", "update"]
 
 
 def checkpoint_scores(curves: pl.DataFrame, training: pl.DataFrame) -> pl.DataFrame:
-    """One row per evaluated checkpoint (arch, n, seed, update) of the nominal scenario: success
-    rate, mean final distance, episodes, and the env steps the training had taken by then."""
-    scores = (
-        curves.filter((pl.col("scenario") == "nominal") & pl.col("arch").is_in(ARCHS))
-        .group_by(KEYS)
-        .agg(
-            pl.col("success").cast(pl.Float64).mean().alias("success_rate"),
-            pl.col("final_distance").mean(),
-            pl.len().alias("episodes"),
-        )
-    )
+    """One row per evaluated checkpoint (arch, n, seed, update) of the nominal scenario: its
+    :func:`softarm.lake.summary.scores`, and the env steps the training had taken by then."""
+    learned = curves.filter((pl.col("scenario") == "nominal") & pl.col("arch").is_in(ARCHS))
     steps = training.select([*KEYS, "env_steps"])
-    joined = scores.join(steps, on=KEYS, how="left").sort(KEYS)
+    joined = scores(learned, by=KEYS).join(steps, on=KEYS, how="left").sort(KEYS)
     missing = joined.filter(pl.col("env_steps").is_null())
     if missing.height:
         first = missing.row(0, named=True)
@@ -136,24 +133,56 @@ def _p_sooner(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
     return ((a < b) + 0.5 * (a == b)).mean(axis=(1, 2))
 
 
-def sooner_markdown(rows: list[dict], level: float, one_training: bool = False) -> str:
+def sooner_markdown(
+    rows: list[dict],
+    level: float,
+    one_training: bool = False,
+    lakes: tuple[str, str] | None = None,
+    min_seeds: int = 0,
+) -> str:
+    """The table of :func:`sooner` rows: P(X sooner) between archs of one lake; or, given ``lakes``
+    = (base, other), between the two lakes per arch (:func:`softarm.report.compare.compare_sooner`
+    rows, X the other lake), on the seeds both share at the n with ``min_seeds`` or more of them."""
+    percent = f"{100 * level:.0f} %"
+    if lakes:
+        base, other = lakes
+        lines = markdown_table(
+            f"**Sample efficiency, {base} vs {other}** (nominal curves). P({other} sooner): the chance that a "
+            f"training of {other} reaches {percent} success in fewer env steps than one of {base} at the same n "
+            "(ties, the same checkpoint or neither reaching it, 1/2), pooled over n, [95 % stratified-bootstrap "
+            f"CI over seeds]; only seeds of both lakes, and n with at least {min_seeds} of them.",
+            ["arch", f"P({other} sooner) [95 % CI]", "n (seeds)"],
+            [
+                [
+                    r["arch"],
+                    f"{r['p_x_sooner']:.2f} [{r['ci_low']:.2f}, {r['ci_high']:.2f}]",
+                    ", ".join(f"{n} ({k})" for n, k in r["seeds_per_n"].items()),
+                ]
+                for r in rows
+            ],
+        )
+        return "\n".join(lines) + "\n"
     spread = (
         "One training per cell: P is the share of n at which X's training got there first, and no "
         "interval is printed (one training has no spread between trainings)."
         if one_training
         else "[95 % stratified-bootstrap CI, seeds resampled within each n]."
     )
-    lines = [
-        f"**Which learns faster per sample.** P(X reaches {100 * level:.0f} % in fewer env steps than Y): "
+    lines = markdown_table(
+        f"**Which learns faster per sample.** P(X reaches {percent} in fewer env steps than Y): "
         "over every pair of an X and a Y training at the same n (a tie, the same checkpoint or neither "
         f"reaching it, counts 1/2), averaged over n. {spread}",
-        "",
-        "| X | Y | P(X sooner) | n |",
-        "|---|---|---|---|",
-    ]
-    for r in rows:
-        interval = "" if one_training else f" [{r['ci_low']:.2f}, {r['ci_high']:.2f}]"
-        lines.append(f"| {r['x']} | {r['y']} | {r['p_x_sooner']:.2f}{interval} | {r['ns']} |")
+        ["X", "Y", "P(X sooner)", "n"],
+        [
+            [
+                r["x"],
+                r["y"],
+                f"{r['p_x_sooner']:.2f}" + ("" if one_training else f" [{r['ci_low']:.2f}, {r['ci_high']:.2f}]"),
+                str(r["ns"]),
+            ]
+            for r in rows
+        ],
+    )
     return "\n".join(lines) + "\n"
 
 
@@ -193,9 +222,6 @@ def write_sample_efficiency(
 ) -> list[Path]:
     """STEM.md (env steps to ``level`` per (arch, n), then :func:`sooner` for each pair of
     ``ARCH_PAIRS`` in the lake), STEM.csv (the first table) and the curves figure."""
-    from softarm.report.figures import sample_efficiency_figure
-    from softarm.report.tables import write_csv
-
     if not 0.0 < level <= 1.0:
         raise ValueError(f"--level must be in (0, 1], got {level}")
     scores = checkpoint_scores(curves, training)
@@ -210,3 +236,33 @@ def write_sample_efficiency(
     write_text(md, level_markdown(rows) + ("\n" + sooner_markdown(pairs, level, one_training) if pairs else ""))
     write_csv(csv_path, rows, FIELDS)
     return [md, csv_path, sample_efficiency_figure(scores, level, figure)]
+
+
+def sample_efficiency_figure(scores: pl.DataFrame, level: float, out: Path) -> Path:
+    """Checkpoint success and final distance against env steps, per n (columns) and arch, the
+    mean over training seeds with a 95 % bootstrap band over them in cells of two or more seeds
+    (the title says which). A row shares its y-axis."""
+    ns = sorted(set(scores["n"].to_list()))
+    seeds = seeds_per_cell(scores)
+    fig, axes = plt.subplots(2, len(ns), figsize=(3.2 * len(ns), 6), squeeze=False, sharex="col", sharey="row")
+    for j, n in enumerate(ns):
+        for arch in ARCHS:
+            cell = scores.filter((pl.col("n") == n) & (pl.col("arch") == arch))
+            if cell.is_empty():
+                continue
+            colour = POLICIES[arch].colour
+            for i, (column, scale) in enumerate((("success_rate", 100.0), ("final_distance", 1.0))):
+                x, m, lo, hi = seed_band(cell, column, by="env_steps")
+                axes[i, j].plot(x / 1e6, scale * m, "o-", ms=2.5, color=colour, label=POLICIES[arch].legend)
+                if seeds[(arch, n)] >= 2:  # one seed has no spread between trainings to draw
+                    axes[i, j].fill_between(x / 1e6, scale * lo, scale * hi, color=colour, alpha=0.2)
+        axes[0, j].axhline(100 * level, color="0.6", linestyle=":", linewidth=1)
+        axes[0, j].set_title(f"n = {n}")
+        axes[1, j].set_xlabel("env steps (millions)")
+    axes[0, 0].set_ylim(-3, 103)  # shared by the row: a rate in %
+    axes[0, 0].set_ylabel("checkpoint success (%)")
+    axes[1, 0].set_ylabel("final distance (m)")
+    axes[0, 0].legend(fontsize=8)
+    note = seed_band_note(seeds.values())
+    fig.suptitle(f"Sample efficiency, nominal (dotted: {100 * level:.0f} %; {note})")
+    return save_figure(fig, out)

@@ -15,12 +15,11 @@ What o_i holds is ``env.observation`` (:class:`softarm.config.ObservationParams`
 actor and every centralised critic see s either way.
 
 The joint action is ``u.reshape(*, 3n)`` in both cases (agent i owns columns 3i..3i+2, the
-env's layout), and the force is ``f_max * tanh(u)`` (:func:`squash`).
+env's layout), and the force is ``f_max * tanh(u)`` (:mod:`softarm.rl.distribution`).
 """
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import itertools
 import math
@@ -30,17 +29,8 @@ import torch
 from torch import nn
 
 from softarm.config import ObservationParams
-from softarm.envs.core import agent_obs_dim, local_observation_layout, state_dim
+from softarm.envs.observations import agent_obs_dim, local_observation_layout, state_dim
 from softarm.rl.hparams import Hyperparams
-
-
-def squash(u: torch.Tensor | np.ndarray, f_max: float) -> torch.Tensor | np.ndarray:
-    """Forces f_max * tanh(u) [N] of pre-tanh actions ``u``, in ``u``'s kind and precision.
-
-    The learners squash fp32 tensors and the evaluator float64 arrays; each keeps its own tanh,
-    so neither the rollouts nor the evaluation rows change by a bit.
-    """
-    return f_max * (torch.tanh(u) if isinstance(u, torch.Tensor) else np.tanh(u))
 
 
 class StackedLinear(nn.Module):
@@ -118,7 +108,7 @@ def observation_index(n: int) -> torch.Tensor:
 class PerAgent(nn.Module):
     """What the per-agent architectures share: n heads of 3 action dims, the per-agent rewards,
     and each agent's observation o_i gathered from s (``observation``: the paper's ``full`` o_i
-    by default, or a ``local`` one, as :func:`softarm.envs.core.agent_observations` defines them)."""
+    by default, or a ``local`` one, as :func:`softarm.envs.observations.agent_observations` defines them)."""
 
     team_reward = False
 
@@ -283,21 +273,6 @@ class IndependentPPO(PerAgent):
 
     def actor_parameters(self) -> list[nn.Parameter]:
         return [*self.actor.parameters(), self.log_std]
-
-
-def policy_log_std(agent: nn.Module) -> torch.Tensor:
-    """The log-std [H, A] the policy acts and learns with: the parameter, clamped to the bounds
-    ``train.log_std_min``/``log_std_max`` when any is set (no gradient pushes it past a bound)."""
-    low, high = agent.log_std_bounds
-    if low == -math.inf and high == math.inf:
-        return agent.log_std
-    return agent.log_std.clamp(low, high)
-
-
-def forward_precision(precision: str) -> contextlib.AbstractContextManager:
-    """Context of the networks' forward passes: ``bf16`` autocasts matmuls (and the Tanh on their
-    bf16 outputs) to bfloat16 (AVX-512 BF16 or AMX kernels); parameters stay fp32."""
-    return torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16")
 
 
 Agent = CentralisedPPO | DistributedMAPPO | IndependentPPO

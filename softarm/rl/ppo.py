@@ -8,9 +8,10 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
+from softarm.rl.distribution import entropy_bonus, gaussian_entropy, gaussian_log_prob, policy_log_std
 from softarm.rl.hparams import Hyperparams
-from softarm.rl.networks import forward_precision, policy_log_std
-from softarm.rl.rollout import Rollout, gae, gaussian_log_prob
+from softarm.rl.precision import forward_precision
+from softarm.rl.rollout import Rollout, gae
 
 
 class Batch(NamedTuple):
@@ -74,25 +75,6 @@ def make_optimizer(agent: nn.Module, hp: Hyperparams) -> torch.optim.Adam:
     )
 
 
-def entropy_bonus(
-    entropy: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor, kind: str, generator: torch.Generator
-) -> torch.Tensor:
-    """What ``train.entropy`` rewards, from the Gaussian entropy per head averaged over heads,
-    the minibatch's means [M, H, A] and the log-std [H, A].
-
-    ``squashed``: H(tanh u) = H(u) + E[sum log(1 - tanh(u)^2)] (change of variables), with one
-    reparameterised u = mean + sigma * eps per sample, so the bonus falls as the means saturate
-    and its gradient reaches the actor's means as well as the log-std.
-    """
-    if kind == "gaussian":
-        return entropy
-    if kind == "per_dim":
-        return entropy / log_std.shape[-1]
-    u = mean + torch.exp(log_std) * torch.randn(mean.shape, generator=generator)
-    log_det = 2.0 * (math.log(2.0) - u - nn.functional.softplus(-2.0 * u))  # log(1 - tanh(u)^2), stably
-    return entropy + log_det.sum(dim=-1).mean()
-
-
 def ppo_update(
     agent: nn.Module, optimizer: torch.optim.Optimizer, batch: Batch, hp: Hyperparams, generator: torch.Generator
 ) -> UpdateStats:
@@ -122,8 +104,7 @@ def ppo_update(
                 adv = (adv - adv.mean()) / (adv.std() + 1e-8)
             policy_loss = -torch.min(ratio * adv, torch.clamp(ratio, 1 - hp.clip, 1 + hp.clip) * adv).mean()
             value_loss = (value - batch.returns[idx]).pow(2).mean()
-            # Entropy of the diagonal Gaussian per head, averaged over heads (the logged one).
-            entropy = (log_std + 0.5 * (1.0 + math.log(2 * math.pi))).sum(dim=-1).mean()
+            entropy = gaussian_entropy(log_std)
             bonus = entropy_bonus(entropy, mean, log_std, hp.entropy, generator)
             loss = policy_loss - hp.ent_coef * bonus + hp.vf_coef * value_loss
             optimizer.zero_grad(set_to_none=True)

@@ -1,4 +1,5 @@
-"""Which precision a training's forward passes run in: ``train.precision`` resolved for this CPU.
+"""Which precision a training's forward passes run in: ``train.precision`` resolved for this CPU,
+and the context the forward passes run in (:func:`forward_precision`).
 
 ``auto`` (what the shipped overrides use) takes bf16 only where the CPU has native bf16 matmul
 kernels (x86 AVX-512 BF16 or AMX, Arm's BF16 extension) and fp32 elsewhere: emulated bf16 is
@@ -8,6 +9,7 @@ A run keeps the precision it began in when it resumes, on whatever CPU (bit-iden
 
 from __future__ import annotations
 
+import contextlib
 import platform
 import sys
 from pathlib import Path
@@ -88,3 +90,17 @@ def warn_if_emulated(precision: Precision, native: bool | None = None, prefix: s
         f"measured {EMULATED_BF16_PENALTY}; train.precision: auto would take fp32 here",
         file=sys.stderr,
     )
+
+
+def announce(precision: Precision, prefix: str = "softarm train") -> None:
+    """One line on stderr: the precision the updates run in and why; then :func:`warn_if_emulated`."""
+    print(f"{prefix}: precision {precision.requested} -> {precision.effective} ({precision.reason})", file=sys.stderr)
+    warn_if_emulated(precision, prefix=prefix)
+
+
+def forward_precision(precision: str) -> contextlib.AbstractContextManager:
+    """Context of the networks' forward passes: ``bf16`` autocasts matmuls (and the Tanh on their
+    bf16 outputs) to bfloat16 (AVX-512 BF16 or AMX kernels); parameters stay fp32."""
+    import torch
+
+    return torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16")

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from softarm.envs.core import ArmBatch
-from softarm.rl.networks import policy_log_std, squash
+from softarm.rl.distribution import policy_log_std, squash
 
 
 class RunningNorm:
@@ -79,15 +79,6 @@ class EpisodeStats(NamedTuple):
     success_rate: float
     episode_length: float
     episodes: int
-
-
-def gaussian_log_prob(u: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
-    """Log density of the pre-tanh Gaussian summed over each head's action dims: [*, H, A] -> [*, H].
-
-    The tanh correction -sum log(1 - tanh(u)^2) depends on u only, so it cancels in PPO's ratio.
-    """
-    z = (u - mean) * torch.exp(-log_std)
-    return (-0.5 * z * z - log_std - 0.5 * math.log(2 * math.pi)).sum(dim=-1)
 
 
 def collect_rollout(

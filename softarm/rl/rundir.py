@@ -32,8 +32,6 @@ from typing import Any
 from softarm.atomic import atomic_write
 
 CHECKPOINT_NAME = re.compile(r"update_(\d{5,})\.pt")
-WORKFLOW_RUNS = "results/runs/{arch}/n{n}/seed{seed}"
-"""Where the workflow keeps the run folder of each (arch, n, seed), relative to its root."""
 RUN_FILES = ("checkpoints", "resume", "metrics.parquet", "train_summary.json", "tracking.json")
 """Everything a run writes into its folder (what :meth:`RunDir.set_aside` moves)."""
 

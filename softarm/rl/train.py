@@ -10,10 +10,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import signal
-import subprocess
-import sys
-import threading
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -25,22 +21,24 @@ import torch
 from softarm.budgets import PRESETS, TrainBudget, resolve_preset
 from softarm.config import ARCHS, SEED_MAX, EnvConfig, to_dict
 from softarm.configfile import env_config, load_config
-from softarm.envs.core import ArmBatch, check_n_sections, state_dim
+from softarm.envs.core import ArmBatch, check_n_sections
+from softarm.envs.observations import state_dim
 from softarm.envs.task import TaskStream
-from softarm.lake.schema import TRAINING, TRAINING_TIMING_COLUMNS
+from softarm.lake.schema import TRAINING
 from softarm.rl.checkpoint import link_checkpoint, save_checkpoint
 from softarm.rl.hparams import Hyperparams, resolve_hparams
 from softarm.rl.networks import build_agent
 from softarm.rl.ppo import make_batch, make_optimizer, ppo_update
-from softarm.rl.precision import Precision, resolve_precision, warn_if_emulated
+from softarm.rl.precision import Precision, announce, resolve_precision
+from softarm.rl.records import git_commit, open_tracking, write_summary
+from softarm.rl.resume import DETERMINISTIC_COLUMNS, resume
 from softarm.rl.rollout import EpisodeStats, Rollout, RunningNorm, collect_rollout
 from softarm.rl.rundir import RunDir
-from softarm.tracking import Tracker, flatten
+from softarm.rl.signals import StopSignals, TrainingInterrupted
+from softarm.tracking import Tracker
 
 METRIC_COLUMNS = tuple(TRAINING.schema.names)
 """The columns of a run's metrics, one row per update: the lake's training table."""
-DETERMINISTIC_COLUMNS = tuple(c for c in METRIC_COLUMNS if c not in ("update", "env_steps", *TRAINING_TIMING_COLUMNS))
-"""The learner's statistics of an update (kept in the checkpoint: a resumed run has them bit for bit)."""
 
 
 @dataclass(frozen=True)
@@ -200,133 +198,6 @@ class Learner:
         self.env_steps = int(payload["env_steps"])
 
 
-def git_commit() -> str | None:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            cwd=Path(__file__).resolve().parent,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None
-
-
-class TrainingInterrupted(Exception):
-    """SIGTERM or SIGINT stopped the run after ``update`` updates, all of them checkpointed."""
-
-    def __init__(self, signum: int, update: int, checkpoint: Path | None) -> None:
-        self.signum, self.update, self.checkpoint = signum, update, checkpoint
-        where = f"checkpoint {checkpoint}" if checkpoint else "nothing to checkpoint"
-        super().__init__(
-            f"stopped by {signal.Signals(signum).name} after update {update} ({where}); the same command resumes it"
-        )
-
-
-class StopSignals:
-    """SIGTERM/SIGINT only set :attr:`signum`, so the update in progress finishes and its state is
-    checkpointed (Slurm sends SIGTERM to every process of a job, SIGKILL KillWait seconds later).
-    A second SIGINT (Ctrl-C twice) stops at once, without a checkpoint; a second SIGTERM does not:
-    at a Slurm time limit the trainer gets one from slurmd and another from srun milliseconds later."""
-
-    SIGNALS = (signal.SIGTERM, signal.SIGINT)
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-        self._previous: dict[int, Any] = {}
-
-    def _handle(self, signum: int, frame: Any) -> None:
-        if self.signum is not None:
-            if signum == signal.SIGINT:
-                raise SystemExit(128 + signum)
-            return
-        self.signum = signum
-
-    def __enter__(self) -> StopSignals:
-        if threading.current_thread() is threading.main_thread():
-            self._previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for s, handler in self._previous.items():
-            signal.signal(s, handler)
-
-
-def _with_defaults(found: dict[str, Any], defaults: dict[str, Any]) -> dict[str, Any]:
-    """``found`` with every key of ``defaults`` it lacks filled in, nested mappings alike."""
-    filled = {**{k: v for k, v in defaults.items() if k not in found}, **found}
-    for key, default in defaults.items():
-        if isinstance(default, dict) and isinstance(found.get(key), dict):
-            filled[key] = _with_defaults(found[key], default)
-    return filled
-
-
-def same_configuration(found: dict[str, Any], wanted: dict[str, Any]) -> bool:
-    """Whether a checkpoint's resolved configuration ``found`` is that of ``wanted``.
-
-    A hyperparameter or env setting that the checkpoint's code did not have yet counts as its
-    default: fields are added to :class:`Hyperparams` and :class:`EnvConfig` with defaults that
-    keep the earlier behaviour bit for bit, so a run checkpointed before the field existed
-    resumes instead of starting over.
-    """
-    defaults = {"train": to_dict(Hyperparams()), "env": to_dict(EnvConfig())}
-    return _with_defaults(found, defaults) == wanted
-
-
-def set_aside_stale_run(run: RunDir, found: dict[str, Any], wanted: dict[str, Any]) -> None:
-    """Move the files of a run with another configuration to ``stale/``, so the new configuration
-    starts fresh and nothing is silently mixed."""
-    old, new = flatten(found), flatten(wanted)
-    changed = sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
-    stale = run.set_aside()
-    shown = ", ".join(changed[:5]) + (f" and {len(changed) - 5} more" if len(changed) > 5 else "")
-    print(
-        f"softarm train: {run} held checkpoints of another configuration (differs in {shown}); "
-        f"moved them to {stale}, starting from update 0",
-        file=sys.stderr,
-    )
-
-
-def restored_rows(run: RunDir, learner: Learner) -> list[dict[str, float]]:
-    """The metric rows of the updates a resumed ``learner`` has done: its history, and the timings
-    of the earlier attempt where its progress file still has them (NaN where not)."""
-    timings = run.read_progress_timings()
-    steps_per_update = learner.spec.budget.steps_per_arm * learner.spec.budget.num_arms
-    rows = []
-    for i in range(learner.update):
-        timing = timings.get(i + 1, {})
-        rows.append(
-            {"update": i + 1, "env_steps": (i + 1) * steps_per_update}
-            | {k: learner.history[k][i] for k in DETERMINISTIC_COLUMNS}
-            | {k: timing.get(k, math.nan) for k in TRAINING_TIMING_COLUMNS}
-        )
-    return rows
-
-
-def open_tracking(run: RunDir, spec: RunSpec, tracker: Tracker, commit: str | None, precision: Precision) -> str | None:
-    """Start the run's MLflow run, or reopen the one ``tracking.json`` names if it is in the same store;
-    its params are the resolved spec and the precision the updates run in."""
-    previous = run.read_tracking()
-    previous_run = previous.get("run_id") if previous.get("tracking_uri") == tracker.uri else None
-    run_id = tracker.start(
-        run_name=f"{spec.arch}-n{spec.n}-s{spec.seed}",
-        params=spec.resolved() | {"precision_effective": precision.effective},
-        tags={
-            "git_commit": commit or "unknown",
-            "config_hash": spec.config_hash(),
-            "arch": spec.arch,
-            "n": str(spec.n),
-            "seed": str(spec.seed),
-            "budget": spec.budget_name,
-        },
-        run_id=previous_run,
-    )
-    run.write_tracking(run_id, tracker.uri)
-    return run_id
-
-
 def train(
     spec: RunSpec,
     out: str | Path,
@@ -349,22 +220,8 @@ def train(
     budget = spec.budget
     with StopSignals() as stop:
         learner = Learner(spec)
-        payload = run.newest_valid_checkpoint()
-        if payload is not None and not same_configuration(payload["config"], spec.resolved()):
-            set_aside_stale_run(run, payload["config"], spec.resolved())
-            payload = None
-        if payload is not None:
-            learner.load(payload)
-            print(f"softarm train: resuming {run} from update {learner.update}", file=sys.stderr)
-        print(
-            f"softarm train: precision {learner.precision.requested} -> {learner.precision.effective} "
-            f"({learner.precision.reason})",
-            file=sys.stderr,
-        )
-        warn_if_emulated(learner.precision)
-        run.checkpoint_dir.mkdir(parents=True, exist_ok=True)
-        run.remove_stale_temp_files()
-        rows = restored_rows(run, learner)
+        rows = resume(run, learner)  # the newest checkpoint of this configuration, if any
+        announce(learner.precision)
         wall_base = rows[-1]["wall_time_s"] if rows and not math.isnan(rows[-1]["wall_time_s"]) else 0.0
 
         commit = git_commit()
@@ -430,22 +287,4 @@ def train(
             bar.close()
         tracker.finish()
 
-    summary = {
-        "arch": spec.arch,
-        "n": spec.n,
-        "seed": spec.seed,
-        "budget": spec.budget_name,
-        "precision": spec.hparams.precision,
-        "precision_effective": learner.precision.effective,
-        "precision_reason": learner.precision.reason,
-        "updates": learner.update,
-        "env_steps": learner.env_steps,
-        "wall_time_s": rows[-1]["wall_time_s"] if rows else 0.0,
-        "env_steps_per_s": float(np.nanmean([r["env_steps_per_s"] for r in rows])) if rows else math.nan,
-        "samples_per_s": float(np.nanmean([r["samples_per_s"] for r in rows])) if rows else math.nan,
-        "mlflow_run_id": run_id,
-        "git_commit": commit,
-        "config_hash": spec.config_hash(),
-    }
-    run.write_summary(summary)
-    return summary
+    return write_summary(run, learner, rows, run_id, commit)

@@ -43,7 +43,7 @@ def test_bench_train_compile_times_eager_against_compiled_forwards(monkeypatch):
     parser = argparse.ArgumentParser()
     bench.add_arguments(parser)
     # PPO alone: its cold compile is the shorter (MAPPO's graphs take about twice as long).
-    result = bench.run(parser.parse_args(["--compile", "--arch", "ppo", "--n", "2", "--updates", "1"]))
+    result = bench.run(parser.parse_args(["--compile", "--archs", "ppo", "--n", "2", "--updates", "1"]))
     assert result["precisions"] == ["fp32"] and result["cpu_capability"].endswith("no native bf16")
     [row] = result["table"]
     assert (row["arch"], row["n"], row["precision"]) == ("ppo", 2, "fp32")
@@ -59,11 +59,11 @@ def test_bench_train_compile_times_eager_against_compiled_forwards(monkeypatch):
     assert row["mean_max_abs_diff"] < 1e-5 and row["value_max_abs_diff"] < 1e-5
 
 
-def test_bench_train_arch_applies_to_compile_only():
+def test_bench_train_archs_apply_to_compile_only():
     parser = argparse.ArgumentParser()
     bench.add_arguments(parser)
-    with pytest.raises(ValueError, match="--arch applies to --compile only"):
-        bench.run(parser.parse_args(["--arch", "ppo", "--n", "2", "--updates", "1"]))
+    with pytest.raises(ValueError, match="--archs applies to --compile only"):
+        bench.run(parser.parse_args(["--archs", "ppo", "--n", "2", "--updates", "1"]))
 
 
 def test_bench_profile_lists_the_update_operators_by_cost():

@@ -8,7 +8,8 @@ import pytest
 import yaml
 
 from softarm import cli
-from softarm.lake.query import lake_summary, sql
+from softarm.lake.query import sql
+from softarm.lake.summary import lake_summary
 
 
 def softarm(*argv: str) -> int:
@@ -47,7 +48,7 @@ def test_cli_smoke_lake_summary_and_sql(tmp_path, trained_run, capsys):
             "4",
             "--scenario",
             "nominal",
-            "--seed",
+            "--eval-seed",
             "0",
             "--config",
             str(config),
@@ -67,7 +68,7 @@ def test_cli_smoke_lake_summary_and_sql(tmp_path, trained_run, capsys):
                 "2",
                 "--scenario",
                 "disturbance",
-                "--seed",
+                "--eval-seed",
                 "1",
                 "--episodes",
                 "4",
@@ -90,14 +91,14 @@ def test_cli_smoke_lake_summary_and_sql(tmp_path, trained_run, capsys):
             str(trained_run),
             "--scenario",
             "nominal",
-            "--seed",
+            "--eval-seed",
             "0",
             "--config",
             str(config),
             "--out",
             str(lake),
             "--quiet",
-            "--expect-arch",
+            "--arch",
             "mappo",
         )
         == 0
@@ -163,7 +164,17 @@ def test_cli_smoke_lake_summary_and_sql(tmp_path, trained_run, capsys):
 
 def test_mean_action_out_adds_the_episode_a_separate_deterministic_run_writes(tmp_path, trained_run, capsys):
     checkpoint, config = str(trained_run / "checkpoints" / "update_00003.pt"), str(_config(tmp_path))
-    common = ["evaluate", "--checkpoint", checkpoint, "--scenario", "disturbance", "--seed", "4", "--config", config]
+    common = [
+        "evaluate",
+        "--checkpoint",
+        checkpoint,
+        "--scenario",
+        "disturbance",
+        "--eval-seed",
+        "4",
+        "--config",
+        config,
+    ]
     both, alone = tmp_path / "both", tmp_path / "alone"
     assert softarm(*common, "--out", str(both / "lake"), "--mean-action-out", str(both / "mean"), "--quiet") == 0
     assert softarm(*common, "--out", str(alone / "lake"), "--quiet") == 0
@@ -185,16 +196,19 @@ BAD = [
     (["--policy", "random", "--n", "2", "--scenario", "windy", "--episodes", "3"], "--scenario must be one of"),
     (["--policy", "random", "--scenario", "nominal", "--episodes", "3"], "--policy needs --n"),
     (["--checkpoint", "nope.pt", "--scenario", "nominal", "--episodes", "3"], "checkpoint nope.pt does not exist"),
-    (["CKPT", "--scenario", "nominal", "--episodes", "3", "--expect-arch", "ppo"], "is arch 'mappo', expected 'ppo'"),
+    (["CKPT", "--scenario", "nominal", "--episodes", "3", "--arch", "ppo"], "is arch 'mappo', expected 'ppo'"),
     (["CKPT", "--scenario", "nominal", "--episodes", "3", "--n", "4"], "has n=3, expected n=4"),
-    (["CKPT", "--scenario", "nominal", "--episodes", "3", "--expect-n", "0"], "--expect-n must be in 1..12, got 0"),
+    (["CKPT", "--scenario", "nominal", "--episodes", "3", "--n", "0"], "--n must be in 1..12, got 0"),
     (["CKPT", "--scenario", "nominal", "--episodes", "3", "--update", "2"], "--update labels baselines only"),
     (["CKPT", "--scenario", "nominal", "--mean-action-out", "LAKE"], "--mean-action-out must be a lake other than"),
     (
         ["--policy", "scripted", "--n", "2", "--scenario", "nominal", "--mean-action-out", "elsewhere"],
         "--mean-action-out needs --checkpoint",
     ),
-    (["--policy", "random", "--n", "2", "--scenario", "nominal", "--seed", "-3"], "--seed must be >= 0, got -3"),
+    (
+        ["--policy", "random", "--n", "2", "--scenario", "nominal", "--eval-seed", "-3"],
+        "--eval-seed must be >= 0, got -3",
+    ),
     (["--policy", "random", "--n", "13", "--scenario", "nominal"], "--n must be in 1..12, got 13"),
     (["--policy", "random", "--n", "2", "--scenario", "nominal", "--seed-label", "-1"], "--seed-label must be >= 0"),
     (["--policy", "random", "--n", "2", "--scenario", "nominal", "--update", "-5"], "--update must be >= 0, got -5"),
@@ -217,8 +231,8 @@ BAD = [
         "--seed-label must be <= 4294967295, got 99999999999999999999",
     ),
     (
-        ["--policy", "random", "--n", "2", "--scenario", "nominal", "--seed", str(2**32)],
-        "--seed must be <= 4294967295, got 4294967296",
+        ["--policy", "random", "--n", "2", "--scenario", "nominal", "--eval-seed", str(2**32)],
+        "--eval-seed must be <= 4294967295, got 4294967296",
     ),
     (
         ["--policy", "random", "--n", "2", "--scenario", "nominal", "--update", str(2**63)],
@@ -256,7 +270,7 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, trained_run, capsys,
         argv = ["--checkpoint", str(crafted), *argv[1:]]
     lake = tmp_path / "lake"
     argv = [str(lake) if a == "LAKE" else a for a in argv]
-    assert softarm("evaluate", "--seed", "0", "--episodes", "1", *argv, "--out", str(lake), "--quiet") == 2
+    assert softarm("evaluate", "--eval-seed", "0", "--episodes", "1", *argv, "--out", str(lake), "--quiet") == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and err[0].startswith("softarm evaluate: error:")
     assert not lake.exists()
@@ -265,13 +279,13 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, trained_run, capsys,
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["--run", "RUN", "--seed", "-1"], "--seed must be >= 0, got -1"),
-        (["--run", "RUN", "--seed", "0", "--seed-label", "-2"], "--seed-label must be >= 0, got -2"),
-        (["--run", "RUN", "--seed", "0", "--n", "0"], "--n must be in 1..12, got 0"),
-        (["--run", "RUN", "--seed", "0", "--n", "4"], "has n=3, expected n=4"),
-        (["--run", "nope", "--seed", "0"], "run directory nope does not exist"),
-        (["--run", "RUN", "--seed", "0", "--seed-label", str(2**32)], "--seed-label must be <= 4294967295"),
-        (["--run", "RUN", "--seed", str(2**64)], f"--seed must be <= 4294967295, got {2**64}"),
+        (["--run", "RUN", "--eval-seed", "-1"], "--eval-seed must be >= 0, got -1"),
+        (["--run", "RUN", "--eval-seed", "0", "--seed-label", "-2"], "--seed-label must be >= 0, got -2"),
+        (["--run", "RUN", "--eval-seed", "0", "--n", "0"], "--n must be in 1..12, got 0"),
+        (["--run", "RUN", "--eval-seed", "0", "--n", "4"], "has n=3, expected n=4"),
+        (["--run", "nope", "--eval-seed", "0"], "run directory nope does not exist"),
+        (["--run", "RUN", "--eval-seed", "0", "--seed-label", str(2**32)], "--seed-label must be <= 4294967295"),
+        (["--run", "RUN", "--eval-seed", str(2**64)], f"--eval-seed must be <= 4294967295, got {2**64}"),
     ],
 )
 def test_bad_curve_arguments_are_one_line_naming_the_flag(tmp_path, trained_run, capsys, argv, message):
@@ -302,7 +316,7 @@ def test_mlflow_run_nested_under_training_run(tmp_path, trained_run, monkeypatch
             "nominal",
             "--episodes",
             "2",
-            "--seed",
+            "--eval-seed",
             "0",
             "--config",
             str(_config(tmp_path)),
@@ -345,7 +359,7 @@ def test_lake_log_mlflow_logs_each_evaluation_once_nested_under_its_training(tmp
                 scenario,
                 "--episodes",
                 "2",
-                "--seed",
+                "--eval-seed",
                 "0",
                 "--config",
                 config,
@@ -366,7 +380,7 @@ def test_lake_log_mlflow_logs_each_evaluation_once_nested_under_its_training(tmp
             "nominal",
             "--episodes",
             "2",
-            "--seed",
+            "--eval-seed",
             "0",
             "--config",
             config,
@@ -420,7 +434,7 @@ def test_unreachable_mlflow_store_only_warns(tmp_path, monkeypatch, capsys):
             "nominal",
             "--episodes",
             "2",
-            "--seed",
+            "--eval-seed",
             "0",
             "--config",
             str(_config(tmp_path)),
@@ -469,7 +483,7 @@ def test_sigkill_during_an_evaluation_leaves_no_partial_file_and_a_rerun_complet
         "2",
         "--scenario",
         "nominal",
-        "--seed",
+        "--eval-seed",
         "3",
         "--episodes",
         "4",

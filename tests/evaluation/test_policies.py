@@ -63,7 +63,7 @@ def test_make_policy_builds_every_kind(trained):
         (
             PolicySpec(policy="random", n=2, arch="ppo"),
             ValueError,
-            "--arch-label 'ppo' does not match --policy 'random'",
+            "--arch 'ppo' does not match --policy 'random'",
         ),
         (PolicySpec(policy="random", n=2, deterministic=True), ValueError, "--deterministic has no meaning"),
         (PolicySpec(checkpoint=Path("nope.pt")), FileNotFoundError, "checkpoint nope.pt does not exist"),

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from softarm.evaluation.trained import TrainedPolicy, load_policy
-from softarm.rl.networks import squash
+from softarm.rl.distribution import squash
 
 
 def test_policy_loader_uses_actor_only(trained):

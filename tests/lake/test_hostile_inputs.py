@@ -130,10 +130,15 @@ HOSTILE = [
     (
         "seed-label-beyond-int64",
         None,
-        [[*EVALUATE, "--seed", "1", "--seed-label", "99999999999999999999"]],
+        [[*EVALUATE, "--eval-seed", "1", "--seed-label", "99999999999999999999"]],
         "--seed-label must be <= 4294967295, got 99999999999999999999",
     ),
-    ("seed-beyond-numpy", None, [[*EVALUATE, "--seed", str(2**32)]], "--seed must be <= 4294967295, got 4294967296"),
+    (
+        "eval-seed-beyond-numpy",
+        None,
+        [[*EVALUATE, "--eval-seed", str(2**32)]],
+        "--eval-seed must be <= 4294967295, got 4294967296",
+    ),
     (
         "training-seed-beyond-numpy",
         None,
@@ -157,7 +162,7 @@ HOSTILE = [
     (
         "config-folder-linked-out",
         lambda: link("results", OUTSIDE.resolve(), folder=True),
-        [["workflow", "write-config", "--json", "{}", "--out", "results/config/env.yaml"]],
+        [["workflow", "write-config", "--mapping", "{}", "--out", "results/config/env.yaml"]],
         "refusing to write results/config/env.yaml: {culprit} is a symbolic link out of the working directory {work}",
     ),
 ]

@@ -10,8 +10,9 @@ import pytest
 
 from softarm import cli
 from softarm.lake.io import write_table
-from softarm.lake.query import lake_summary, sql, summarize, table_files
+from softarm.lake.query import sql, table_files
 from softarm.lake.schema import EPISODES, STEPS, TRAINING
+from softarm.lake.summary import lake_summary, summarize
 from softarm.stats import wilson_interval
 
 CELL = {"arch": "ppo", "n": 4, "seed": 0, "scenario": "nominal", "update": 200}

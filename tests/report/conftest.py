@@ -1,9 +1,11 @@
-"""A small synthetic lake written through softarm.lake.io, so it has the real schema."""
+"""A small synthetic lake written through softarm.lake.io, so it has the real schema; the extremes
+of the paper budget; and what the figure tests read off a drawn figure."""
 
 from __future__ import annotations
 
 import json
 
+import matplotlib.pyplot as plt
 import numpy as np
 import polars as pl
 import pyarrow as pa
@@ -11,6 +13,8 @@ import pytest
 
 from softarm.lake.io import write_table
 from softarm.lake.schema import EPISODES, STEPS, TRAINING
+from softarm.report.data import read_table
+from softarm.report.labels import REFERENCE_LABEL
 
 NS = (2, 4, 8)
 SCENARIOS = ("nominal", "disturbance", "actuator_failure")
@@ -174,3 +178,93 @@ def synthetic_lake(tmp_path_factory):
             summaries.append(run / "train_summary.json")
             benchmarks.append(run / "bench.tsv")
     return {"lake": lake, "curves": curves, "summaries": summaries, "benchmarks": benchmarks}
+
+
+EPISODES_PER_CELL = 10_000
+
+
+@pytest.fixture(scope="module", params=[1.0, 0.0], ids=["k=t=10000", "k=0"])
+def extreme_lake(request, tmp_path_factory):
+    """Every cell (learners and baselines, n = 2 and 4, S1 and S2) has 10,000 episodes, all or none successful."""
+    lake = tmp_path_factory.mktemp("extreme") / "lake"
+    rng = np.random.default_rng(0)
+    for arch, update in (("ppo", 4), ("mappo", 4), ("random", 0), ("scripted", 0)):
+        for n in (2, 4):
+            for scenario in ("nominal", "disturbance"):
+                cell = {"arch": arch, "n": n, "seed": 0, "scenario": scenario, "update": update}
+                write_table(
+                    lake,
+                    EPISODES,
+                    cell,
+                    "part-0.parquet",
+                    episodes_table(rng, EPISODES_PER_CELL, request.param, 0.3, scenario),
+                )
+    return lake, request.param
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures the report functions draw, kept open instead of saved."""
+    import importlib
+
+    analyses = ("aggregate", "compare", "exploration", "improvement", "physical")
+    analyses += ("sample_efficiency", "scenario_tables", "seeds", "training")
+    kept = []
+    for name in analyses:
+        module = importlib.import_module(f"softarm.report.{name}")
+        monkeypatch.setattr(module, "save_figure", lambda fig, out: kept.append(fig) or out)
+    yield kept
+    plt.close("all")
+
+
+def series_of(ax):
+    """label -> (x, y) of every labelled line and error-bar series of an axes."""
+    lines = [(line.get_label(), line) for line in ax.get_lines()]
+    lines += [(bars.get_label(), bars.lines[0]) for bars in ax.containers]  # errorbar's data line
+    return {
+        label: (list(line.get_xdata()), list(line.get_ydata())) for label, line in lines if not label.startswith("_")
+    }
+
+
+def axes_grid(fig, rows):
+    """The figure's axes as (rows, columns), in the order plt.subplots made them."""
+    return np.array(fig.axes).reshape(rows, -1)
+
+
+def assert_rows_share_y(grid):
+    """Within each row every panel is joined to the first and has its y-limits; rows are not joined."""
+    for row in grid:
+        for ax in row[1:]:
+            assert row[0].get_shared_y_axes().joined(row[0], ax)
+            assert ax.get_ylim() == row[0].get_ylim()
+    for upper, lower in zip(grid[:-1, 0], grid[1:, 0]):
+        assert not upper.get_shared_y_axes().joined(upper, lower)  # each row keeps its own units
+
+
+def bands_of(ax):
+    """The filled bands (fill_between's PolyCollections) of an axes."""
+    from matplotlib.collections import PolyCollection
+
+    return [c for c in ax.collections if isinstance(c, PolyCollection)]
+
+
+def lakes_of_seeds(synthetic_lake, seeds=(0, 1)):
+
+    training = read_table(synthetic_lake["lake"], "training").filter(pl.col("seed").is_in(seeds))
+    curves = read_table(synthetic_lake["curves"], "episodes").filter(pl.col("seed").is_in(seeds))
+    return training, curves
+
+
+def scores_of_seeds(synthetic_lake, seeds=(0, 1)):
+    from softarm.report.sample_efficiency import checkpoint_scores
+
+    return checkpoint_scores(*lakes_of_seeds(synthetic_lake, seeds)[::-1])
+
+
+def legend_of(ax):
+    return [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def reference_lines(ax):
+
+    return [line for line in ax.get_lines() if line.get_label() == REFERENCE_LABEL]

@@ -6,13 +6,19 @@ import pytest
 import scipy.stats
 
 from softarm.cli import main
+from softarm.metrics import FINAL_DISTANCE, SUCCESS_RATE
 from softarm.report.aggregate import (
     aggregate_markdown,
     aggregates,
     improvements,
     performance_profiles,
+    profiles_figure,
     run_scores,
     score_matrices,
+)
+from tests.report.conftest import (
+    assert_rows_share_y,
+    axes_grid,
 )
 
 
@@ -86,17 +92,17 @@ def test_probability_of_improvement_follows_the_metric_direction():
 def test_profiles_fall_with_the_threshold():
     scores = scores_frame({"mappo": MAPPO, "ppo": PPO})
     taus = np.linspace(0, 1, 11)
-    profile, low, high = performance_profiles(scores, "nominal", "success_rate", taus, n_boot=200)["mappo"]
+    profile, low, high = performance_profiles(scores, "nominal", SUCCESS_RATE, taus, n_boot=200)["mappo"]
     assert profile[0] == 1.0 and profile[-1] == 0.0 and np.all(np.diff(profile) <= 0)
     assert profile[5] == pytest.approx((MAPPO > 0.5).mean()) and np.all(low <= profile) and np.all(profile <= high)
-    distance, _, _ = performance_profiles(scores, "nominal", "final_distance", taus, n_boot=200)["mappo"]
+    distance, _, _ = performance_profiles(scores, "nominal", FINAL_DISTANCE, taus, n_boot=200)["mappo"]
     assert distance[-1] == 1.0 and np.all(np.diff(distance) >= 0)  # fraction with distance < tau
 
 
 def test_a_ragged_grid_is_named():
     scores = scores_frame({"mappo": MAPPO}).filter(~((pl.col("n") == 4) & (pl.col("seed") == 3)))
     with pytest.raises(ValueError, match=r"nominal mappo: seeds per n differ \(\{2: 4, 4: 3\}\)"):
-        score_matrices(scores, "nominal", "success_rate")
+        score_matrices(scores, "nominal", SUCCESS_RATE)
 
 
 def test_cli_writes_tables_and_profiles(synthetic_lake, tmp_path):
@@ -136,3 +142,17 @@ def test_one_training_per_cell_prints_no_interval_and_says_so():
     assert not any("[" in line for line in md.splitlines() if line.startswith("|"))
     several = aggregate_markdown(aggregates(scores_frame({"mappo": MAPPO, "ppo": PPO}), n_boot=100), [])
     assert "One training per cell" not in several and "stratified-bootstrap CI] over training runs" in several
+
+
+def test_performance_profiles_rows_share_their_y_axis(drawn, tmp_path):
+
+    taus = {"success_rate": np.linspace(0, 1, 5), "final_distance": np.linspace(0, 0.5, 5)}
+    profile = np.linspace(1, 0, 5)
+    profiles = {
+        (scenario, metric): {"ppo": (profile, profile - 0.1, profile + 0.1), "mappo": (profile**2, profile, profile)}
+        for scenario in ("nominal", "disturbance")
+        for metric in taus
+    }
+    profiles_figure(profiles, taus, tmp_path / "p.png")
+    [fig] = drawn
+    assert_rows_share_y(axes_grid(fig, 2))

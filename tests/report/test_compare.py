@@ -120,7 +120,8 @@ def test_sample_efficiency_compares_the_seeds_of_both_lakes_per_arch():
     # ppo n=2 on seeds 0-2 only (seed 3 is in the base lake alone): 20 < 40, 60, 80; 30 < 40, 60, 80;
     # censored > all three: 6 of 9 pairs. n=8 has one shared seed: not pooled. No other arch is in both.
     assert [(r["arch"], r["seeds_per_n"]) for r in rows] == [("ppo", {2: 3})]
-    assert rows[0]["p_sooner"] == pytest.approx(6 / 9) and rows[0]["low"] <= 6 / 9 <= rows[0]["high"]
+    assert rows[0]["p_x_sooner"] == pytest.approx(6 / 9) and rows[0]["ci_low"] <= 6 / 9 <= rows[0]["ci_high"]
+    assert (rows[0]["x"], rows[0]["y"]) == ("stagger", "grid")
 
 
 def test_report_compare_adds_the_sample_efficiency_of_both_curves(synthetic_lake, tmp_path, capsys):

@@ -6,7 +6,7 @@ import torch
 from scipy.stats import norm
 
 from softarm.cli import main
-from softarm.report.exploration import SATURATION_U, log_std_rows
+from softarm.report.exploration import SATURATION_U, log_std_figure, log_std_rows
 
 
 def test_every_dimension_of_every_checkpoint(trained):
@@ -47,3 +47,17 @@ def test_cli_writes_the_table_and_figure(trained, tmp_path):
         )
         == 2
     )
+
+
+def test_the_figure_does_not_depend_on_the_order_of_the_rows(tmp_path):
+    rows = pl.DataFrame(
+        [
+            {"arch": "ppo", "n": 2, "seed": seed, "update": u, "dim": d, "log_std": float(seed - d * u)}
+            for seed in (0, 1, 2)
+            for u in (0, 5, 10)
+            for d in range(6)
+        ]
+    )
+    log_std_figure(rows, tmp_path / "a.png")
+    log_std_figure(rows.sample(fraction=1.0, shuffle=True, seed=3), tmp_path / "b.png")
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()

@@ -7,8 +7,21 @@ import polars as pl
 import pytest
 
 from softarm.cli import main
-from softarm.report.sample_efficiency import checkpoint_scores, level_table, median_with_ci, sooner, steps_to_level
-from tests.report.conftest import steps_to_level_rows
+from softarm.report.sample_efficiency import (
+    checkpoint_scores,
+    level_table,
+    median_with_ci,
+    sample_efficiency_figure,
+    sooner,
+    steps_to_level,
+)
+from tests.report.conftest import (
+    assert_rows_share_y,
+    axes_grid,
+    bands_of,
+    scores_of_seeds,
+    steps_to_level_rows,
+)
 
 STEPS_PER_UPDATE = 2016
 # success per checkpoint update (25, 50, 75, 100) of each training seed
@@ -128,3 +141,25 @@ def test_one_training_per_cell_prints_no_interval_over_seeds(tmp_path):
             assert "One training per cell" in text and not any("[" in line for line in rows)
         else:
             assert "One training per cell" not in text and all("[" in line for line in rows)
+
+
+def test_sample_efficiency_rows_share_their_y_axis(synthetic_lake, drawn, tmp_path):
+
+    sample_efficiency_figure(scores_of_seeds(synthetic_lake), 0.9, tmp_path / "s.png")
+    [fig] = drawn
+    grid = axes_grid(fig, 2)
+    assert_rows_share_y(grid)
+    assert grid[0, 0].get_ylim() == (-3, 103)
+
+
+@pytest.mark.parametrize("seeds", [(0,), (0, 1)], ids=["one seed", "two seeds"])
+def test_sample_efficiency_draws_seed_bands_only_between_several_trainings(synthetic_lake, drawn, tmp_path, seeds):
+
+    sample_efficiency_figure(scores_of_seeds(synthetic_lake, seeds), 0.9, tmp_path / "s.png")
+    [fig] = drawn
+    bands = {len(bands_of(ax)) for ax in fig.axes}
+    title = fig._suptitle.get_text()
+    if len(seeds) == 1:
+        assert bands == {0} and "one training per cell: no band between trainings" in title
+    else:
+        assert bands == {2} and "bands: 95 % CI over 2 seeds" in title

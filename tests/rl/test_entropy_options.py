@@ -6,9 +6,9 @@ import math
 import pytest
 import torch
 
+from softarm.rl.distribution import entropy_bonus, policy_log_std
 from softarm.rl.hparams import Hyperparams
-from softarm.rl.networks import build_agent, policy_log_std
-from softarm.rl.ppo import entropy_bonus
+from softarm.rl.networks import build_agent
 
 
 def gaussian_entropy(log_std):

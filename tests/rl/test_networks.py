@@ -4,7 +4,7 @@ import torch
 from torch import nn
 
 from softarm.config import ARCHS, ObservationParams
-from softarm.envs.core import agent_observations
+from softarm.envs.observations import agent_observations
 from softarm.rl.hparams import Hyperparams
 from softarm.rl.networks import DistributedMAPPO, IndependentPPO, StackedLinear, build_agent, observation_index
 

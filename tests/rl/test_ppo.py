@@ -7,11 +7,11 @@ import pytest
 import torch
 
 from softarm.config import ARCHS
-from softarm.envs.core import state_dim
+from softarm.envs.observations import state_dim
+from softarm.rl.distribution import gaussian_log_prob
 from softarm.rl.hparams import Hyperparams
 from softarm.rl.networks import build_agent
 from softarm.rl.ppo import Batch, make_optimizer, ppo_update
-from softarm.rl.rollout import gaussian_log_prob
 
 SAMPLES = 64
 # One epoch of one minibatch, no advantage normalisation (it would give some samples a negative

@@ -8,11 +8,12 @@ import pytest
 import torch
 
 from softarm.config import EnvConfig, TaskParams
-from softarm.envs.core import ArmBatch, state_dim
+from softarm.envs.core import ArmBatch
+from softarm.envs.observations import state_dim
 from softarm.rl import precision
 from softarm.rl.checkpoint import save_checkpoint
 from softarm.rl.hparams import Hyperparams
-from softarm.rl.networks import build_agent, forward_precision
+from softarm.rl.networks import build_agent
 from softarm.rl.ppo import make_batch
 from softarm.rl.rollout import RunningNorm, collect_rollout, gae
 from softarm.rl.rundir import RunDir
@@ -39,7 +40,7 @@ def test_bf16_forward_is_close_to_fp32_and_keeps_fp32_parameters(arch):
     s = torch.randn(64, state_dim(4))
     with torch.no_grad():
         exact = agent.mean(s), agent.value(s)
-        with forward_precision("bf16"):
+        with precision.forward_precision("bf16"):
             low = agent.mean(s), agent.value(s)
     assert low[0].dtype == torch.bfloat16  # the autocast really ran the matmuls in bf16
     for a, b in zip(exact, low):

@@ -11,7 +11,8 @@ import pytest
 import torch
 
 from softarm.rl.checkpoint import load_checkpoint
-from softarm.rl.train import DETERMINISTIC_COLUMNS, TrainingInterrupted, resolve_spec, train
+from softarm.rl.resume import DETERMINISTIC_COLUMNS
+from softarm.rl.train import TrainingInterrupted, resolve_spec, train
 from softarm.tracking import Tracker
 from tests.rl.rl_helpers import ROOT, run_train, train_command, write_config
 
@@ -247,7 +248,7 @@ def test_sigkill_at_random_moments_then_resume_is_bit_identical(tmp_path):
 def test_a_checkpoint_from_before_a_new_hyperparameter_resumes(tiny, tmp_path, capsys):
     """A field added to Hyperparams later (absent from an older checkpoint's config) counts as its
     default; a field the checkpoint has with another value still starts the run over."""
-    from softarm.rl.train import same_configuration
+    from softarm.rl.resume import same_configuration
 
     spec, _ = tiny
     wanted = spec.resolved()
@@ -265,7 +266,7 @@ def test_a_checkpoint_from_before_a_new_hyperparameter_resumes(tiny, tmp_path, c
 
 def test_a_checkpoint_from_before_the_observation_and_message_options_resumes(tiny):
     """No env.observation (full) nor train.messages/message_rounds in an older checkpoint: the defaults."""
-    from softarm.rl.train import same_configuration
+    from softarm.rl.resume import same_configuration
 
     spec, _ = tiny
     wanted = spec.resolved()

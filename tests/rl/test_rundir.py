@@ -6,8 +6,9 @@ import polars as pl
 import pytest
 
 from softarm.lake.schema import TRAINING
+from softarm.layout import RUNS
 from softarm.rl.checkpoint import save_checkpoint
-from softarm.rl.rundir import WORKFLOW_RUNS, RunDir
+from softarm.rl.rundir import RunDir
 
 
 def row(update: int, **changes) -> dict:
@@ -25,9 +26,9 @@ def test_paths_and_patterns(tmp_path):
     )
     assert (run.summary, run.tracking) == (tmp_path / "train_summary.json", tmp_path / "tracking.json")
     assert RunDir.of_checkpoint(run.checkpoint(3)).root == tmp_path
-    pattern = RunDir(WORKFLOW_RUNS)  # how the workflow's rules use it: paths stay wildcard patterns
+    pattern = RunDir(RUNS)  # how the workflow's rules use it: paths stay wildcard patterns
     assert str(pattern.checkpoint(300)) == "results/runs/{arch}/n{n}/seed{seed}/checkpoints/update_00300.pt"
-    assert str(pattern) == WORKFLOW_RUNS
+    assert str(pattern) == RUNS
 
 
 def test_checkpoints_are_listed_oldest_first_and_other_files_ignored(tmp_path):

@@ -21,7 +21,7 @@ RESOLVED = {
 
 def train_config(output: str) -> dict:
     """The config the trainings read (the JSON of the train_config job's command)."""
-    match = re.search(r"softarm workflow write-config --json '(.*?)' --out results/config/train\.yaml", output)
+    match = re.search(r"softarm workflow write-config --mapping '(.*?)' --out results/config/train\.yaml", output)
     assert match, output[-3000:]
     return json.loads(match.group(1))
 

@@ -301,7 +301,7 @@ def test_a_store_down_during_the_run_is_filled_by_log_mlflow(tmp_path, mlflow_se
                 "nominal",
                 "--episodes",
                 "4",
-                "--seed",
+                "--eval-seed",
                 "0",
                 "--no-mlflow",
                 "--config",

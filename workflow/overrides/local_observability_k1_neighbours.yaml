@@ -11,9 +11,13 @@
 # not rerun: they are the published ablation lake's (docs/results/ablation/results/lake), same
 # budget and seeds; ppo sees the whole state under any observation. The four directories:
 #   for s in k0 k1 k0_neighbours k1_neighbours; do
-#     snakemake --cores 2 --snakefile $PWD/Snakefile --directory local_$s \
+#     snakemake --cores 2 --snakefile $PWD/Snakefile --directory local_observability/$s \
 #       --configfile config.yaml workflow/overrides/local_observability_$s.yaml
+#     softarm workflow publish --from local_observability/$s --out docs/results/local_observability/$s
 #   done
+# and the comparison of the five settings (k0's study.settings: the siblings and the ablation):
+#   snakemake study --cores 2 --directory docs/results/local_observability/k0 --configfile config.yaml \
+#     workflow/overrides/local_observability_k0.yaml --config from_lake=true
 # Each directory's results/lake holds its setting's runs under the plain arch names: keep the
 # lakes apart (merged into one another or into the ablation lake, arch/n/seed would collide).
 # This one: k = 1, neighbours messages.

@@ -11,3 +11,15 @@ grid:
   scenarios: [nominal, disturbance, actuator_failure]
   baselines: []
 train: {precision: auto, log_std_max: 0.0}
+# The published study docs/results/ablation/remedies/log_std_max (docs/results/README.md): its own tables
+# and its comparison with the ablation grid's runs (the published folder two levels up), remade
+# from the lakes by (only the nominal scenario was run; log_std needs the checkpoints: not remade)
+#   snakemake study --cores 2 --forceall --directory docs/results/ablation/remedies/log_std_max --configfile config.yaml \
+#     workflow/overrides/log_std_max.yaml --config from_lake=true 'grid={scenarios: [nominal]}'
+study:
+  label: log_std_max
+  targets: [results/tables/sample_efficiency.md, results/tables/aggregate.md, results/tables/log_std.md]
+  compare:
+    label: grid
+    workdir: ../..
+    note: "train: {precision: bf16} plus workflow/overrides/log_std_max.yaml's one key, against the ablation grid's runs of the same seeds (default budget)."

@@ -1,12 +1,20 @@
 # Helpers shared by the rules: the grid, the budget, the paths of one cell.
 import json
 import os
+import shlex
 
 from softarm.atomic import symlinks_out
 from softarm.budgets import resolve_preset
-from softarm.config import ARCH_PAIRS, ARCHS as ALL_ARCHS, BASELINES as ALL_BASELINES, SCENARIOS as ALL_SCENARIOS, to_dict
-from softarm.configfile import load_config, validate_workflow_config
-from softarm.rl.rundir import WORKFLOW_RUNS, RunDir
+from softarm.config import (
+    ARCH_PAIRS,
+    ARCHS as ALL_ARCHS,
+    BASELINES as ALL_BASELINES,
+    SCENARIOS as ALL_SCENARIOS,
+    to_dict,
+)
+from softarm.configcheck import validate_workflow_config
+from softarm.configfile import load_config
+from softarm.layout import OUTPUT_ROOTS, WorkflowDir
 
 # Snakemake reads a config file leniently (a key given twice keeps its last value): each is read
 # again, strictly (softarm.configfile.load_config), so that one stops the run naming the file.
@@ -19,7 +27,7 @@ validate_workflow_config(config)
 # Every output stays in the working directory: through a symbolic link under results/, logs/ or
 # benchmarks/ leading out of it (planted in a shared folder), Snakemake would delete the old
 # outputs there and the jobs write the new ones there.
-ESCAPES = symlinks_out(("results", "logs", "benchmarks"))
+ESCAPES = symlinks_out(OUTPUT_ROOTS)
 if ESCAPES:
     raise ValueError(f"{ESCAPES[0]} is a symbolic link out of the working directory {os.getcwd()}: outputs stay in it")
 
@@ -41,25 +49,24 @@ RENDER_N = config["report"]["render_n"] if config["report"]["render_n"] in NS el
 # Wall-clock minutes a training may take (for cluster executors), from its number of env steps.
 TRAIN_RUNTIME = TRAIN_BUDGET.runtime_minutes
 
-# The run folder of a training as a pattern of the wildcards; RunDir knows what is inside.
-RUN = RunDir(WORKFLOW_RUNS)
-CELL = "arch={arch}/n={n}/seed={seed}/scenario={scenario}"
-BASELINE_CELL = "arch={policy}/n={n}/seed=0/scenario={scenario}"
-# Roots of the outputs; every path below, and the rules' paths, are built from them.
-LAKE = "results/lake"  # final-checkpoint and baseline evaluations, training metrics
-CURVES = "results/curves"  # every checkpoint's evaluation, for the learning curves: a lake of its own
-MEAN_ACTION = "results/mean_action"  # one mean-action episode per final cell: a lake of its own
-TABLES = "results/tables"
-FIGURES = "results/figures"
-ENV_CONFIG = "results/config/env.yaml"  # the env section, as the evaluations and the figures read it
-EPISODES = f"{LAKE}/episodes/{CELL}"
-STEPS = f"{LAKE}/steps/{CELL}"
-BASELINE_EPISODES = f"{LAKE}/episodes/{BASELINE_CELL}"
-BASELINE_STEPS = f"{LAKE}/steps/{BASELINE_CELL}"
-TRAINING = f"{LAKE}/training/arch={{arch}}/n={{n}}/seed={{seed}}"
-CURVE = f"{CURVES}/episodes/arch={{arch}}/n={{n}}/seed={{seed}}/scenario=nominal"
-MEAN_ACTION_EPISODES = f"{MEAN_ACTION}/episodes/{CELL}"
+# Every path of the workflow directory comes from softarm.layout (its docstring draws the tree);
+# the run folder's inside from softarm.rl.rundir.RunDir. Arguments left out stay wildcards.
+WF = WorkflowDir()
+RUN = WF.run()  # the run folder of a training as a pattern of the wildcards
+LAKE = str(WF.lake)  # final-checkpoint and baseline evaluations, training metrics
+TABLES = str(WF.tables)
+FIGURES = str(WF.figures)
+ENV_CONFIG = str(WF.env_config)  # the env section, as the evaluations and the figures read it
+EPISODES = str(WF.cell())
+STEPS = str(WF.cell(table="steps"))
+BASELINE_EPISODES = str(WF.cell(arch="{policy}", seed=0))
+BASELINE_STEPS = str(WF.cell(table="steps", arch="{policy}", seed=0))
+TRAINING = str(WF.training())
+CURVE = str(WF.cell(WF.curves, scenario="nominal"))  # every checkpoint's evaluation: a lake of its own
+MEAN_ACTION_EPISODES = str(WF.cell(WF.mean_action))  # one mean-action episode per final cell
 GRID_FILTER = " ".join(["--n", *map(str, NS), "--seeds", *map(str, SEEDS), "--archs", *ARCHS, *BASELINES])
+# Every episode its own target (docs/interpretation.md, "The task family"): the workspace analysis.
+SAMPLED_TARGETS = (config["env"].get("task") or {}).get("target_mode", "fixed") == "sampled"
 
 
 wildcard_constraints:
@@ -70,6 +77,49 @@ wildcard_constraints:
     scenario="|".join(ALL_SCENARIOS),
     x="|".join(ALL_ARCHS),
     y="|".join(ALL_ARCHS),
+
+
+# One software environment for every rule (`--sdm conda` builds it), named once; a rule file's
+# relative path is read from workflow/rules/, where every rule file lies. (Snakemake's global
+# `conda:` would instead inject it into snakemake's own process, and --lint asks for one per rule.)
+SOFTARM_ENV = "../../envs/softarm.yaml"
+
+
+def job_log(name):
+    """The log of a job, ``logs/NAME.log``: ``name`` is its stage and the rule's wildcards."""
+    return str(WF.log(name))
+
+
+def job_benchmark(name):
+    """The Snakemake benchmark of a job, ``benchmarks/NAME.tsv`` (named as its log)."""
+    return str(WF.benchmark(name))
+
+
+def report_table(name, caption):
+    """``results/tables/NAME`` in the Snakemake report, captioned by workflow/report/CAPTION.rst."""
+    return report(str(WF.tables / name), caption=f"../report/{caption}.rst", category="Tables")
+
+
+def report_figure(name, caption, category="Figures"):
+    """``results/figures/NAME`` in the Snakemake report, captioned by workflow/report/CAPTION.rst."""
+    return report(str(WF.figures / name), caption=f"../report/{caption}.rst", category=category)
+
+
+def paper_table_inputs(scenarios):
+    """What one of the paper's tables reads: the final and mean-action evaluations in ``scenarios``."""
+    return {
+        "episodes": final_evals(scenarios),
+        "mean_action": mean_action_evals(scenarios),
+    }
+
+
+def paper_table_outputs(name):
+    """One of the paper's tables, ``results/tables/NAME.{md,tex,csv}`` (.md and .csv in the report)."""
+    return {
+        "md": report_table(f"{name}.md", name),
+        "tex": str(WF.table(name, "tex")),
+        "csv": report_table(f"{name}.csv", name),
+    }
 
 
 def run_dir(wildcards):
@@ -87,7 +137,11 @@ def train_priority(wildcards):
 def train_config_json():
     """What a training reads: a change here reruns every training (params trigger)."""
     return json.dumps(
-        {"env": config["env"], "train": config["train"], "budgets": {BUDGET: {"train": to_dict(TRAIN_BUDGET)}}},
+        {
+            "env": config["env"],
+            "train": config["train"],
+            "budgets": {BUDGET: {"train": to_dict(TRAIN_BUDGET)}},
+        },
         sort_keys=True,
     )
 
@@ -118,8 +172,8 @@ def learner_runs(pattern):
 
 def lake_root(path):
     """The lake a partition path lies in: what precedes its table folder (episodes, steps, training)."""
-    parts = os.path.normpath(path).split(os.sep)
-    return os.path.join(*parts[: min(parts.index(t) for t in ("episodes", "steps", "training") if t in parts)])
+    parts = os.path.normpath(path).split(os.sep)  # an absolute path's first part is "": it stays so
+    return os.sep.join(parts[: min(parts.index(t) for t in ("episodes", "steps", "training") if t in parts)])
 
 
 def output_lake(wildcards, output):
@@ -147,11 +201,100 @@ def output_stem(wildcards, output):
     return os.path.splitext(output[0])[0]
 
 
+NON_NOMINAL = [s for s in SCENARIOS if s != "nominal"]  # the scenarios of Table II
+# What the paper tables' command reads (table_scenario1, table_scenario2_3 differ in nothing else).
+PAPER_TABLE_PARAMS = {
+    "lake": input_lake,
+    "mean_action": input_mean_action,
+    "stem": output_stem,
+    "grid": GRID_FILTER,
+    "n_boot": N_BOOT,
+}
+
+
+# A published study (workflow/rules/studies.smk): the files it names, and the base workflow
+# directory it is compared with (its path relative to this one).
+STUDY = config.get("study") or {}
+STUDY_LABEL = STUDY.get("label", "this")
+BASE = WorkflowDir(STUDY["compare"]["workdir"]) if STUDY.get("compare") else None
+BASE_LABEL = STUDY["compare"]["label"] if BASE else None
+
+
+def base_cells(pattern, scenarios=("nominal",)):
+    """``pattern`` (a path of this directory's layout) in the base directory, for every cell of
+    this grid's learners in ``scenarios``: the base's runs of the same (arch, n, seed).
+    """
+    return expand(
+        os.path.join(BASE.root, pattern),
+        arch=ARCHS,
+        n=NS,
+        seed=SEEDS,
+        scenario=scenarios,
+    )
+
+
+# The local-observability study (workflow/rules/studies.smk, observability): each setting's
+# workflow directory by its label (softarm.report.observability.SETTINGS), "." for this one.
+OBSERVABILITY_SETTINGS = STUDY.get("settings") or {}
+OBSERVABILITY = ("observability", "md"), ("observability", "csv")
+
+
+def setting_cells(label):
+    """The final evaluations of setting ``label`` that the study's family of comparisons reads:
+    its archs there (softarm.report.observability.setting_archs), on this grid's n, seeds and
+    scenarios, in that setting's workflow directory."""
+    from softarm.report.observability import setting_archs
+
+    try:
+        archs = setting_archs(label)
+    except ValueError as err:
+        raise ValueError(f"study.settings: {err}") from None
+    pattern = os.path.normpath(os.path.join(OBSERVABILITY_SETTINGS[label], EPISODES))
+    return expand(pattern, arch=archs, n=NS, seed=SEEDS, scenario=SCENARIOS)
+
+
+def setting_inputs(wildcards):
+    """The inputs of the observability job: label -> that setting's cells."""
+    return {label: setting_cells(label) for label in OBSERVABILITY_SETTINGS}
+
+
+def setting_arguments(wildcards, input):
+    """``--setting LABEL=LAKE`` for each setting, its lake where its cells lie."""
+    lakes = {label: lake_root(getattr(input, label)[0]) for label in OBSERVABILITY_SETTINGS}
+    return " ".join(f"--setting {shlex.quote(f'{label}={lake}')}" for label, lake in lakes.items())
+
+
+def study_targets():
+    """What ``snakemake study`` makes: ``study.targets``, the comparison with the base, and the
+    local-observability study."""
+    targets = list(STUDY.get("targets", []))
+    if config["from_lake"]:  # the log-std reads the checkpoints, which a published folder lacks
+        targets = [t for t in targets if t != str(WF.table("log_std"))]
+    if BASE:
+        targets += [
+            str(WF.table(f"vs_{BASE_LABEL}")),
+            str(WF.table(f"{BASE_LABEL}_aggregate")),
+        ]
+        targets.append(str(WF.table(f"{BASE_LABEL}_sample_efficiency")))
+    if OBSERVABILITY_SETTINGS:
+        targets += [str(WF.table(name, ext)) for name, ext in OBSERVABILITY]
+        targets.append(str(WF.figure("observability")))
+    return targets
+
+
 def all_targets():
     targets = [
         *expand(f"{TABLES}/scenario1.{{ext}}", ext=("md", "tex", "csv")),
         *expand(f"{TABLES}/training_cost.{{ext}}", ext=("md", "csv")),
-        *expand(f"{FIGURES}/{{name}}.png", name=("training_cost", "training_curves", "metric_vs_n", "paper_comparison")),
+        *expand(
+            f"{FIGURES}/{{name}}.png",
+            name=(
+                "training_cost",
+                "training_curves",
+                "metric_vs_n",
+                "paper_comparison",
+            ),
+        ),
         f"{TABLES}/seeds.md",
         f"{FIGURES}/seeds.png",
         f"{TABLES}/aggregate.md",
@@ -163,12 +306,19 @@ def all_targets():
         targets += [
             f"{FIGURES}/snapshots.png",
             *expand(f"{FIGURES}/episode_{{arch}}_n{RENDER_N}.gif", arch=ARCHS),
-            "results/mlflow/evaluations.json",
+            str(WF.mlflow_evaluations),
         ]
     if {"disturbance", "actuator_failure"} & set(SCENARIOS):
         targets += expand(f"{TABLES}/scenario2_3.{{ext}}", ext=("md", "tex", "csv"))
     if "disturbance" in SCENARIOS:
         targets.append(f"{FIGURES}/settling_time.png")
+    if SAMPLED_TARGETS:
+        targets += [
+            str(WF.table("workspace")),
+            str(WF.table("workspace", "csv")),
+            str(WF.figure("workspace_success")),
+            str(WF.figure("workspace_distance")),
+        ]
     for x, y in ARCH_PAIRS:
         if {x, y} <= set(ARCHS):
             targets += [f"{TABLES}/{x}_vs_{y}.md", f"{FIGURES}/{x}_vs_{y}.png"]

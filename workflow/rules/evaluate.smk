@@ -5,23 +5,22 @@
 
 
 rule env_config:
-    localrule: True
     output:
         config=ENV_CONFIG,
     log:
-        "logs/env_config.log",
+        job_log("env_config"),
     benchmark:
-        "benchmarks/env_config.tsv"
-    params:
-        cfg=env_config_json(),
-    threads: 1
+        job_benchmark("env_config")
+    localrule: True
+    conda:
+        SOFTARM_ENV
     resources:
         mem_mb=500,
         runtime=5,
-    conda:
-        "../../envs/softarm.yaml"
+    params:
+        cfg=env_config_json(),
     shell:
-        "softarm workflow write-config --json {params.cfg:q} --out {output.config} > {log} 2>&1"
+        "softarm workflow write-config --mapping {params.cfg:q} --out {output.config} > {log} 2>&1"
 
 
 rule evaluate_curve:
@@ -35,9 +34,14 @@ rule evaluate_curve:
         # share a partition with rule evaluate's.
         episodes=directory(CURVE),
     log:
-        "logs/evaluate_curve/{arch}_n{n}_seed{seed}.log",
+        job_log("evaluate_curve/{arch}_n{n}_seed{seed}"),
     benchmark:
-        "benchmarks/evaluate_curve/{arch}_n{n}_seed{seed}.tsv"
+        job_benchmark("evaluate_curve/{arch}_n{n}_seed{seed}")
+    conda:
+        SOFTARM_ENV
+    resources:
+        mem_mb=3000,
+        runtime=60,
     params:
         curves=output_lake,
         run=run_dir,
@@ -46,16 +50,10 @@ rule evaluate_curve:
         eval_seed=EVAL_SEED,
         deterministic=DETERMINISTIC,
         uri=TRACKING_URI,
-    threads: 1
-    resources:
-        mem_mb=3000,
-        runtime=60,
-    conda:
-        "../../envs/softarm.yaml"
     shell:
         "OMP_NUM_THREADS={threads} MLFLOW_TRACKING_URI={params.uri:q} "
         "softarm evaluate-curve --run {params.run} --n {wildcards.n} --scenario nominal "
-        "--episodes {params.episodes} --every {params.every} --seed {params.eval_seed} --seed-label {wildcards.seed} "
+        "--episodes {params.episodes} --every {params.every} --eval-seed {params.eval_seed} --seed-label {wildcards.seed} "
         "--step-episodes 0 {params.deterministic} --config {input.config} --out {params.curves} --quiet --no-mlflow > {log} 2>&1"
 
 
@@ -72,9 +70,14 @@ rule evaluate:
         # policy succeeds there (run in this job to pay the start-up once).
         mean_action=directory(MEAN_ACTION_EPISODES),
     log:
-        "logs/evaluate/{arch}_n{n}_seed{seed}_{scenario}.log",
+        job_log("evaluate/{arch}_n{n}_seed{seed}_{scenario}"),
     benchmark:
-        "benchmarks/evaluate/{arch}_n{n}_seed{seed}_{scenario}.tsv"
+        job_benchmark("evaluate/{arch}_n{n}_seed{seed}_{scenario}")
+    conda:
+        SOFTARM_ENV
+    resources:
+        mem_mb=3000,
+        runtime=120,
     params:
         lake=output_lake,
         mean_action=output_mean_action,
@@ -83,17 +86,11 @@ rule evaluate:
         eval_seed=EVAL_SEED,
         deterministic=DETERMINISTIC,
         uri=TRACKING_URI,
-    threads: 1
-    resources:
-        mem_mb=3000,
-        runtime=120,
-    conda:
-        "../../envs/softarm.yaml"
     shell:
         "OMP_NUM_THREADS={threads} MLFLOW_TRACKING_URI={params.uri:q} "
-        "softarm evaluate --checkpoint {input.checkpoint} --arch-label {wildcards.arch} --n {wildcards.n} "
+        "softarm evaluate --checkpoint {input.checkpoint} --arch {wildcards.arch} --n {wildcards.n} "
         "--scenario {wildcards.scenario} --episodes {params.episodes} --step-episodes {params.step_episodes} "
-        "--seed {params.eval_seed} --seed-label {wildcards.seed} {params.deterministic} "
+        "--eval-seed {params.eval_seed} --seed-label {wildcards.seed} {params.deterministic} "
         "--config {input.config} --out {params.lake} --mean-action-out {params.mean_action} --quiet --no-mlflow > {log} 2>&1"
 
 
@@ -105,30 +102,28 @@ rule evaluate_baseline:
         episodes=directory(BASELINE_EPISODES),
         steps=directory(BASELINE_STEPS),
     log:
-        "logs/evaluate_baseline/{policy}_n{n}_{scenario}.log",
+        job_log("evaluate_baseline/{policy}_n{n}_{scenario}"),
     benchmark:
-        "benchmarks/evaluate_baseline/{policy}_n{n}_{scenario}.tsv"
+        job_benchmark("evaluate_baseline/{policy}_n{n}_{scenario}")
+    conda:
+        SOFTARM_ENV
+    resources:
+        mem_mb=2000,
+        runtime=60,
     params:
         lake=output_lake,
         episodes=EVAL_BUDGET.baseline_episodes,
         step_episodes=EVAL_BUDGET.step_episodes,
         eval_seed=EVAL_SEED,
         uri=TRACKING_URI,
-    threads: 1
-    resources:
-        mem_mb=2000,
-        runtime=60,
-    conda:
-        "../../envs/softarm.yaml"
     shell:
         "MLFLOW_TRACKING_URI={params.uri:q} "
         "softarm evaluate --policy {wildcards.policy} --n {wildcards.n} --scenario {wildcards.scenario} "
-        "--episodes {params.episodes} --step-episodes {params.step_episodes} --seed {params.eval_seed} "
+        "--episodes {params.episodes} --step-episodes {params.step_episodes} --eval-seed {params.eval_seed} "
         "--seed-label 0 --config {input.config} --out {params.lake} --quiet --no-mlflow > {log} 2>&1"
 
 
 rule mlflow_evaluations:
-    localrule: True
     # One MLflow run per evaluated cell, nested under its training run: one store connection
     # for the whole workflow instead of one per evaluation job.
     input:
@@ -137,22 +132,22 @@ rule mlflow_evaluations:
         summaries=learner_runs(str(RUN.summary)),
         tracking=rules.mlflow_init.output.tracking,
     output:
-        runs="results/mlflow/evaluations.json",
+        runs=str(WF.mlflow_evaluations),
     log:
-        "logs/mlflow_evaluations.log",
+        job_log("mlflow_evaluations"),
     benchmark:
-        "benchmarks/mlflow_evaluations.tsv"
+        job_benchmark("mlflow_evaluations")
+    localrule: True
+    conda:
+        SOFTARM_ENV
+    resources:
+        mem_mb=2000,
+        runtime=30,
     params:
         lake=input_lake,
         curves=input_curves,
         uri=TRACKING_URI,
         runs=lambda wildcards: str(RUN),
-    threads: 1
-    resources:
-        mem_mb=2000,
-        runtime=30,
-    conda:
-        "../../envs/softarm.yaml"
     shell:
         "MLFLOW_TRACKING_URI={params.uri:q} softarm lake log-mlflow --lake {params.lake} --lake {params.curves} "
         "--runs {params.runs:q} --out {output.runs} > {log} 2>&1"

@@ -9,134 +9,127 @@ SCRIPTED_NOMINAL = (
 
 
 rule figure_training_curves:
-    localrule: True
     input:
         training=learner_runs(TRAINING),
         curves=learner_runs(CURVE),
         # The scripted controller's nominal episodes: the reference line of the success row.
         scripted=SCRIPTED_NOMINAL,
     output:
-        figure=report(f"{FIGURES}/training_curves.png", caption="../report/training_curves.rst",
-                      category="Figures"),
+        figure=report_figure("training_curves.png", "training_curves"),
     log:
-        "logs/figures/training_curves.log",
+        job_log("figures/training_curves"),
     benchmark:
-        "benchmarks/figures/training_curves.tsv"
+        job_benchmark("figures/training_curves")
+    localrule: True
+    conda:
+        SOFTARM_ENV
+    resources:
+        mem_mb=2000,
+        runtime=10,
     params:
         lake=input_lake,
         curves=input_curves,
         grid=GRID_FILTER,
-    threads: 1
-    resources:
-        mem_mb=2000,
-        runtime=10,
-    conda:
-        "../../envs/softarm.yaml"
     shell:
-        "softarm report figure --which training-curves --lake {params.lake} --curves {params.curves} "
-        "{params.grid} --out {output.figure} > {log} 2>&1"
+        "softarm report training-curves --lake {params.lake} --curves {params.curves} "
+        "{params.grid} --figure {output.figure} > {log} 2>&1"
 
 
 rule figure_metric_vs_n:
-    localrule: True
     input:
         episodes=final_evals(),
     output:
-        figure=report(f"{FIGURES}/metric_vs_n.png", caption="../report/metric_vs_n.rst", category="Figures"),
+        figure=report_figure("metric_vs_n.png", "metric_vs_n"),
     log:
-        "logs/figures/metric_vs_n.log",
+        job_log("figures/metric_vs_n"),
     benchmark:
-        "benchmarks/figures/metric_vs_n.tsv"
+        job_benchmark("figures/metric_vs_n")
+    localrule: True
+    conda:
+        SOFTARM_ENV
+    resources:
+        mem_mb=4000,
+        runtime=30,
     params:
         lake=input_lake,
         grid=GRID_FILTER,
         n_boot=N_BOOT,
-    threads: 1
-    resources:
-        mem_mb=4000,
-        runtime=30,
-    conda:
-        "../../envs/softarm.yaml"
     shell:
-        "softarm report figure --which metric-vs-n --lake {params.lake} {params.grid} --n-boot {params.n_boot} "
-        "--out {output.figure} > {log} 2>&1"
+        "softarm report metric-vs-n --lake {params.lake} {params.grid} --n-boot {params.n_boot} "
+        "--figure {output.figure} > {log} 2>&1"
 
 
 rule figure_paper_comparison:
-    localrule: True
     input:
         episodes=final_evals(["nominal"], baselines=False),
     output:
-        figure=report(f"{FIGURES}/paper_comparison.png", caption="../report/paper_comparison.rst",
-                      category="Figures"),
+        figure=report_figure("paper_comparison.png", "paper_comparison"),
     log:
-        "logs/figures/paper_comparison.log",
+        job_log("figures/paper_comparison"),
     benchmark:
-        "benchmarks/figures/paper_comparison.tsv"
+        job_benchmark("figures/paper_comparison")
+    localrule: True
+    conda:
+        SOFTARM_ENV
+    resources:
+        mem_mb=4000,
+        runtime=30,
     params:
         lake=input_lake,
         grid=GRID_FILTER,
         n_boot=N_BOOT,
-    threads: 1
-    resources:
-        mem_mb=4000,
-        runtime=30,
-    conda:
-        "../../envs/softarm.yaml"
     shell:
-        "softarm report figure --which paper-comparison --lake {params.lake} {params.grid} "
-        "--n-boot {params.n_boot} --out {output.figure} > {log} 2>&1"
+        "softarm report paper-comparison --lake {params.lake} {params.grid} "
+        "--n-boot {params.n_boot} --figure {output.figure} > {log} 2>&1"
 
 
 rule figure_settling_time:
-    localrule: True
     input:
         episodes=final_evals(["disturbance"]),
         config=ENV_CONFIG,
     output:
-        figure=report(f"{FIGURES}/settling_time.png", caption="../report/settling_time.rst", category="Figures"),
+        figure=report_figure("settling_time.png", "settling_time"),
     log:
-        "logs/figures/settling_time.log",
+        job_log("figures/settling_time"),
     benchmark:
-        "benchmarks/figures/settling_time.tsv"
-    params:
-        lake=input_lake,
-        grid=GRID_FILTER,
-    threads: 1
+        job_benchmark("figures/settling_time")
+    localrule: True
+    conda:
+        SOFTARM_ENV
     resources:
         mem_mb=2000,
         runtime=10,
-    conda:
-        "../../envs/softarm.yaml"
+    params:
+        lake=input_lake,
+        grid=GRID_FILTER,
     shell:
-        "softarm report figure --which settling-time --lake {params.lake} --config {input.config} {params.grid} "
-        "--out {output.figure} > {log} 2>&1"
+        "softarm report settling-time --lake {params.lake} --config {input.config} {params.grid} "
+        "--figure {output.figure} > {log} 2>&1"
 
 
 rule figure_snapshots:
-    localrule: True
     input:
         steps=expand(STEPS, arch=ARCHS, n=RENDER_N, seed=SEEDS[0], scenario="nominal"),
         config=ENV_CONFIG,
     output:
-        figure=report(f"{FIGURES}/snapshots.png", caption="../report/snapshots.rst", category="Figures"),
+        figure=report_figure("snapshots.png", "snapshots"),
     log:
-        "logs/figures/snapshots.log",
+        job_log("figures/snapshots"),
     benchmark:
-        "benchmarks/figures/snapshots.tsv"
+        job_benchmark("figures/snapshots")
+    localrule: True
+    conda:
+        SOFTARM_ENV
+    resources:
+        mem_mb=2000,
+        runtime=10,
     params:
         lake=input_lake,
         render_n=RENDER_N,
         seed=SEEDS[0],
-    threads: 1
-    resources:
-        mem_mb=2000,
-        runtime=10,
-    conda:
-        "../../envs/softarm.yaml"
     shell:
-        "softarm report figure --which snapshots --lake {params.lake} --config {input.config} "
-        "--n {params.render_n} --seeds {params.seed} --snapshot-n {params.render_n} --out {output.figure} > {log} 2>&1"
+        "softarm report snapshots --lake {params.lake} --config {input.config} "
+        "--n {params.render_n} --seeds {params.seed} --snapshot-n {params.render_n} --figure {output.figure} > {log} 2>&1"
 
 
 rule render:
@@ -144,20 +137,19 @@ rule render:
         checkpoint=expand(str(RUN.checkpoint(FINAL_UPDATE)), seed=SEEDS[0], allow_missing=True),
         config=ENV_CONFIG,
     output:
-        gif=report(f"{FIGURES}/episode_{{arch}}_n{{n}}.gif", caption="../report/episode.rst", category="Animations"),
+        gif=report_figure("episode_{arch}_n{n}.gif", "episode", category="Animations"),
     log:
-        "logs/render/{arch}_n{n}.log",
+        job_log("render/{arch}_n{n}"),
     benchmark:
-        "benchmarks/render/{arch}_n{n}.tsv"
-    params:
-        eval_seed=EVAL_SEED,
-        deterministic=DETERMINISTIC,
-    threads: 1
+        job_benchmark("render/{arch}_n{n}")
+    conda:
+        SOFTARM_ENV
     resources:
         mem_mb=2000,
         runtime=10,
-    conda:
-        "../../envs/softarm.yaml"
+    params:
+        eval_seed=EVAL_SEED,
+        deterministic=DETERMINISTIC,
     shell:
         "OMP_NUM_THREADS={threads} softarm render --checkpoint {input.checkpoint} --scenario nominal "
-        "--seed {params.eval_seed} {params.deterministic} --config {input.config} --out {output.gif} > {log} 2>&1"
+        "--eval-seed {params.eval_seed} {params.deterministic} --config {input.config} --out {output.gif} > {log} 2>&1"

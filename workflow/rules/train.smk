@@ -3,48 +3,46 @@
 
 
 rule mlflow_init:
-    localrule: True
     # Creates the tracking database and experiment (tagged so `mlflow ui` shows the runs) once,
     # so the parallel trainings never race to create the SQLite schema. A bad or unreachable
     # store costs one warning in the log, never a failed job.
     output:
-        tracking="results/mlflow/experiment.json",
+        tracking=str(WF.tracking),
     log:
-        "logs/mlflow_init.log",
+        job_log("mlflow_init"),
     benchmark:
-        "benchmarks/mlflow_init.tsv"
-    params:
-        uri=TRACKING_URI,
-    threads: 1
+        job_benchmark("mlflow_init")
+    localrule: True
+    conda:
+        SOFTARM_ENV
     resources:
         mem_mb=1000,
         runtime=10,
-    conda:
-        "../../envs/softarm.yaml"
+    params:
+        uri=TRACKING_URI,
     shell:
         "softarm workflow init-tracking --uri {params.uri:q} --out {output.tracking} > {log} 2>&1"
 
 
 rule train_config:
-    localrule: True
     # Rewritten only when its params change, so a hyperparameter edit reruns the trainings
     # (through this input) and nothing else.
     output:
-        config="results/config/train.yaml",
+        config=str(WF.train_config),
     log:
-        "logs/train_config.log",
+        job_log("train_config"),
     benchmark:
-        "benchmarks/train_config.tsv"
-    params:
-        cfg=train_config_json(),
-    threads: 1
+        job_benchmark("train_config")
+    localrule: True
+    conda:
+        SOFTARM_ENV
     resources:
         mem_mb=500,
         runtime=5,
-    conda:
-        "../../envs/softarm.yaml"
+    params:
+        cfg=train_config_json(),
     shell:
-        "softarm workflow write-config --json {params.cfg:q} --out {output.config} > {log} 2>&1"
+        "softarm workflow write-config --mapping {params.cfg:q} --out {output.config} > {log} 2>&1"
 
 
 rule train:
@@ -59,22 +57,21 @@ rule train:
         metrics=str(RUN.metrics),
         summary=str(RUN.summary),
     log:
-        "logs/train/{arch}_n{n}_seed{seed}.log",
+        job_log("train/{arch}_n{n}_seed{seed}"),
     benchmark:
-        "benchmarks/train/{arch}_n{n}_seed{seed}.tsv"
-    params:
-        run=run_dir,
-        budget=BUDGET,
-        uri=TRACKING_URI,
-    threads: 1
+        str(WF.train_benchmark())
+    priority: train_priority
+    conda:
+        SOFTARM_ENV
     resources:
         mem_mb=4000,
         runtime=TRAIN_RUNTIME,
         # A resource, not a param: changing it must not rerun finished trainings.
         checkpoint_minutes=config["checkpoint_minutes"],
-    priority: train_priority
-    conda:
-        "../../envs/softarm.yaml"
+    params:
+        run=run_dir,
+        budget=BUDGET,
+        uri=TRACKING_URI,
     shell:
         # exec: the trainer itself gets a SIGTERM (Slurm time limit, preemption), with no shell
         # in between that would exit first and have the job step killed before the checkpoint.
@@ -85,24 +82,23 @@ rule train:
 
 
 rule ingest_training:
-    localrule: True
     input:
         metrics=rules.train.output.metrics,
     output:
         training=directory(TRAINING),
     log:
-        "logs/ingest_training/{arch}_n{n}_seed{seed}.log",
+        job_log("ingest_training/{arch}_n{n}_seed{seed}"),
     benchmark:
-        "benchmarks/ingest_training/{arch}_n{n}_seed{seed}.tsv"
-    params:
-        lake=output_lake,
-        run=run_dir,
-    threads: 1
+        job_benchmark("ingest_training/{arch}_n{n}_seed{seed}")
+    localrule: True
+    conda:
+        SOFTARM_ENV
     resources:
         mem_mb=1000,
         runtime=5,
-    conda:
-        "../../envs/softarm.yaml"
+    params:
+        lake=output_lake,
+        run=run_dir,
     shell:
         "softarm lake ingest-training --run {params.run} --arch {wildcards.arch} --n {wildcards.n} "
         "--seed {wildcards.seed} --out {params.lake} > {log} 2>&1"

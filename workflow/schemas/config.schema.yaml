@@ -4,7 +4,7 @@ description: >-
   defaults below, before any job runs; a misspelt key, an n outside 1..12, a non-positive
   budget or a wrong type stops the run naming the key. The names (archs, scenarios,
   baselines, budget presets) and the env, train and budgets values are checked further
-  against softarm's own (softarm.configfile.validate_workflow_config). Every number has a
+  against softarm's own (softarm.configcheck.validate_workflow_config). Every number has a
   finite range (a maximum here; the env, train and budgets fields' ranges are in their
   docstrings), so a value that would overflow or never end inside a job stops the run first.
 type: object
@@ -194,4 +194,43 @@ properties:
     properties:
       n_boot: {$ref: "#/definitions/count", maximum: 1000000, default: 1000, description: "Bootstrap draws per confidence interval; 1..1000000."}
       render_n: {type: integer, minimum: 1, maximum: 12, default: 8, description: "n of the GIFs and the snapshot figure (the largest grid n if absent)."}
+  study:
+    type: object
+    description: >-
+      A published study's own outputs (workflow/rules/studies.smk, docs/results/README.md): what
+      `snakemake study` makes in the workflow directory. Read by no rule of `rule all`.
+    additionalProperties: false
+    default: {}
+    properties:
+      label:
+        type: string
+        pattern: "^[a-z][a-z0-9_]*$"
+        description: "This directory's name in a comparison with the base (the variant, e.g. stagger)."
+      targets:
+        type: array
+        items: {type: string}
+        default: []
+        description: "Files the study holds, relative to the workflow directory (e.g. results/tables/aggregate.md)."
+      compare:
+        type: object
+        description: >-
+          The base workflow directory this one's runs are compared with, cell by cell (softarm report
+          compare), and whose same cells get their own aggregate and sample-efficiency tables.
+        additionalProperties: false
+        required: [label, workdir]
+        properties:
+          label: {type: string, pattern: "^[a-z][a-z0-9_]*$", description: "The base's name in the comparison (e.g. grid)."}
+          workdir: {type: string, description: "The base workflow directory, relative to this one (e.g. ../.. for a remedy's folder)."}
+          note: {type: string, default: "", description: "A line appended to the comparison's Markdown table (how it was run)."}
+      settings:
+        type: object
+        description: >-
+          The local-observability study (softarm report observability, rule observability): each
+          setting's workflow directory, relative to this one ("." is this one), by its label, one of
+          full, k0, k1, k0_neighbours, k1_neighbours (softarm.report.observability.SETTINGS; another label
+          stops the run). Each directory's final evaluations of the archs the study compares there
+          are read on this grid's n, seeds and scenarios; `snakemake study` then makes
+          results/tables/observability.md and .csv and results/figures/observability.png.
+        additionalProperties: {type: string}
+        default: {}
 required: [budget, grid]

@@ -1,186 +1,33 @@
-"""Typed, frozen parameter sets.
+"""The task, its scenarios and the agents' observation, and :class:`EnvConfig`, which composes
+them with the rod's physics (:class:`~softarm.config.physics.PhysicsParams`).
 
-Every physical constant and task parameter of the soft arm lives here, once, with its unit.
-The defaults are the values documented in ``docs/physics.md`` (physics) and the paper's
-section III (task). ``config.yaml`` overrides them through :func:`from_mapping`, which
-rejects unknown keys and wrong types by name. Every numeric field has a sane :class:`Range`
-(in its docstring, and in the class's ``RANGES``), checked when the dataclass is built, so a
-value that would overflow, exhaust memory or never finish inside a job is refused before any job.
+Every task parameter of the soft arm lives here, once, with its unit. The defaults are the
+paper's section III. ``config.yaml`` overrides them through
+:func:`~softarm.config.fields.from_mapping`, which rejects unknown keys and wrong types by name.
+Every numeric field has a sane :class:`~softarm.config.fields.Range` (in its docstring, and in
+the class's ``RANGES``), checked when the dataclass is built, so a value that would overflow,
+exhaust memory or never finish inside a job is refused before any job.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
-import types
-import typing
-from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, TypeVar
+from typing import ClassVar
 
-N_ELEMENTS = 12
-"""Elements of the paper's Cosserat rod (13 nodes): the default of ``physics.n_elements``."""
-
-MAX_SECTIONS = N_ELEMENTS
-MAX_ELEMENTS = 1000
-"""Most elements a rod may have (``physics.n_elements``)."""
-TARGET_MODES = ("fixed", "sampled", "moving")
-"""Where an episode's target comes from (``task.target_mode``): the paper's fixed point, a point
-drawn per episode from the workspace family, or a point moving along a path in it."""
-STARTS = ("rest", "perturbed")
-"""How an episode starts (``task.start``): straight at rest (the paper's) or a random bent shape."""
-SUCCESS_RULES = ("reach", "hold", "none")
-"""What ends an episode as a success (``task.success``): the first step within the radius (the
-paper's), ``task.hold_steps`` consecutive steps within it, or nothing (tracking)."""
-SCENARIOS = ("nominal", "disturbance", "actuator_failure")
-"""Scenario 1, 2 and 3 of the paper."""
-ARCHS = ("ppo", "mappo", "ippo", "mappo_nomsg")
-"""The learners (softarm.rl.networks): centralised PPO and distributed MAPPO, the paper's two,
-and two ablations of MAPPO: IPPO (no messages, per-agent critics on o_i) and MAPPO without
-messages (c_i = 0, the centralised critic kept)."""
-ARCH_PAIRS = (
-    ("mappo", "ppo"),
-    ("mappo_nomsg", "ppo"),
-    ("mappo", "mappo_nomsg"),
-    ("mappo_nomsg", "ippo"),
-    ("mappo", "ippo"),
+from softarm.config.fields import Range, check_choices, check_interval, check_ranges
+from softarm.config.names import (
+    MAX_ELEMENTS,
+    MAX_SECTIONS,
+    MAX_STEPS,
+    MAX_SUBSTEPS,
+    N_ELEMENTS,
+    OBSERVATIONS,
+    STARTS,
+    SUCCESS_RULES,
+    TARGET_MODES,
 )
-"""The (X, Y) whose P(X beats Y) the reports give when both are in the grid: the paper's comparison;
-the decentralised actors on per-agent rewards (without messages); the message channel; the
-centralised critic (docs/interpretation.md); and messages and critic at once."""
-PAPER_ARCHS = ("ppo", "mappo")
-"""The paper's two learners: the default grid, and the learners the benchmarks project the paper's workflow for."""
-BASELINES = ("random", "scripted")
-"""The baseline policies (softarm.evaluation.policies)."""
-OBSERVATIONS = ("full", "local")
-"""What agent i of a per-agent learner observes (:class:`ObservationParams`, docs/interpretation.md)."""
-SEED_MAX = 2**32 - 1
-"""Largest seed of a training or an evaluation (what ``numpy.random.seed`` takes)."""
-MAX_STEPS = 1_000_000
-"""Largest episode horizon, and the last control step a disturbance or failure may start at."""
-MAX_SUBSTEPS = 100_000
-"""Largest number of integration steps per control step (``task.control_dt / physics.dt``)."""
-
-
-def _number(value: float) -> str:
-    """``value`` as a range names it: 100, 0.5, 1e6, 1e-9."""
-    if math.isinf(value):
-        return "inf" if value > 0 else "-inf"
-    if value == int(value) and abs(value) < 1e5:
-        return str(int(value))
-    if 1e-3 <= abs(value) < 1e5:
-        return f"{value:g}"
-    mantissa, exponent = f"{value:e}".split("e")
-    return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
-
-
-@dataclass(frozen=True)
-class Range:
-    """The sane values of a numeric config field: ``low`` to ``high``, both finite.
-
-    Generous, so that no study is refused, but finite, so that a value that would overflow, take
-    all memory or never end inside a job (``f_max: 1e308``, ``actor_hidden: 1e9``) is refused
-    when the config is read, naming the key.
-    """
-
-    low: float
-    high: float
-    open_low: bool = False
-    """``low`` itself excluded (a length, a step size: > 0)."""
-    unbounded: bool = False
-    """-inf and inf are accepted too (a bound that may be absent, ``train.log_std_min``)."""
-
-    def text(self, integer: bool = False) -> str:
-        """``1..8192`` for an integer field, ``(0, 100]`` for a number."""
-        if integer:
-            return f"{int(self.low)}..{int(self.high)}"
-        bounds = f"{'(' if self.open_low else '['}{_number(self.low)}, {_number(self.high)}]"
-        return f"{bounds} or +-inf" if self.unbounded else bounds
-
-    def check(self, key: str, value: Any, integer: bool = False) -> None:
-        """ValueError naming ``key`` unless ``value`` is a number (an integer if ``integer``) in the range."""
-        kind = "an integer in" if integer else "a number in"
-        if isinstance(value, bool) or not isinstance(value, int if integer else (int, float)):
-            raise ValueError(f"{key} must be {kind} {self.text(integer)}, got {value!r}")
-        if self.unbounded and isinstance(value, float) and math.isinf(value):
-            return
-        above = value > self.low if self.open_low else value >= self.low
-        finite = isinstance(value, int) or math.isfinite(value)  # an int of any size compares exactly
-        if not (finite and above and value <= self.high):
-            raise ValueError(f"{key} must be {kind if integer else 'in'} {self.text(integer)}, got {value!r}")
-
-
-def check_choices(obj: Any, prefix: str, choices: Mapping[str, tuple[str, ...]]) -> None:
-    """ValueError naming ``prefix.field`` unless each field of ``choices`` holds one of its names."""
-    for name, names in choices.items():
-        if getattr(obj, name) not in names:
-            raise ValueError(f"{prefix}.{name} must be one of {', '.join(names)}; got {getattr(obj, name)!r}")
-
-
-def check_interval(key: str, pair: tuple[float, float] | None) -> None:
-    """ValueError naming ``key`` unless ``pair`` is None or [low, high] with low <= high."""
-    if pair is not None and not pair[0] <= pair[1]:
-        raise ValueError(f"{key} must be [low, high] with low <= high, got {list(pair)}")
-
-
-def check_ranges(obj: Any, prefix: str) -> None:
-    """Check every field of the dataclass ``obj`` named in its ``RANGES`` (each element of a tuple;
-    None passes where the field is optional); ValueError names ``prefix.field``."""
-    hints = typing.get_type_hints(type(obj))
-    for name, bounds in type(obj).RANGES.items():
-        value, hint = getattr(obj, name), hints[name]
-        if value is None and type(None) in typing.get_args(hint):
-            continue
-        if isinstance(value, tuple):
-            for i, element in enumerate(value):
-                bounds.check(f"{prefix}.{name}[{i}]", element)
-        else:
-            bounds.check(f"{prefix}.{name}", value, integer=int in (hint, *typing.get_args(hint)))
-
-
-@dataclass(frozen=True)
-class PhysicsParams:
-    """Material, geometry and integration constants of the rod (SI units).
-
-    The rod lies along +x from the origin at rest, clamped at the base; gravity is off
-    (a neutrally buoyant, octopus-like arm), so the rest shape is straight.
-    """
-
-    length: float = 1.0
-    """Rest length L of the rod [m]; in (0, 100]."""
-    radius: float = 0.05
-    """Uniform cross-section radius [m]; in (0, 10]."""
-    density: float = 1000.0
-    """Mass density [kg/m^3] (water-like silicone); in (0, 1e5]."""
-    youngs_modulus: float = 1.0e6
-    """Young's modulus E [Pa]; in (0, 1e13]."""
-    shear_modulus: float = 1.0e6 / 3.0
-    """Shear modulus G [Pa]; E / (2 (1 + nu)) with Poisson ratio nu = 0.5 (incompressible); in (0, 1e13]."""
-    damping: float = 4.0
-    """Uniform analytical linear damping constant [1/s] on linear and angular velocities; in [0, 1e6]."""
-    gravity: float = 0.0
-    """Gravitational acceleration along -z [m/s^2]; 0 disables gravity; in [-1000, 1000]."""
-    dt: float = 5.0e-4
-    """Integration time step [s]; chosen by the convergence study in docs/physics.md; in (0, 1], and
-    at most MAX_SUBSTEPS of them per control step."""
-    n_elements: int = N_ELEMENTS
-    """Elements of the rod (n_elements + 1 nodes; the paper's 12); at least the n of every cell, and a
-    finer rod needs a smaller dt (docs/physics.md, spatial convergence); in 1..1000."""
-
-    RANGES: ClassVar[dict[str, Range]] = {
-        "length": Range(0, 100, open_low=True),
-        "radius": Range(0, 10, open_low=True),
-        "density": Range(0, 1e5, open_low=True),
-        "youngs_modulus": Range(0, 1e13, open_low=True),
-        "shear_modulus": Range(0, 1e13, open_low=True),
-        "damping": Range(0, 1e6),
-        "gravity": Range(-1e3, 1e3),
-        "dt": Range(0, 1, open_low=True),
-        "n_elements": Range(1, MAX_ELEMENTS),
-    }
-
-    def __post_init__(self) -> None:
-        check_ranges(self, "physics")
+from softarm.config.physics import PhysicsParams
 
 
 @dataclass(frozen=True)
@@ -356,7 +203,7 @@ class FailureParams:
 
 @dataclass(frozen=True)
 class ObservationParams:
-    """What agent i of ``mappo``, ``mappo_nomsg`` and ``ippo`` observes (softarm.envs.core).
+    """What agent i of ``mappo``, ``mappo_nomsg`` and ``ippo`` observes (softarm.envs.observations).
 
     ``full``: the paper's o_i = [id_i, p_i, f_i, g, p_-i, f_-i], every section (6n+4 entries).
     ``local``: o_i = [id_i, p_i, f_i, g] and the positions and forces of the sections within
@@ -447,84 +294,3 @@ class EnvConfig:
                 f"at most {MAX_SUBSTEPS}"
             )
         return substeps
-
-
-T = TypeVar("T")
-
-
-def _coerce(value: Any, annotation: Any, key: str) -> Any:
-    """Check ``value`` against a field annotation (the few kinds used above) and convert it."""
-    origin = typing.get_origin(annotation)
-    if origin in (typing.Union, types.UnionType):
-        args = typing.get_args(annotation)
-        if value is None and type(None) in args:
-            return None
-        (inner,) = [a for a in args if a is not type(None)]
-        return _coerce(value, inner, key)
-    if origin is tuple:
-        args = typing.get_args(annotation)
-        if not isinstance(value, (list, tuple)) or len(value) != len(args):
-            raise ValueError(f"{key} must be a list of {len(args)} numbers, got {value!r}")
-        return tuple(_coerce(v, a, f"{key}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
-    if annotation is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"{key} must be a number, got {value!r}")
-        try:
-            return float(value)
-        except OverflowError:  # an integer of hundreds of digits
-            raise ValueError(f"{key} must be a number, got an integer of {len(str(value))} digits") from None
-    if annotation is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f"{key} must be an integer, got {value!r}")
-        return value
-    if annotation is bool:
-        if not isinstance(value, bool):
-            raise ValueError(f"{key} must be true or false, got {value!r}")
-        return value
-    if annotation is str:
-        if not isinstance(value, str):
-            raise ValueError(f"{key} must be a string, got {value!r}")
-        return value
-    if dataclasses.is_dataclass(annotation):
-        return from_mapping(annotation, value, prefix=key)
-    raise TypeError(f"unsupported annotation {annotation!r} for {key}")
-
-
-def from_mapping(cls: type[T], values: Mapping[str, Any] | None, prefix: str = "") -> T:
-    """Build the frozen dataclass ``cls`` from defaults overridden by ``values``.
-
-    Unknown keys and wrongly typed values raise ``ValueError`` naming the dotted key.
-    """
-    if values is None:
-        return cls()
-    if not isinstance(values, Mapping):
-        raise ValueError(f"{prefix or cls.__name__} must be a mapping, got {values!r}")
-    hints = typing.get_type_hints(cls)
-    known = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - known)
-    if unknown:
-        where = f"{prefix}." if prefix else ""
-        raise ValueError(f"unknown key {where}{unknown[0]!s} (allowed: {', '.join(sorted(known))})")
-    kwargs = {
-        name: _coerce(value, hints[name], f"{prefix}.{name}" if prefix else name) for name, value in values.items()
-    }
-    try:
-        return cls(**kwargs)
-    except ValueError as err:  # "task.f_max must be ..." of the section env.task: named in full
-        outer, _, own = prefix.rpartition(".")
-        if outer and str(err).startswith(f"{own}."):
-            raise ValueError(f"{outer}.{err}") from None
-        raise
-
-
-def to_dict(obj: Any) -> dict[str, Any]:
-    """Plain nested dict (tuples as lists) of a config dataclass, for YAML, MLflow and hashing."""
-
-    def plain(v: Any) -> Any:
-        if isinstance(v, tuple):
-            return [plain(x) for x in v]
-        if isinstance(v, dict):
-            return {k: plain(x) for k, x in v.items()}
-        return v
-
-    return plain(dataclasses.asdict(obj))

@@ -1,4 +1,7 @@
-"""Per-episode action noise streams: counter-based, so a row's noise depends on (seed, episode, step) only.
+"""Counter-based random streams: a row's draws depend on (seed, episode, step) only.
+
+The evaluation's action noise and the task family's per-episode draws (targets, pushes, failures)
+both read them, so this module sits below softarm.envs and softarm.evaluation.
 
 At an episode's start ``SeedSequence(seed, spawn_key=(i,))`` gives a 128-bit key; the noise of
 control step t, component k is a splitmix64 hash of (key, t, k). No state is shared between rows,

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from softarm.evaluation.noise import counter_normal, counter_uniform, draw, episode_keys
+from softarm.streams import counter_normal, counter_uniform, draw, episode_keys
 
 
 def test_noise_streams_are_uniform_independent_and_keyed_by_episode():

@@ -1,0 +1,49 @@
+"""The names the config and the study choose among, and the limits of their values.
+
+Each is stated here once; the parameter sets, the commands, the lake's schema, the workflow and
+the reports import them (from :mod:`softarm.config`).
+"""
+
+N_ELEMENTS = 12
+"""Elements of the paper's Cosserat rod (13 nodes): the default of ``physics.n_elements``."""
+
+MAX_SECTIONS = N_ELEMENTS
+"""Most sections (forcing points, agents) of an arm: one per element of the paper's rod."""
+MAX_ELEMENTS = 1000
+"""Most elements a rod may have (``physics.n_elements``)."""
+TARGET_MODES = ("fixed", "sampled", "moving")
+"""Where an episode's target comes from (``task.target_mode``): the paper's fixed point, a point
+drawn per episode from the workspace family, or a point moving along a path in it."""
+STARTS = ("rest", "perturbed")
+"""How an episode starts (``task.start``): straight at rest (the paper's) or a random bent shape."""
+SUCCESS_RULES = ("reach", "hold", "none")
+"""What ends an episode as a success (``task.success``): the first step within the radius (the
+paper's), ``task.hold_steps`` consecutive steps within it, or nothing (tracking)."""
+SCENARIOS = ("nominal", "disturbance", "actuator_failure")
+"""Scenario 1, 2 and 3 of the paper."""
+ARCHS = ("ppo", "mappo", "ippo", "mappo_nomsg")
+"""The learners (softarm.rl.networks): centralised PPO and distributed MAPPO, the paper's two,
+and two ablations of MAPPO: IPPO (no messages, per-agent critics on o_i) and MAPPO without
+messages (c_i = 0, the centralised critic kept)."""
+ARCH_PAIRS = (
+    ("mappo", "ppo"),
+    ("mappo_nomsg", "ppo"),
+    ("mappo", "mappo_nomsg"),
+    ("mappo_nomsg", "ippo"),
+    ("mappo", "ippo"),
+)
+"""The (X, Y) whose P(X beats Y) the reports give when both are in the grid: the paper's comparison;
+the decentralised actors on per-agent rewards (without messages); the message channel; the
+centralised critic (docs/interpretation.md); and messages and critic at once."""
+PAPER_ARCHS = ("ppo", "mappo")
+"""The paper's two learners: the default grid, and the learners the benchmarks project the paper's workflow for."""
+BASELINES = ("random", "scripted")
+"""The baseline policies (softarm.evaluation.policies)."""
+OBSERVATIONS = ("full", "local")
+"""What agent i of a per-agent learner observes (:class:`ObservationParams`, docs/interpretation.md)."""
+SEED_MAX = 2**32 - 1
+"""Largest seed of a training or an evaluation (what ``numpy.random.seed`` takes)."""
+MAX_STEPS = 1_000_000
+"""Largest episode horizon, and the last control step a disturbance or failure may start at."""
+MAX_SUBSTEPS = 100_000
+"""Largest number of integration steps per control step (``task.control_dt / physics.dt``)."""
