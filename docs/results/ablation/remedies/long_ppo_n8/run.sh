@@ -10,7 +10,7 @@ start=$(date +%s); echo "start $(date -u +%FT%TZ)" >> times.txt
 for pair in "base log_std_max" "entropy_per_dim entropy_squashed"; do
   for v in $pair; do
     ( s=$(date +%s); softarm train --arch ppo --n 8 --seed 0 --config $v.yaml --out runs/$v --no-progress > logs_$v.txt 2>&1 &&
-        softarm evaluate-curve --run runs/$v --scenario nominal --episodes 100 --seed 1000 --config $v.yaml --out curves/$v >> logs_$v.txt 2>&1
+        softarm evaluate-curve --run runs/$v --scenario nominal --episodes 100 --eval-seed 1000 --config $v.yaml --out curves/$v >> logs_$v.txt 2>&1
       echo "$v rc=$? wall_s=$(( $(date +%s) - s ))" >> times.txt ) &
   done
   wait

@@ -1,0 +1,5 @@
+env:
+  disturbance: {}
+  failure: {}
+  physics: {}
+  task: {}
