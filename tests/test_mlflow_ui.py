@@ -7,12 +7,13 @@ SIGTERM to the command ends its server too, within a bounded time, leaving no pr
 """
 
 import os
-import select
+import queue
 import shutil
 import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -33,16 +34,17 @@ def free_port() -> int:
 
 
 def printed_url(proc: subprocess.Popen, seconds: float) -> str:
-    """The page ``softarm workflow ui`` prints once its server answers."""
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([proc.stdout], [], [], 1.0)
-        if ready:
-            line = proc.stdout.readline()
-            assert line, f"softarm workflow ui ended ({proc.wait()}) before printing a page"
-            if "http://" in line:
-                return next(word for word in line.split() if word.startswith("http://"))
-    raise AssertionError(f"softarm workflow ui printed no page within {seconds:.0f} s")
+    """The page ``softarm workflow ui`` prints once its server answers: the first line of its
+    stdout, read in a thread (``select`` on a buffered text pipe misses a line read ahead)."""
+    lines: queue.Queue[str] = queue.Queue()
+    threading.Thread(target=lambda: lines.put(proc.stdout.readline()), daemon=True).start()
+    try:
+        line = lines.get(timeout=seconds)
+    except queue.Empty:
+        raise AssertionError(f"softarm workflow ui printed no page within {seconds:.0f} s") from None
+    assert line, f"softarm workflow ui ended ({proc.wait()}) before printing a page"
+    assert line.startswith("softarm workflow ui: the training runs are at http://"), line
+    return next(word for word in line.split() if word.startswith("http://"))
 
 
 def store_with_two_runs(tmp_path: Path) -> tuple[str, list[str]]:

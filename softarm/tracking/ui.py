@@ -60,8 +60,9 @@ def serve(uri: str, host: str, port: int, open_browser: bool) -> int:
     command = [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri, "--host", host, "--port", str(port)]
     env = {"MLFLOW_SERVER_ENABLE_JOB_EXECUTION": "false", **os.environ}
     signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))  # the server ends with it
-    # Its own process group, so that _stop reaches uvicorn below mlflow's CLI too.
-    proc = subprocess.Popen([*command, "--workers", "1"], env=env, start_new_session=True)
+    # Its own process group, so that _stop reaches uvicorn below mlflow's CLI too; its output
+    # (access log, notices) goes to stderr, so that stdout carries the page line alone.
+    proc = subprocess.Popen([*command, "--workers", "1"], env=env, stdout=sys.stderr, start_new_session=True)
     try:
         while not _healthy(server):
             if proc.poll() is not None:
