@@ -96,6 +96,24 @@ def mean_difference(
     return estimate, float(min(low, estimate)), float(max(high, estimate))
 
 
+def run_mean_ci(
+    values: np.ndarray, n_boot: int = 1000, level: float = 0.95, seed: int = 0
+) -> tuple[float, float | None, float | None]:
+    """(mean, low, high): the mean of one score per training run and its 95 % percentile-bootstrap
+    interval over the runs; no interval (None, None) for one run, which has no spread between runs."""
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 1 or values.size == 0:
+        raise ValueError(f"run_mean_ci needs one score per run, got shape {values.shape}")
+    estimate = float(values.mean())
+    if values.size == 1:
+        return estimate, None, None
+    rng = np.random.default_rng(seed)
+    draws = rng.choice(values, size=(n_boot, values.size), replace=True).mean(axis=1)
+    alpha = (1 - level) / 2
+    low, high = np.quantile(draws, [alpha, 1 - alpha])
+    return estimate, float(min(low, estimate)), float(max(high, estimate))
+
+
 def run_mean_difference(
     x: np.ndarray, y: np.ndarray, n_boot: int = 1000, level: float = 0.95, seed: int = 0, y_fixed: bool = False
 ) -> tuple[float, float | None, float | None]:

@@ -7,6 +7,7 @@ from softarm.stats import (
     crossover_distribution,
     prob_greater,
     probability_of_improvement,
+    run_mean_ci,
     wilson_interval,
 )
 
@@ -121,3 +122,12 @@ def test_run_probability_of_improvement_is_rliables_and_counts_near_ties_as_half
     ahead = np.array([[1.0, 1.0]]), np.array([[0.998, 0.9]])
     assert run_probability_of_improvement(*ahead, n_boot=10)[0] == 1.0
     assert run_probability_of_improvement(*ahead, tie=0.01, n_boot=10)[0] == 0.75  # a tie at n 1, a win at n 2
+
+
+def test_run_mean_ci_bootstraps_over_runs_and_gives_one_run_no_interval():
+    assert run_mean_ci(np.array([0.7])) == (0.7, None, None)
+    mean, low, high = run_mean_ci(np.array([0.0, 1.0, 2.0, 3.0]), n_boot=2000)
+    assert mean == 1.5 and 0.0 <= low < 1.5 < high <= 3.0
+    assert run_mean_ci(np.full(5, 2.0))[1:] == (2.0, 2.0)
+    with pytest.raises(ValueError, match="one score per run"):
+        run_mean_ci(np.zeros((2, 2)))

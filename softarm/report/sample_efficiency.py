@@ -23,6 +23,7 @@ from softarm.atomic import write_text
 from softarm.config import ARCH_PAIRS, ARCHS
 from softarm.lake.summary import scores
 from softarm.report.labels import POLICIES
+from softarm.report.plateau import late_change, plateau_markdown, plateau_table
 from softarm.report.plotting import save_figure, seed_band, seed_band_note, seeds_per_cell
 from softarm.report.render import markdown_table, write_csv
 
@@ -220,8 +221,9 @@ def level_markdown(rows: list[dict]) -> str:
 def write_sample_efficiency(
     curves: pl.DataFrame, training: pl.DataFrame, out_stem: Path, figure: Path, level: float, n_boot: int
 ) -> list[Path]:
-    """STEM.md (env steps to ``level`` per (arch, n), then :func:`sooner` for each pair of
-    ``ARCH_PAIRS`` in the lake), STEM.csv (the first table) and the curves figure."""
+    """STEM.md (env steps to ``level`` per (arch, n), :func:`sooner` for each pair of
+    ``ARCH_PAIRS`` in the lake, then whether each cell still learns at the budget:
+    :mod:`softarm.report.plateau`), STEM.csv (the first table) and the curves figure."""
     if not 0.0 < level <= 1.0:
         raise ValueError(f"--level must be in (0, 1], got {level}")
     scores = checkpoint_scores(curves, training)
@@ -233,7 +235,9 @@ def write_sample_efficiency(
     pairs = [sooner(per_seed, x, y, n_boot) for x, y in ARCH_PAIRS if {x, y} <= archs]
     md, csv_path = out_stem.with_suffix(".md"), out_stem.with_suffix(".csv")
     one_training = per_seed.group_by(["arch", "n"]).len()["len"].max() == 1
-    write_text(md, level_markdown(rows) + ("\n" + sooner_markdown(pairs, level, one_training) if pairs else ""))
+    plateau = plateau_markdown(plateau_table(late_change(scores), per_seed, n_boot))
+    sooner_part = "\n" + sooner_markdown(pairs, level, one_training) if pairs else ""
+    write_text(md, level_markdown(rows) + sooner_part + "\n" + plateau)
     write_csv(csv_path, rows, FIELDS)
     return [md, csv_path, sample_efficiency_figure(scores, level, figure)]
 

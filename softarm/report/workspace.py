@@ -38,7 +38,6 @@ from softarm.report.workspace_maps import (
     PHI_BINS,
     RUN_KEYS,
     THETA_BINS,
-    between_runs,
     check_targets,
     distance_edges,
     distance_figure,
@@ -47,6 +46,7 @@ from softarm.report.workspace_maps import (
     success_map,
     success_map_figure,
 )
+from softarm.stats import run_mean_ci
 
 
 def _ordered(archs: set[str]) -> list[str]:
@@ -81,7 +81,7 @@ def workspace_summary(episodes: pl.DataFrame, n_boot: int = 1000, seed: int = 0)
                 continue
             if learner:
                 values = cell[metric.name].drop_nulls().to_numpy()
-                value, low, high = between_runs(values, n_boot, seed) if values.size else (None, None, None)
+                value, low, high = run_mean_ci(values, n_boot, seed=seed) if values.size else (None, None, None)
                 count = int(values.size)
             else:
                 value, low, high, count = baseline[(scenario, arch, n)][metric.name], None, None, 0

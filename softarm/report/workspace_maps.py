@@ -11,7 +11,8 @@ A training's success in a bin is over its episodes whose target falls in it: eva
 are drawn per episode, so a bin of a small evaluation holds few (its count is in the CSV).
 
 Shared with the summary: the episodes' target columns and their check (:func:`check_targets`),
-what a run is (:data:`RUN_KEYS`) and the mean over runs with its interval (:func:`between_runs`).
+and what a run is (:data:`RUN_KEYS`); the mean over runs with its interval is
+:func:`softarm.stats.run_mean_ci`.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from softarm.config import ARCHS
 from softarm.envs.task import arc_tip
 from softarm.report.labels import POLICIES, REFERENCE, REFERENCE_LABEL, SCENARIOS, legend
 from softarm.report.plotting import save_figure, seed_band_note
-from softarm.stats import bootstrap_ci
+from softarm.stats import run_mean_ci
 
 TARGET_COLUMNS = ("target_x", "target_y", "target_z", "target_theta", "target_phi")
 """The episodes' columns the analysis reads the targets from (null in a fixed-target lake)."""
@@ -48,14 +49,6 @@ def check_targets(episodes: pl.DataFrame) -> None:
                 f"the episodes have no {column} (a fixed-target lake?): the workspace analysis needs "
                 "episodes of sampled targets (env.task.target_mode: sampled)"
             )
-
-
-def between_runs(values: np.ndarray, n_boot: int, seed: int) -> tuple[float, float | None, float | None]:
-    """Mean over runs of their scores and its 95 % percentile-bootstrap interval over the runs
-    (:func:`softarm.stats.bootstrap_ci` with one value per run); no interval for one run."""
-    if values.size == 1:
-        return float(values[0]), None, None
-    return bootstrap_ci([values[i : i + 1] for i in range(values.size)], n_boot=n_boot, seed=seed)
 
 
 def family_edges(
@@ -103,7 +96,7 @@ def _bin_success(
         if n_boot is None:
             row["success_rate"], low, high = float(rates.mean()), None, None
         else:
-            row["success_rate"], low, high = between_runs(rates, n_boot, seed)
+            row["success_rate"], low, high = run_mean_ci(rates, n_boot, seed=seed)
             row["low"], row["high"] = low, high
         row["runs"], row["episodes"] = len(rates), int(part["episodes"].sum())
         rows.append(row)
