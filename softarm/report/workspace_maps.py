@@ -197,7 +197,13 @@ def success_map_figure(
     if not archs:
         raise ValueError(f"no learner or scripted episodes in the scenario {scenario!r}")
     fig, axes = plt.subplots(
-        len(archs), len(ns), figsize=(2.8 * len(ns) + 1.2, 2.3 * len(archs)), squeeze=False, sharex=True, sharey=True
+        len(archs),
+        len(ns),
+        figsize=(2.8 * len(ns) + 1.2, 2.3 * len(archs) + 0.6),
+        squeeze=False,
+        sharex=True,
+        sharey=True,
+        layout="constrained",  # room for the two-line title above the panels' own
     )
     image = None
     for i, arch in enumerate(archs):
@@ -230,7 +236,7 @@ def distance_figure(rows: list[dict], scenario: str, out: Path) -> Path:
     archs, ns = _figure_archs(part), sorted({r["n"] for r in part})
     if not archs:
         raise ValueError(f"no learner or scripted episodes in the scenario {scenario!r}")
-    fig, axes = plt.subplots(1, len(ns), figsize=(4 * len(ns), 3.4), squeeze=False, sharey=True)
+    fig, axes = plt.subplots(1, len(ns), figsize=(4 * len(ns), 3.8), squeeze=False, sharey=True, layout="constrained")
     trainings = {}
     for ax, n in zip(axes[0], ns):
         for arch in archs:
