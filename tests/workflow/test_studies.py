@@ -116,3 +116,32 @@ def test_a_sampled_target_workflow_makes_the_workspace_analysis(workdir):
     assert job_counts(result.stdout + result.stderr)["workspace"] == 1
     fixed = snakemake(workdir, "-n", table, "--config", "budget=smoke")  # the paper's fixed target
     assert fixed.returncode != 0 and "MissingRuleException" in fixed.stdout + fixed.stderr  # no rule makes it
+
+
+def test_a_reduced_observability_study_reads_the_settings_and_archs_it_ran(workdir):
+    ns, seeds = (4, 8), (0, 1, 2)
+    _cells(workdir / "ablation", ("ppo", "mappo", "mappo_nomsg", "ippo"), ns, seeds)
+    k0 = workdir / "local_observability" / "k0"
+    _cells(k0, ("mappo", "mappo_nomsg"), ns, seeds)  # no IPPO, no sibling settings
+    grid = "grid={archs: [mappo, mappo_nomsg], n: [4, 8], seeds: [0, 1, 2]}"
+    dropped = "study={settings: {k1: null, k0_neighbours: null, k1_neighbours: null}}"
+    result = snakemake(
+        workdir, "study", "-n", "-p", "--directory", str(k0), "--configfile", "config.yaml",
+        "workflow/overrides/local_observability_k0.yaml", "--config", "from_lake=true", grid, dropped,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    output = (result.stdout + result.stderr).replace("'", "")
+    assert job_counts(output) == {"observability": 1, "study": 1}
+    assert "--setting full=../../ablation/results/lake --setting k0=results/lake --out" in output
+    assert "--n 4 8 --seeds 0 1 2" in output
+
+
+def test_an_observability_study_whose_own_grid_runs_none_of_its_archs_is_refused(workdir):
+    k0 = workdir / "local_observability" / "k0"
+    k0.mkdir(parents=True)
+    result = snakemake(
+        workdir, "study", "-n", "--directory", str(k0), "--configfile", "config.yaml",
+        "workflow/overrides/local_observability_k0.yaml", "--config", "from_lake=true", "grid={archs: [ppo]}",
+    )  # fmt: skip
+    assert result.returncode != 0
+    assert "study.settings: k0 is this directory, whose grid.archs run none of" in result.stdout + result.stderr

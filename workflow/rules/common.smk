@@ -234,21 +234,29 @@ def base_cells(pattern, scenarios=("nominal",)):
 
 
 # The local-observability study (workflow/rules/studies.smk, observability): each setting's
-# workflow directory by its label (softarm.report.observability.SETTINGS), "." for this one.
-OBSERVABILITY_SETTINGS = STUDY.get("settings") or {}
+# workflow directory by its label (softarm.report.observability.SETTINGS), "." for this one; a
+# label set to null is left out (a reduced run publishes only some settings).
+OBSERVABILITY_SETTINGS = {
+    label: workdir for label, workdir in (STUDY.get("settings") or {}).items() if workdir is not None
+}
 OBSERVABILITY = ("observability", "md"), ("observability", "csv")
 
 
 def setting_cells(label):
     """The final evaluations of setting ``label`` that the study's family of comparisons reads:
-    its archs there (softarm.report.observability.setting_archs), on this grid's n, seeds and
-    scenarios, in that setting's workflow directory."""
+    its archs there (softarm.report.observability.setting_archs; in this directory, those of them
+    that this grid runs), on this grid's n, seeds and scenarios, in that setting's workflow
+    directory."""
     from softarm.report.observability import setting_archs
 
     try:
         archs = setting_archs(label)
     except ValueError as err:
         raise ValueError(f"study.settings: {err}") from None
+    if os.path.normpath(OBSERVABILITY_SETTINGS[label]) == ".":
+        wanted, archs = archs, [arch for arch in archs if arch in ARCHS]
+        if not archs:
+            raise ValueError(f"study.settings: {label} is this directory, whose grid.archs run none of {wanted}")
     pattern = os.path.normpath(os.path.join(OBSERVABILITY_SETTINGS[label], EPISODES))
     return expand(pattern, arch=archs, n=NS, seed=SEEDS, scenario=SCENARIOS)
 

@@ -230,7 +230,9 @@ properties:
           full, k0, k1, k0_neighbours, k1_neighbours (softarm.report.observability.SETTINGS; another label
           stops the run). Each directory's final evaluations of the archs the study compares there
           are read on this grid's n, seeds and scenarios; `snakemake study` then makes
-          results/tables/observability.md and .csv and results/figures/observability.png.
-        additionalProperties: {type: string}
+          results/tables/observability.md and .csv and results/figures/observability.png. A label
+          set to null is left out, and in this directory only the archs of this grid are read (a
+          reduced run: the comparisons without runs are listed as not run).
+        additionalProperties: {type: [string, "null"]}
         default: {}
 required: [budget, grid]
