@@ -4,6 +4,8 @@ correction over a family of them (pure numpy functions, used by the report's obs
 - :func:`holm`: Holm's step-down adjustment of a family's p-values (the family-wise error rate);
 - :func:`stratified_permutation_test`: a two-sided permutation test of the training labels,
   stratified (one stratum per n), each training's task scores kept together;
+- :func:`smallest_permutation_p`: the smallest p that test can return for given strata sizes,
+  whatever the scores (how few trainings can make a family's verdicts unreachable);
 - :func:`stratified_mean_difference`: the effect beside it, the difference of run means pooled
   over the strata with its stratified-bootstrap interval.
 
@@ -136,3 +138,20 @@ def stratified_permutation_test(
     extreme = int(np.sum(np.abs(draws) >= abs(statistic) * (1 - 1e-9)))
     p = extreme / draws.size if exact else (1 + extreme) / (1 + n_permutations)
     return statistic, float(p), int(draws.size), exact
+
+
+def smallest_permutation_p(sizes: Sequence[tuple[int, int]], n_permutations: int = 20_000) -> float:
+    """The smallest p :func:`stratified_permutation_test` can return for strata of ``sizes``
+    (runs_x, runs_y), whatever the scores.
+
+    Enumerated: 1/L for L relabellings, and 2/L when X and Y have as many runs in every stratum,
+    because swapping the labels in every stratum is a relabelling with T* = -T. Monte Carlo:
+    1 / (1 + n_permutations). Under Holm over m tests the smallest adjusted p is m times it.
+    """
+    if not sizes or any(x < 1 or y < 1 for x, y in sizes):
+        raise ValueError(f"smallest_permutation_p needs strata with runs of both, got {list(sizes)}")
+    labellings = math.prod(math.comb(x + y, x) for x, y in sizes)
+    if labellings > n_permutations:
+        return 1 / (1 + n_permutations)
+    mirrored = all(x == y for x, y in sizes)
+    return (2 if mirrored else 1) / labellings

@@ -4,7 +4,12 @@ permutation test on cases small enough to enumerate, and the difference pooled o
 import numpy as np
 import pytest
 
-from softarm.significance import holm, stratified_mean_difference, stratified_permutation_test
+from softarm.significance import (
+    holm,
+    smallest_permutation_p,
+    stratified_mean_difference,
+    stratified_permutation_test,
+)
 from softarm.stats import run_mean_difference
 
 
@@ -73,3 +78,25 @@ def test_stratified_mean_difference_of_one_stratum_is_run_mean_difference():
     assert stratified_mean_difference([x[:1]], [y])[1:] == (None, None)
     with pytest.raises(ValueError, match="same tasks"):
         stratified_mean_difference([x], [y[:, :2]])
+
+
+@pytest.mark.parametrize(
+    ("sizes", "floor"),
+    [
+        ([(3, 3), (3, 3)], 2 / 400),  # C(6, 3)^2 relabellings, each with its mirror
+        ([(2, 3)], 1 / 10),  # no mirror: X's two runs cannot swap with Y's three
+        ([(5, 5)] * 3, 1 / 20_001),  # 252^3 relabellings: Monte Carlo
+    ],
+)
+def test_the_smallest_p_is_what_the_test_returns_for_the_most_extreme_scores(sizes, floor):
+    # Every run of X far above every run of Y, and the strata far apart: no relabelling but the
+    # observed one (and its mirror) reaches |T|.
+    xs = [np.full((x, 2), 100.0 * (k + 2)) + np.arange(x)[:, None] for k, (x, _) in enumerate(sizes)]
+    ys = [np.zeros((y, 2)) + np.arange(y)[:, None] for _, y in sizes]
+    _, p, _, _ = stratified_permutation_test(xs, ys)
+    assert p == pytest.approx(floor) and smallest_permutation_p(sizes) == pytest.approx(floor)
+
+
+def test_the_smallest_p_needs_runs_of_both_sides():
+    with pytest.raises(ValueError, match="smallest_permutation_p needs strata with runs of both"):
+        smallest_permutation_p([(3, 0)])

@@ -45,7 +45,12 @@ import polars as pl
 from softarm.config import ARCHS
 from softarm.lake.summary import scores
 from softarm.metrics import FINAL_DISTANCE, SUCCESS_RATE, Metric
-from softarm.significance import holm, stratified_mean_difference, stratified_permutation_test
+from softarm.significance import (
+    holm,
+    smallest_permutation_p,
+    stratified_mean_difference,
+    stratified_permutation_test,
+)
 from softarm.stats import run_mean_difference, run_probability_of_improvement
 
 SETTINGS = {
@@ -154,7 +159,8 @@ def observability(
 ) -> tuple[list[dict], list[dict]]:
     """(rows, not run). ``rows``: per comparison of ``family`` that the runs allow and metric, one
     row per n with the difference and P(X better), then the pooled test's row (``n`` "pooled")
-    with its p and Holm-adjusted p over every pooled row and its verdict. ``not run``: the
+    with its p, the smallest p its strata's sizes allow (``p_floor``), the Holm-adjusted p over
+    every pooled row and its verdict. ``not run``: the
     comparisons skipped, with why. Differences are X - Y in the metric's unit."""
     present = _present(runs)
     scenarios = sorted(set(runs["scenario"].to_list())) if not runs.is_empty() else []
@@ -209,6 +215,7 @@ def observability(
                 "p_x_better_low": None,
                 "p_x_better_high": None,
                 "p": p,
+                "p_floor": smallest_permutation_p([(x.shape[0], y.shape[0]) for x, y in strata], permutations),
                 "labellings": labellings,
                 "exact": exact,
                 "pooled_n": " ".join(map(str, ns)),

@@ -42,6 +42,7 @@ FIELDS = (
     "p_x_better_low",
     "p_x_better_high",
     "p",
+    "p_floor",
     "p_holm",
     "verdict",
     "labellings",
@@ -92,6 +93,7 @@ def observability_markdown(
         body.append([*cells, diff, p_better, *test])
     header = ["X vs Y", "question", "metric", "n", "runs X, Y", "X - Y [95 % CI]", "P(X better) [95 % CI]"]
     lines = markdown_table(caption(permutations, n_boot, seed, tests), [*header, "p", "Holm p", "verdict"], body)
+    lines += unreachable(rows)
     lines += [
         "",
         "Settings: " + "; ".join(f"**{label}** {SETTINGS[label]} (`{lake}`)" for label, lake in lakes.items()),
@@ -100,6 +102,22 @@ def observability_markdown(
         lines += ["", "Not run (their settings or archs are not among the inputs):", ""]
         lines += [f"- {s['comparison']} ({s['question']}): {s['reason']}" for s in skipped]
     return "\n".join(lines) + "\n"
+
+
+def unreachable(rows: list[dict]) -> list[str]:
+    """A paragraph when no verdict can be reached, whatever the scores: Holm's smallest adjusted p
+    is the number of tests times the smallest p any test's strata sizes allow (too few trainings)."""
+    tests = [r for r in rows if r["n"] == "pooled"]
+    floor = min((r["p_floor"] for r in tests), default=0.0)
+    if len(tests) * floor <= ALPHA:
+        return []
+    return [
+        "",
+        f"**No verdict can be reached with these trainings:** the smallest p a test here can give is "
+        f"{floor:.4f}, whatever the scores, and Holm multiplies the smallest p by the {len(tests)} tests, "
+        f'so no adjusted p can be below {min(1.0, len(tests) * floor):.3f} > {ALPHA}. "{UNRESOLVED}" then '
+        "says nothing about equality: read the differences and P(X better) with their CIs.",
+    ]
 
 
 def figure(rows: list[dict], out: Path) -> Path:

@@ -100,6 +100,7 @@ def test_a_large_effect_survives_holm_and_an_exchangeable_comparison_does_not(re
     cost = _row(rows, "mappo (k0) vs mappo (full)", "success_rate", "pooled")
     assert cost["p"] == pytest.approx(1 / 2001) and not cost["exact"] and cost["labellings"] == 2000
     assert cost["p_holm"] == pytest.approx(12 / 2001) and cost["verdict"] == "X worse"
+    assert cost["p_floor"] == pytest.approx(1 / 2001)  # Monte Carlo: 252^2 relabellings > 2000
     assert _row(rows, "mappo (k0) vs mappo (full)", "final_distance", "pooled")["verdict"] == "X worse"
     assert _row(rows, "mappo (k0) vs ppo (full)", "success_rate", "pooled")["verdict"] == "X worse"
     for comparison in ("mappo (k0) vs mappo_nomsg (k0)", "mappo (k0) vs ippo (k0)"):
@@ -137,6 +138,7 @@ def test_report_observability_writes_table_csv_and_figure(setting_lakes, tmp_pat
     cost = "| mappo (k0) vs mappo (full) | cost of local observation | success | pooled (4 8) | 10, 10 | -20.0 ["
     assert cost in table
     assert "Not run" in table and "- mappo (k1) vs ippo (k1) (messages): no runs of" in table
+    assert "No verdict can be reached" not in table  # 12 tests x 1/501 < 0.05
     csv = pl.read_csv(out.with_suffix(".csv"))
     assert csv.height == 6 * 2 * 3  # comparisons x metrics x (two n and the pooled test)
     assert csv.filter(pl.col("n") == "pooled")["p_holm"].null_count() == 0
@@ -151,6 +153,13 @@ def test_report_observability_writes_table_csv_and_figure(setting_lakes, tmp_pat
     )
     assert code == 0 and cost["exact"].to_list() == [True, True] and cost["labellings"].to_list() == [252, 252]
     assert cost["p"].to_list() == pytest.approx([4 / 252, 2 / 252])
+    # 4 comparisons x 2 metrics with a floor of 2/252 each: Holm cannot go below 8 x 2/252 > 0.05,
+    # which the table says rather than letting "no difference shown" read as equality.
+    assert cost["p_floor"].to_list() == pytest.approx([2 / 252, 2 / 252])
+    assert "**No verdict can be reached with these trainings:** the smallest p a test here can give is 0.0079" in (
+        out.with_suffix(".md").read_text()
+    )
+    assert "no adjusted p can be below 0.063 > 0.05" in out.with_suffix(".md").read_text()
 
 
 @pytest.mark.parametrize(
