@@ -81,6 +81,11 @@ def stratified_mean_difference(
     return estimate, float(min(low, estimate)), float(max(high, estimate))
 
 
+def _labellings(sizes: Sequence[tuple[int, int]]) -> int:
+    """How many relabellings strata of ``sizes`` (runs_x, runs_y) have: the product of C(x + y, x)."""
+    return math.prod(math.comb(x + y, x) for x, y in sizes)
+
+
 def _labelled_statistic(z: np.ndarray, x_rows: np.ndarray) -> np.ndarray:
     """[labellings]: mean over tasks of (mean of the rows labelled X - mean of the others), for
     the pooled runs ``z`` [runs, tasks] and index sets ``x_rows`` [labellings, runs_x]."""
@@ -119,8 +124,7 @@ def stratified_permutation_test(
     pooled = [np.vstack([x, y]) for x, y in pairs]
     observed = [np.arange(x.shape[0])[None] for x, _ in pairs]
     statistic = float(np.mean([_labelled_statistic(z, rows)[0] for z, rows in zip(pooled, observed)]))
-    counts = [math.comb(z.shape[0], x.shape[0]) for z, (x, _) in zip(pooled, pairs)]
-    exact = math.prod(counts) <= n_permutations
+    exact = _labellings([(x.shape[0], y.shape[0]) for x, y in pairs]) <= n_permutations
     if exact:
         per_stratum = [
             _labelled_statistic(z, np.array(list(itertools.combinations(range(z.shape[0]), x.shape[0]))))
@@ -150,7 +154,7 @@ def smallest_permutation_p(sizes: Sequence[tuple[int, int]], n_permutations: int
     """
     if not sizes or any(x < 1 or y < 1 for x, y in sizes):
         raise ValueError(f"smallest_permutation_p needs strata with runs of both, got {list(sizes)}")
-    labellings = math.prod(math.comb(x + y, x) for x, y in sizes)
+    labellings = _labellings(sizes)
     if labellings > n_permutations:
         return 1 / (1 + n_permutations)
     mirrored = all(x == y for x, y in sizes)
