@@ -1,0 +1,8 @@
+env:
+  disturbance: {}
+  failure: {}
+  observation:
+    kind: local
+    neighbours: 1
+  physics: {}
+  task: {}
