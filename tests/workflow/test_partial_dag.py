@@ -49,6 +49,14 @@ def test_training_curves_need_no_learner_evaluation_but_the_scripted_reference(w
     }
 
 
+def test_reports_ranked_against_the_scripted_controller_wait_for_its_evaluations(workdir):
+    # They read its episodes from the lake: without the dependency they could run before its
+    # evaluations land, or between them, and then fail or depend on the job order.
+    for target, rule in (("results/tables/aggregate.md", "aggregate"), ("results/tables/seeds.md", "per_seed")):
+        counts = dry(workdir, target)
+        assert counts == {**SETUP, "train": 12, "evaluate": 36, "evaluate_baseline": 18, rule: 1}, target
+
+
 def test_full_workflow_dag(workdir):
     counts = dry(workdir)
     assert counts["train"] == 12 and counts["evaluate"] == 36 and counts["evaluate_baseline"] == 36

@@ -160,6 +160,15 @@ def final_evals(scenarios=None, archs=None, ns=None, baselines=True):
     return paths
 
 
+def scripted_evals(scenarios=None):
+    """Lake partitions of the scripted controller's evaluations in ``scenarios`` (all: None): the
+    reference of the reports that rank learners against it; none where it is not a baseline."""
+    scenarios = [s for s in SCENARIOS if s in (scenarios or SCENARIOS)]
+    if "scripted" not in BASELINES:
+        return []
+    return expand(BASELINE_EPISODES, policy="scripted", n=NS, scenario=scenarios)
+
+
 def mean_action_evals(scenarios):
     """Lake partitions of the mean-action episode of every learned cell in ``scenarios``."""
     return expand(MEAN_ACTION_EPISODES, arch=ARCHS, n=NS, seed=SEEDS, scenario=scenarios)

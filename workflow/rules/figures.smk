@@ -1,19 +1,13 @@
 # Figures: each reads only the lake partitions it plots. All but render (which simulates) are
 # local rules: on a cluster they run where snakemake runs, seconds of reading not worth a queued job.
 
-SCRIPTED_NOMINAL = (
-    expand(BASELINE_EPISODES, policy="scripted", n=NS, scenario="nominal")
-    if "scripted" in BASELINES and "nominal" in SCENARIOS
-    else []
-)
-
 
 rule figure_training_curves:
     input:
         training=learner_runs(TRAINING),
         curves=learner_runs(CURVE),
         # The scripted controller's nominal episodes: the reference line of the success row.
-        scripted=SCRIPTED_NOMINAL,
+        scripted=scripted_evals(["nominal"]),
     output:
         figure=report_figure("training_curves.png", "training_curves"),
     log:

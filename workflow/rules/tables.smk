@@ -81,6 +81,8 @@ rule improvement:
 rule per_seed:
     input:
         episodes=final_evals(baselines=False),
+        # The scripted controller's success: the dashed reference of the strip plot.
+        scripted=scripted_evals(),
     output:
         md=report_table("seeds.md", "seeds"),
         csv=f"{TABLES}/seeds.csv",
@@ -107,6 +109,8 @@ rule aggregate:
     # rliable over training runs (one score per seed and n): IQM, mean, P(X > Y), profiles.
     input:
         episodes=final_evals(baselines=False),
+        # The scripted controller: the reference every learner is ranked against.
+        scripted=scripted_evals(),
     output:
         md=report_table("aggregate.md", "aggregate"),
         csv=f"{TABLES}/aggregate.csv",
