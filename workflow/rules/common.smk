@@ -163,9 +163,9 @@ def final_evals(scenarios=None, archs=None, ns=None, baselines=True):
 def scripted_evals(scenarios=None):
     """Lake partitions of the scripted controller's evaluations in ``scenarios`` (all: None): the
     reference of the reports that rank learners against it; none where it is not a baseline."""
-    scenarios = [s for s in SCENARIOS if s in (scenarios or SCENARIOS)]
     if "scripted" not in BASELINES:
         return []
+    scenarios = [s for s in SCENARIOS if s in (scenarios or SCENARIOS)]
     return expand(BASELINE_EPISODES, policy="scripted", n=NS, scenario=scenarios)
 
 
