@@ -17,6 +17,13 @@ def softarm(*argv: str) -> int:
     return cli.main(list(argv))
 
 
+def evaluate(config: Path | str, out: Path, **flags: object) -> int:
+    """``softarm evaluate --FLAG VALUE ... --config CONFIG --out OUT --quiet``, in process
+    (``eval_seed=0`` is ``--eval-seed 0``)."""
+    argv = [item for flag, value in flags.items() for item in (f"--{flag.replace('_', '-')}", str(value))]
+    return softarm("evaluate", *argv, "--config", str(config), "--out", str(out), "--quiet")
+
+
 @pytest.fixture(autouse=True)
 def _no_stray_mlflow(tmp_path, monkeypatch):
     monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'mlflow.db'}")
@@ -39,48 +46,19 @@ def _config(tmp_path: Path) -> Path:
 
 def test_cli_smoke_lake_summary_and_sql(tmp_path, trained_run, capsys):
     lake, config = tmp_path / "lake", _config(tmp_path)
-    assert (
-        softarm(
-            "evaluate",
-            "--policy",
-            "scripted",
-            "--n",
-            "4",
-            "--scenario",
-            "nominal",
-            "--eval-seed",
-            "0",
-            "--config",
-            str(config),
-            "--out",
-            str(lake),
-            "--quiet",
-        )
-        == 0
-    )
+    assert evaluate(config, lake, policy="scripted", n=4, scenario="nominal", eval_seed=0) == 0
     for start in ("0", "4"):
         assert (
-            softarm(
-                "evaluate",
-                "--policy",
-                "random",
-                "--n",
-                "2",
-                "--scenario",
-                "disturbance",
-                "--eval-seed",
-                "1",
-                "--episodes",
-                "4",
-                "--episode-start",
-                start,
-                "--batch-size",
-                "3",
-                "--config",
-                str(config),
-                "--out",
-                str(lake),
-                "--quiet",
+            evaluate(
+                config,
+                lake,
+                policy="random",
+                n=2,
+                scenario="disturbance",
+                eval_seed=1,
+                episodes=4,
+                episode_start=start,
+                batch_size=3,
             )
             == 0
         )
@@ -307,25 +285,7 @@ def test_mlflow_run_nested_under_training_run(tmp_path, trained_run, monkeypatch
     monkeypatch.delenv("SOFTARM_NO_MLFLOW")
     lake = tmp_path / "lake"
     ckpt = trained_run / "checkpoints" / "update_00003.pt"
-    assert (
-        softarm(
-            "evaluate",
-            "--checkpoint",
-            str(ckpt),
-            "--scenario",
-            "nominal",
-            "--episodes",
-            "2",
-            "--eval-seed",
-            "0",
-            "--config",
-            str(_config(tmp_path)),
-            "--out",
-            str(lake),
-            "--quiet",
-        )
-        == 0
-    )
+    assert evaluate(_config(tmp_path), lake, checkpoint=ckpt, scenario="nominal", episodes=2, eval_seed=0) == 0
     parent = json.loads((trained_run / "train_summary.json").read_text())["mlflow_run_id"]
     client = MlflowClient(uri)
     runs = client.search_runs([client.get_run(parent).info.experiment_id], f"tags.`mlflow.parentRunId` = '{parent}'")
@@ -350,46 +310,8 @@ def test_lake_log_mlflow_logs_each_evaluation_once_nested_under_its_training(tmp
     lake, config = tmp_path / "lake", str(_config(tmp_path))
     ckpt = str(trained_run / "checkpoints" / "update_00003.pt")
     for scenario in ("nominal", "disturbance"):
-        assert (
-            softarm(
-                "evaluate",
-                "--checkpoint",
-                ckpt,
-                "--scenario",
-                scenario,
-                "--episodes",
-                "2",
-                "--eval-seed",
-                "0",
-                "--config",
-                config,
-                "--out",
-                str(lake),
-                "--quiet",
-            )
-            == 0
-        )
-    assert (
-        softarm(
-            "evaluate",
-            "--policy",
-            "random",
-            "--n",
-            "3",
-            "--scenario",
-            "nominal",
-            "--episodes",
-            "2",
-            "--eval-seed",
-            "0",
-            "--config",
-            config,
-            "--out",
-            str(lake),
-            "--quiet",
-        )
-        == 0
-    )
+        assert evaluate(config, lake, checkpoint=ckpt, scenario=scenario, episodes=2, eval_seed=0) == 0
+    assert evaluate(config, lake, policy="random", n=3, scenario="nominal", episodes=2, eval_seed=0) == 0
     monkeypatch.delenv("SOFTARM_NO_MLFLOW")
     out = tmp_path / "logged.json"
     for _ in range(2):  # logging again replaces the runs instead of doubling them
@@ -423,27 +345,7 @@ def test_unreachable_mlflow_store_only_warns(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("MLFLOW_HTTP_REQUEST_TIMEOUT", "2")
     monkeypatch.delenv("SOFTARM_NO_MLFLOW")
     lake = tmp_path / "lake"
-    assert (
-        softarm(
-            "evaluate",
-            "--policy",
-            "scripted",
-            "--n",
-            "2",
-            "--scenario",
-            "nominal",
-            "--episodes",
-            "2",
-            "--eval-seed",
-            "0",
-            "--config",
-            str(_config(tmp_path)),
-            "--out",
-            str(lake),
-            "--quiet",
-        )
-        == 0
-    )
+    assert evaluate(_config(tmp_path), lake, policy="scripted", n=2, scenario="nominal", episodes=2, eval_seed=0) == 0
     warnings = [line for line in capsys.readouterr().err.splitlines() if "MLflow store" in line]
     assert len(warnings) == 1 and "the evaluation goes on" in warnings[0]
     assert len(list((lake / "episodes").rglob("*.parquet"))) == 1

@@ -89,21 +89,9 @@ def steps_table(steps=20):
 def training_table(rng, updates):
     u = np.arange(1, updates + 1)
     cols = {"update": pa.array(u.astype(np.int64)), "env_steps": pa.array((u * 1000).astype(np.int64))}
-    for name in (
-        "wall_time_s",
-        "mean_return",
-        "success_rate",
-        "episode_length",
-        "entropy",
-        "policy_loss",
-        "value_loss",
-        "approx_kl",
-        "clip_fraction",
-        "explained_variance",
-        "env_steps_per_s",
-        "samples_per_s",
-    ):
-        cols[name] = pa.array(rng.normal(size=updates))
+    for name in TRAINING.schema.names:
+        if name not in cols:  # every metric of an update, noise
+            cols[name] = pa.array(rng.normal(size=updates))
     return pa.table(cols)
 
 
