@@ -374,3 +374,27 @@ def test_a_local_observability_override_is_one_setting_on_the_ablation_grid(sett
 def test_the_local_observability_overrides_are_all_of_its_grid():
     found = sorted(p.stem for p in (ROOT / "workflow/overrides").glob("local_observability*.yaml"))
     assert found == sorted(f"local_observability_{s}" for s in LOCAL_SETTINGS)
+
+
+def test_the_longer_workspace_override_is_the_workspace_task_at_three_times_the_budget():
+    """Stacked on workspace.yaml it changes only the budget and narrows the grid; the task,
+    scenarios, baselines and precision stay the workspace run's."""
+    from snakemake.utils import update_config
+
+    from softarm.budgets import resolve_preset
+
+    config = yaml.safe_load((ROOT / "config.yaml").read_text())
+    update_config(config, load_config(ROOT / "workflow/overrides/workspace.yaml"))
+    workspace = yaml.safe_load(yaml.safe_dump(config))
+    longer = load_config(ROOT / "workflow/overrides/workspace_longer.yaml")
+    assert set(longer) == {"grid", "budgets"}
+    update_config(config, longer)
+    validate_workflow_config(config)
+    assert config["env"] == workspace["env"] and config["train"] == workspace["train"]
+    assert {k: v for k, v in config["grid"].items() if k not in ("archs", "n")} == {
+        k: v for k, v in workspace["grid"].items() if k not in ("archs", "n")
+    }
+    budget, default = resolve_preset(config, "default"), resolve_preset(workspace, "default")
+    assert budget.train.updates == 3 * default.train.updates
+    assert budget.train.checkpoint_every % budget.evaluate.curve_every == 0
+    assert budget.evaluate.episodes == default.evaluate.episodes
