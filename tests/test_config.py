@@ -1,5 +1,6 @@
 """Frozen config dataclasses and their YAML overrides."""
 
+import copy
 import math
 from pathlib import Path
 
@@ -385,7 +386,7 @@ def test_the_longer_workspace_override_is_the_workspace_task_at_three_times_the_
 
     config = yaml.safe_load((ROOT / "config.yaml").read_text())
     update_config(config, load_config(ROOT / "workflow/overrides/workspace.yaml"))
-    workspace = yaml.safe_load(yaml.safe_dump(config))
+    workspace = copy.deepcopy(config)
     longer = load_config(ROOT / "workflow/overrides/workspace_longer.yaml")
     assert set(longer) == {"grid", "budgets"}
     update_config(config, longer)
