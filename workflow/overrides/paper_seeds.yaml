@@ -7,7 +7,7 @@
 # then merge them into the published folder and remake its tables and figures from all seeds:
 #   softarm workflow publish --from paper_seeds --add --out docs/results/paper_budget
 budget: paper
-train: {precision: auto}
+train: {precision: fp32}  # kept when a run resumes on another CPU (bf16 is 10x slower without native kernels)
 grid:
   archs: [ppo, mappo]
   n: [2, 3, 4, 6, 8, 12]
