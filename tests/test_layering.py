@@ -14,7 +14,7 @@ LAYERS = (
     {"envs"},
     {"rl"},
     {"evaluation", "layout", "configcheck"},
-    {"report", "physics_study", "publish", "bench"},
+    {"report", "physics_study", "publish", "progress", "bench"},
     {"commands"},
     {"cli"},
 )

@@ -1,6 +1,7 @@
 """``softarm workflow``: plumbing steps of the Snakemake workflow that are neither training,
 evaluation nor report: writing a config section for the jobs, creating the MLflow store, opening
-the MLflow UI on its runs, and publishing a finished workflow's results."""
+the MLflow UI on its runs, publishing a finished workflow's results, and carrying unfinished
+trainings' progress to another machine."""
 
 from __future__ import annotations
 
@@ -60,6 +61,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     publish.add_argument("--regenerate", help="manifest.json: the command that remakes the tables from the lake")
     publish.set_defaults(func=_publish)
 
+    save = sub.add_parser(
+        "save-progress",
+        help="copy the newest resume checkpoint of every unfinished training into a progress folder "
+        "(replacing older copies, dropping those of finished trainings), so a lost machine costs little",
+    )
+    save.add_argument("--from", dest="workdir", default=".", help="the workflow directory (default: here)")
+    save.add_argument("--to", dest="progress", required=True, help="the progress folder")
+    save.set_defaults(func=_save_progress)
+
+    restore = sub.add_parser(
+        "restore-progress",
+        help="put a progress folder's trainings back into a workflow directory (where it has no newer "
+        "state), so the workflow resumes them",
+    )
+    restore.add_argument("--from", dest="progress", required=True, help="the progress folder")
+    restore.add_argument("--to", dest="workdir", default=".", help="the workflow directory (default: here)")
+    restore.set_defaults(func=_restore_progress)
+
 
 def _write_config(args: argparse.Namespace) -> int:
     import yaml
@@ -96,6 +115,22 @@ def _ui(args: argparse.Namespace) -> int:
     from softarm.tracking.ui import serve
 
     return serve(args.uri or default_tracking_uri(), args.host, args.port, args.open)
+
+
+def _save_progress(args: argparse.Namespace) -> int:
+    from softarm.progress import save
+
+    for line in save(args.workdir, args.progress) or ["nothing to save: every saved copy is current"]:
+        print(line)
+    return 0
+
+
+def _restore_progress(args: argparse.Namespace) -> int:
+    from softarm.progress import restore
+
+    for line in restore(args.progress, args.workdir) or ["nothing to restore: the workflow directory is as new"]:
+        print(line)
+    return 0
 
 
 def _publish(args: argparse.Namespace) -> int:

@@ -36,7 +36,8 @@ RUN_FILES = ("checkpoints", "resume", "metrics.parquet", "train_summary.json", "
 """Everything a run writes into its folder (what :meth:`RunDir.set_aside` moves)."""
 
 
-def _checkpoints_in(folder: Path) -> list[tuple[int, Path]]:
+def checkpoints_in(folder: Path) -> list[tuple[int, Path]]:
+    """(update, path) of every ``update_NNNNN.pt`` in ``folder``, oldest first (none if it is absent)."""
     if not folder.is_dir():
         return []
     return sorted((int(m.group(1)), p) for p in folder.iterdir() if (m := CHECKPOINT_NAME.fullmatch(p.name)))
@@ -127,11 +128,11 @@ class RunDir:
 
     def checkpoints(self) -> list[tuple[int, Path]]:
         """(update, path) of every scheduled checkpoint, oldest first."""
-        return _checkpoints_in(self.checkpoint_dir)
+        return checkpoints_in(self.checkpoint_dir)
 
     def resume_checkpoints(self) -> list[tuple[int, Path]]:
         """(update, path) of every checkpoint in ``resume/``, oldest first."""
-        return _checkpoints_in(self.resume_dir)
+        return checkpoints_in(self.resume_dir)
 
     def newest_valid_checkpoint(self) -> dict[str, Any] | None:
         """The payload of the newest readable checkpoint in ``checkpoints/`` or ``resume/``
