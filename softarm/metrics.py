@@ -29,7 +29,8 @@ class Metric:
     decimals: int
     """Digits of Tables I and II (the paper's, where it prints the metric)."""
     tie: float = 0.0
-    """Run scores closer than this (in the lake's unit) count as ties: a success rate within 1 pp."""
+    """Run scores at most this far apart (in the lake's unit, up to rounding:
+    :func:`softarm.stats.within_tie`) count as ties: a success rate within 1 pp."""
     short: str = ""
     """Its name in our tables' headings and axes, lower case (e.g. ``final distance``)."""
 

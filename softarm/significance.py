@@ -7,7 +7,9 @@ correction over a family of them (pure numpy functions, used by the report's obs
 - :func:`smallest_permutation_p`: the smallest p that test can return for given strata sizes,
   whatever the scores (how few trainings can make a family's verdicts unreachable);
 - :func:`stratified_mean_difference`: the effect beside it, the difference of run means pooled
-  over the strata with its stratified-bootstrap interval.
+  over the strata with its stratified-bootstrap interval (whole trainings resampled);
+- :data:`FEW_RUNS`: from how few runs a side a run-level bootstrap interval is unreliable, so
+  that the tables give the permutation p and its smallest attainable value beside it.
 
 The intervals of single comparisons (bootstrap, probability of improvement) are in
 :mod:`softarm.stats`.
@@ -20,6 +22,12 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+
+FEW_RUNS = 3
+"""At most this many runs on a side, a run-level bootstrap interval is unreliable: it resamples a
+handful of values and comes out too narrow, and a test cannot go far (3 against 3 at one n allow
+20 relabellings, the smallest two-sided p is 0.10). Tables give the permutation p and the
+smallest p the run counts allow beside such an interval."""
 
 
 def holm(p_values: Sequence[float | None]) -> list[float | None]:
@@ -62,18 +70,18 @@ def stratified_mean_difference(
 ) -> tuple[float, float | None, float | None]:
     """:func:`~softarm.stats.run_mean_difference` over several strata (one per n): the mean over
     strata of each stratum's mean over tasks of (mean over X's runs - mean over Y's runs), with a
-    95 % bootstrap CI that resamples runs within each task of each stratum, X and Y independently
-    (the scheme of :func:`~softarm.stats.run_mean_difference`, which one stratum reproduces draw for
-    draw). None for the interval when a stratum has a single run on a side."""
+    95 % bootstrap CI that resamples the runs of each stratum as whole rows (a row is one training,
+    its task scores are correlated and stay together), strata and X and Y independently: one
+    stratum reproduces :func:`~softarm.stats.run_mean_difference` with every column in one group,
+    draw for draw. None for the interval when a stratum has a single run on a side."""
     pairs = _strata(x_strata, y_strata, "stratified_mean_difference")
     estimate = float(np.mean([(x.mean(axis=0) - y.mean(axis=0)).mean() for x, y in pairs]))
     if any(x.shape[0] < 2 or y.shape[0] < 2 for x, y in pairs):
         return estimate, None, None
     rng = np.random.default_rng(seed)
 
-    def resampled_means(m: np.ndarray) -> np.ndarray:  # [n_boot, tasks]
-        picks = rng.integers(0, m.shape[0], size=(n_boot, *m.shape))
-        return np.take_along_axis(m[None].repeat(n_boot, 0), picks, axis=1).mean(axis=1)
+    def resampled_means(m: np.ndarray) -> np.ndarray:  # [n_boot, tasks], each draw of whole rows
+        return m[rng.integers(0, m.shape[0], size=(n_boot, m.shape[0]))].mean(axis=1)
 
     draws = np.mean([(resampled_means(x) - resampled_means(y)).mean(axis=1) for x, y in pairs], axis=0)
     alpha = (1 - level) / 2

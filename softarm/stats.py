@@ -114,14 +114,49 @@ def run_mean_ci(
     return estimate, float(min(low, estimate)), float(max(high, estimate))
 
 
+def _run_picks(rng: np.random.Generator, shape: tuple[int, ...], groups: Sequence | None) -> np.ndarray:
+    """Bootstrap indices of runs for a resampled [..., runs, tasks] matrix of ``shape``: one per
+    cell without ``groups``; with them (one label per task column) one per row and group, shared by
+    the group's columns, so each draw keeps whole trainings."""
+    *lead, runs, tasks = shape
+    if groups is None:
+        return rng.integers(0, runs, size=shape)
+    labels = np.asarray(list(groups))
+    if labels.shape != (tasks,):
+        raise ValueError(f"groups needs one label per task column ({tasks}), got {labels.shape}")
+    _, column_group = np.unique(labels, return_inverse=True)
+    per_group = rng.integers(0, runs, size=(column_group.max() + 1, *lead, runs))
+    return np.moveaxis(per_group[column_group], 0, -1)
+
+
+def _resampled_run_means(
+    m: np.ndarray, n_boot: int, rng: np.random.Generator, groups: Sequence | None = None
+) -> np.ndarray:
+    """[n_boot, tasks]: per bootstrap draw, the mean over resampled runs of each task column of
+    ``m`` [runs, tasks]. Columns of one group (``groups``, one label per column) are the same
+    trainings, so a draw picks their rows together; without ``groups`` every column is
+    resampled on its own (its runs are trainings of their own, as the n of a grid are)."""
+    picks = _run_picks(rng, (n_boot, *m.shape), groups)
+    return np.take_along_axis(m[None].repeat(n_boot, 0), picks, axis=1).mean(axis=1)
+
+
 def run_mean_difference(
-    x: np.ndarray, y: np.ndarray, n_boot: int = 1000, level: float = 0.95, seed: int = 0, y_fixed: bool = False
+    x: np.ndarray,
+    y: np.ndarray,
+    n_boot: int = 1000,
+    level: float = 0.95,
+    seed: int = 0,
+    y_fixed: bool = False,
+    groups: Sequence | None = None,
 ) -> tuple[float, float | None, float | None]:
     """Mean over tasks of (mean over X's runs - mean over Y's runs) for score matrices x [runs_x,
     tasks] and y [runs_y, tasks], with a 95 % stratified-bootstrap CI (runs resampled within each
     task, X and Y independently). The interval is the spread between trainings, so it is None
     when a trained side has a single run per task: there is no such spread to measure.
-    ``y_fixed``: Y is a controller without training (the scripted one), whose one run is exact."""
+    ``y_fixed``: Y is a controller without training (the scripted one), whose one run is exact.
+    ``groups``: one label per task column; columns sharing a label hold the same trainings (a row
+    is one training evaluated in several scenarios) and are resampled as whole rows, since one
+    training's scores are correlated. Default: every column resampled on its own."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if x.ndim != 2 or y.ndim != 2 or x.shape[1] != y.shape[1] or 0 in x.shape or 0 in y.shape:
         raise ValueError(
@@ -131,32 +166,52 @@ def run_mean_difference(
     if x.shape[0] < 2 or (y.shape[0] < 2 and not y_fixed):
         return estimate, None, None
     rng = np.random.default_rng(seed)
-
-    def resampled_means(m: np.ndarray) -> np.ndarray:  # [n_boot, tasks]
-        picks = rng.integers(0, m.shape[0], size=(n_boot, *m.shape))
-        return np.take_along_axis(m[None].repeat(n_boot, 0), picks, axis=1).mean(axis=1)
-
-    draws = (resampled_means(x) - resampled_means(y)).mean(axis=1)
+    draws = (_resampled_run_means(x, n_boot, rng, groups) - _resampled_run_means(y, n_boot, rng, groups)).mean(axis=1)
     alpha = (1 - level) / 2
     low, high = np.quantile(draws, [alpha, 1 - alpha])
     return estimate, float(min(low, estimate)), float(max(high, estimate))
 
 
+TIE_RTOL = 1e-9
+"""The rounding allowance of a tie tolerance, relative to the larger of the tolerance and the
+values compared: without it 1.00 - 0.99 (0.010000000000000009) would lie beyond a 0.01 tie."""
+
+
+def within_tie(difference: np.ndarray | float, tie: float, magnitude: np.ndarray | float = 0.0) -> np.ndarray:
+    """Where |difference| <= ``tie`` in floating point: the tolerance is widened by
+    :data:`TIE_RTOL` times the larger of ``tie`` and ``magnitude`` (the size of the values that
+    were differenced; shapes broadcast). ``tie`` 0 is exact equality, with no allowance."""
+    difference = np.abs(np.asarray(difference, dtype=float))
+    if tie == 0:
+        return difference == 0
+    return difference <= tie + TIE_RTOL * np.maximum(tie, np.abs(magnitude))
+
+
 def _p_better_per_task(x: np.ndarray, y: np.ndarray, tie: float) -> np.ndarray:
-    """[..., tasks]: the share of run pairs (i, j) with x_i - y_j > tie, |x_i - y_j| <= tie counting
-    1/2, for x [..., runs_x, tasks] and y [..., runs_y, tasks]."""
-    diff = x[..., :, None, :] - y[..., None, :, :]
-    return ((diff > tie) + 0.5 * (np.abs(diff) <= tie)).mean(axis=(-3, -2))
+    """[..., tasks]: the share of run pairs (i, j) with x_i - y_j > tie, |x_i - y_j| <= tie
+    (:func:`within_tie`) counting 1/2, for x [..., runs_x, tasks] and y [..., runs_y, tasks]."""
+    xi, yj = x[..., :, None, :], y[..., None, :, :]
+    diff = xi - yj
+    tied = within_tie(diff, tie, np.maximum(np.abs(xi), np.abs(yj)))
+    return (((diff > 0) & ~tied) + 0.5 * tied).mean(axis=(-3, -2))
 
 
 def run_probability_of_improvement(
-    x: np.ndarray, y: np.ndarray, tie: float = 0.0, n_boot: int = 1000, level: float = 0.95, seed: int = 0
+    x: np.ndarray,
+    y: np.ndarray,
+    tie: float = 0.0,
+    n_boot: int = 1000,
+    level: float = 0.95,
+    seed: int = 0,
+    groups: Sequence | None = None,
 ) -> tuple[float, float, float]:
     """rliable's probability of improvement over runs (Agarwal et al. 2021) for score matrices x
     [runs_x, tasks] and y [runs_y, tasks], higher better: per task the Mann-Whitney share of
     pairs of runs with X ahead, averaged over tasks, with a 95 % stratified-bootstrap CI (runs
     resampled within each task, X and Y independently). Differences within ``tie`` count as ties
-    (1/2); with ``tie=0`` this is rliable's ``probability_of_improvement`` exactly."""
+    (1/2, :func:`within_tie`); with ``tie=0`` this is rliable's ``probability_of_improvement``
+    exactly. ``groups``: as in :func:`run_mean_difference`, columns of one label resampled as
+    whole rows (the same trainings); default every column on its own."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if x.ndim != 2 or y.ndim != 2 or x.shape[1] != y.shape[1] or 0 in x.shape or 0 in y.shape:
         raise ValueError(
@@ -166,12 +221,23 @@ def run_probability_of_improvement(
     rng = np.random.default_rng(seed)
     draws = np.empty(n_boot)
     for b in range(n_boot):
-        xb = np.take_along_axis(x, rng.integers(0, x.shape[0], size=x.shape), axis=0)
-        yb = np.take_along_axis(y, rng.integers(0, y.shape[0], size=y.shape), axis=0)
+        xb = np.take_along_axis(x, _run_picks(rng, x.shape, groups), axis=0)
+        yb = np.take_along_axis(y, _run_picks(rng, y.shape, groups), axis=0)
         draws[b] = _p_better_per_task(xb, yb, tie).mean()
     alpha = (1 - level) / 2
     low, high = np.quantile(draws, [alpha, 1 - alpha])
     return estimate, float(min(low, estimate)), float(max(high, estimate))
+
+
+def interquartile_mean(scores: np.ndarray) -> float:
+    """rliable's interquartile mean (``aggregate_iqm``, scipy's ``trim_mean`` at 25 %) of run
+    scores of any shape (e.g. [runs, tasks]), pooled: the mean of the sorted scores without the
+    floor(N / 4) lowest and the floor(N / 4) highest, robust to a training that fails outright."""
+    values = np.sort(np.asarray(scores, dtype=float), axis=None)
+    if values.size == 0:
+        raise ValueError("interquartile_mean needs at least one score")
+    cut = values.size // 4
+    return float(values[cut : values.size - cut].mean())
 
 
 def prob_greater(x: np.ndarray, y: np.ndarray) -> float:

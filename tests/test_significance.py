@@ -72,12 +72,28 @@ def test_pooled_strata_reach_small_p_and_exchangeable_runs_do_not():
 def test_stratified_mean_difference_of_one_stratum_is_run_mean_difference():
     rng = np.random.default_rng(2)
     x, y = rng.normal(size=(5, 3)), rng.normal(size=(4, 3))
-    assert stratified_mean_difference([x], [y], n_boot=300, seed=4) == run_mean_difference(x, y, 300, seed=4)
+    assert stratified_mean_difference([x], [y], n_boot=300, seed=4) == run_mean_difference(
+        x, y, 300, seed=4, groups=[0, 0, 0]
+    )
     both = stratified_mean_difference([x, x + 1.0], [y, y], n_boot=300, seed=4)
     assert both[0] == pytest.approx((x.mean(0) - y.mean(0)).mean() + 0.5) and both[1] < both[0] < both[2]
     assert stratified_mean_difference([x[:1]], [y])[1:] == (None, None)
     with pytest.raises(ValueError, match="same tasks"):
         stratified_mean_difference([x], [y[:, :2]])
+
+
+def test_stratified_mean_difference_resamples_whole_trainings():
+    # Each training's scores sum to 0 over its scenarios: a draw of whole rows has mean 0 in
+    # every stratum, while resampling each scenario on its own spreads it.
+    x = np.array([[1.0, -1.0], [-1.0, 1.0], [3.0, -3.0]])
+    y = np.zeros((2, 2))
+    assert stratified_mean_difference([x, 2 * x], [y, y], n_boot=500) == (0.0, 0.0, 0.0)
+    assert run_mean_difference(x, y, n_boot=500)[2] > 0.5  # the scenarios apart, as before
+    # A training as good in every scenario: the pooled interval kept whole is the wider one.
+    x = np.repeat(np.arange(4.0)[:, None], 3, axis=1)
+    whole = stratified_mean_difference([x, x], [np.zeros((4, 3))] * 2, n_boot=2000)
+    apart = run_mean_difference(np.hstack([x, x]), np.zeros((4, 6)), n_boot=2000)
+    assert whole[0] == apart[0] and whole[2] - whole[1] > 1.3 * (apart[2] - apart[1])
 
 
 @pytest.mark.parametrize(

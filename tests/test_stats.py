@@ -131,3 +131,58 @@ def test_run_mean_ci_bootstraps_over_runs_and_gives_one_run_no_interval():
     assert run_mean_ci(np.full(5, 2.0))[1:] == (2.0, 2.0)
     with pytest.raises(ValueError, match="one score per run"):
         run_mean_ci(np.zeros((2, 2)))
+
+
+def test_a_difference_of_exactly_the_tie_is_a_tie_in_floating_point():
+    from softarm.stats import run_probability_of_improvement, within_tie
+
+    assert 1.00 - 0.99 > 0.01  # 0.010000000000000009: a strict comparison would call it a win
+    assert run_probability_of_improvement(np.array([[1.0]]), np.array([[0.99]]), tie=0.01, n_boot=10)[0] == 0.5
+    assert run_probability_of_improvement(np.array([[0.99]]), np.array([[1.0]]), tie=0.01, n_boot=10)[0] == 0.5
+    assert within_tie(1.00 - 0.99, 0.01, 1.0) and within_tie(100 * (1.00 - 0.99), 1.0)
+    assert not within_tie(0.0101, 0.01, 1.0)  # beyond the tie by far more than rounding
+    assert not within_tie(1e-12, 0.0) and within_tie(0.0, 0.0)  # no tie: exact equality only
+
+
+def test_grouped_columns_resample_whole_trainings():
+    from softarm.stats import run_mean_difference, run_probability_of_improvement
+
+    # Each training's score the same in its three scenarios: resampling each scenario on its own
+    # averages three independent draws and narrows the interval.
+    x, y = np.repeat(np.arange(4.0)[:, None], 3, axis=1), np.zeros((4, 3))
+    whole = run_mean_difference(x, y, n_boot=2000, groups=[0, 0, 0])
+    apart = run_mean_difference(x, y, n_boot=2000)
+    assert whole[0] == apart[0] == 1.5 and whole[2] - whole[1] > 1.3 * (apart[2] - apart[1])
+    # Each training's scores sum to 0 over its scenarios: any draw of whole rows has mean 0.
+    x, y = np.array([[1.0, -1.0], [-1.0, 1.0], [3.0, -3.0]]), np.zeros((2, 2))
+    assert run_mean_difference(x, y, n_boot=500, groups=["a", "a"]) == (0.0, 0.0, 0.0)
+    assert run_mean_difference(x, y, n_boot=500)[2] > 0.5
+    # Two trainings, each ahead in one scenario: whole rows always give P = 1/2, columns apart do not.
+    x, y = np.array([[1.0, 0.0], [0.0, 1.0]]), np.full((2, 2), 0.5)
+    assert run_probability_of_improvement(x, y, n_boot=500, groups=[0, 0]) == (0.5, 0.5, 0.5)
+    p, low, high = run_probability_of_improvement(x, y, n_boot=500)
+    assert p == 0.5 and low < 0.5 < high
+    # Two n (different trainings) of two scenarios each: the n are resampled independently, so
+    # the interval lies between all columns apart and one draw for every column.
+    x, y = np.repeat(np.arange(4.0)[:, None], 4, axis=1), np.zeros((4, 4))
+    widths = [
+        high - low
+        for _, low, high in (run_mean_difference(x, y, n_boot=4000, groups=g) for g in (None, [2, 2, 4, 4], [0] * 4))
+    ]
+    assert widths[0] < widths[1] < widths[2]
+    with pytest.raises(ValueError, match="one label per task column"):
+        run_mean_difference(x, y, groups=[0])
+
+
+def test_the_interquartile_mean_is_rliables():
+    from rliable import metrics
+
+    from softarm.stats import interquartile_mean
+
+    # 8 scores: the 2 lowest and 2 highest dropped, mean of 3, 4, 5, 6; the failed run's 100 is out.
+    assert interquartile_mean(np.array([[1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 100.0]])) == 4.5
+    assert interquartile_mean(np.array([50.0, 0.0, 3.0, 1.0, 2.0])) == 2.0  # floor(5 / 4) = 1 cut a side
+    scores = np.random.default_rng(3).random((5, 3))
+    assert interquartile_mean(scores) == pytest.approx(metrics.aggregate_iqm(scores))
+    with pytest.raises(ValueError, match="at least one score"):
+        interquartile_mean(np.array([]))

@@ -12,6 +12,7 @@ Analyses (each a ``softarm report`` subcommand of the same name):
 - :mod:`~softarm.report.improvement`: P(X beats Y) per (scenario, n) on episodes, the difference
   in units and the crossover n;
 - :mod:`~softarm.report.aggregate`: rliable over runs: IQM, mean, P(X > Y), performance profiles;
+  its tables' Markdown rendered by :mod:`~softarm.report.aggregate_render`;
 - :mod:`~softarm.report.sample_efficiency`: checkpoint success vs env steps, steps to a level;
 - :mod:`~softarm.report.training`: training curves and training cost;
 - :mod:`~softarm.report.physical`: rod snapshots and the settling time after the impulse;

@@ -10,7 +10,12 @@ the n of the grid, so a score matrix is [seeds, n] per (scenario, arch). rliable
   task, averaged over tasks), with its CI;
 - performance profiles: the fraction of runs x tasks whose score beats tau, with bands;
 - beside each P(X > Y), the effect size: the difference of means over runs in the metric's unit
-  (percentage points, mm, steps), with its stratified-bootstrap CI over runs.
+  (percentage points, mm, steps), with its stratified-bootstrap CI over runs; with
+  :data:`~softarm.significance.FEW_RUNS` or fewer runs on a trained side that interval is
+  unreliable, and two learners get the permutation p of their training labels within each n and
+  the smallest p their run counts allow beside it.
+
+Each n is its own trainings, so the bootstrap resamples the runs of each n on their own.
 
 The scripted controller (no training: one exact run per n) is the reference every learner is
 ranked against. With one training per cell no interval is printed: a bootstrap over one run
@@ -28,7 +33,6 @@ the caller's generator is left as it was.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -39,11 +43,13 @@ import polars as pl
 from softarm.atomic import write_text
 from softarm.config import ARCH_PAIRS, ARCHS
 from softarm.lake.summary import scores
-from softarm.metrics import FINAL_DISTANCE, METRICS, RUN_SCORES, SUCCESS_RATE, Metric
+from softarm.metrics import FINAL_DISTANCE, RUN_SCORES, SUCCESS_RATE, Metric
+from softarm.report.aggregate_render import aggregate_markdown
 from softarm.report.labels import POLICIES, REFERENCE, SCENARIOS
 from softarm.report.plotting import save_figure
-from softarm.report.render import interval, markdown_table, write_csv
-from softarm.stats import global_seed, run_mean_difference, run_probability_of_improvement
+from softarm.report.render import write_csv
+from softarm.significance import FEW_RUNS, smallest_permutation_p, stratified_permutation_test
+from softarm.stats import global_seed, interquartile_mean, run_mean_difference, run_probability_of_improvement
 
 PROFILE_METRICS = (SUCCESS_RATE, FINAL_DISTANCE)
 """The metrics with performance profiles."""
@@ -91,7 +97,7 @@ def aggregates(scores: pl.DataFrame, n_boot: int, seed: int = 0) -> list[dict]:
     from rliable import library, metrics
 
     def iqm_and_mean(matrix: np.ndarray) -> np.ndarray:
-        return np.array([metrics.aggregate_iqm(matrix), metrics.aggregate_mean(matrix)])
+        return np.array([interquartile_mean(matrix), metrics.aggregate_mean(matrix)])
 
     rows = []
     for scenario in sorted(set(scores["scenario"].to_list())):
@@ -131,7 +137,11 @@ def improvements(
     difference of means X - Y over runs in the metric's unit with its CI (:func:`run_mean_difference`).
 
     The pairs are ``pairs`` and every learner against the reference. With one run per cell on
-    either trained side the CIs are None (one training has no spread between trainings).
+    either trained side the CIs are None (one training has no spread between trainings). With
+    :data:`~softarm.significance.FEW_RUNS` or fewer on a trained side (``few_runs``), two learners
+    also get ``p``, the two-sided permutation test of the training labels stratified by n
+    (:func:`~softarm.significance.stratified_permutation_test`), and ``p_floor``, the smallest p
+    their run counts allow; against the reference (one exact run) no such test exists.
     """
     rows = []
     for scenario in sorted(set(scores["scenario"].to_list())):
@@ -150,6 +160,13 @@ def improvements(
                 diff, diff_low, diff_high = run_mean_difference(
                     in_unit * x_matrix, in_unit * y_matrix, n_boot, seed=seed, y_fixed=y_fixed
                 )
+                trained = [x_matrix.shape[0]] if y_fixed else [x_matrix.shape[0], y_matrix.shape[0]]
+                few = spread and min(trained) <= FEW_RUNS
+                test = {"p": None, "p_floor": None}
+                if few and not y_fixed:  # one stratum per n: its trainings are relabelled within it
+                    xs, ys = [x_matrix[:, [j]] for j in range(len(ns))], [y_matrix[:, [j]] for j in range(len(ns))]
+                    test["p"] = stratified_permutation_test(xs, ys, seed=seed)[1]
+                    test["p_floor"] = smallest_permutation_p([(x_matrix.shape[0], y_matrix.shape[0])] * len(ns))
                 rows.append(
                     {
                         "scenario": scenario,
@@ -165,7 +182,9 @@ def improvements(
                         "runs_x": int(x_matrix.shape[0]),
                         "runs_y": int(y_matrix.shape[0]),
                         "tasks": len(ns),
+                        "few_runs": few,
                     }
+                    | test
                 )
     return rows
 
@@ -248,6 +267,8 @@ IMPROVEMENT_FIELDS = (
     "runs_x",
     "runs_y",
     "tasks",
+    "p",
+    "p_floor",
 )
 
 
@@ -273,62 +294,3 @@ def write_aggregate(
         for metric in PROFILE_METRICS
     }
     return [*paths, profiles_figure(profiles, taus, figure)]
-
-
-ONE_RUN_P = "With one training per cell, P is the share of n at which that training of X beat Y's. "
-
-
-def _in_unit(metric: Metric, value: float) -> str:
-    """A run score in the lake's unit, printed in the metric's."""
-    return f"{metric.scale * value:.{metric.unit_decimals}f}"
-
-
-def aggregate_markdown(rows: list[dict], pairs: list[dict]) -> str:
-    """Both tables: IQM and mean per (scenario, metric, arch), then P(X > Y) with the difference."""
-    one_run = all(r["runs"] == 1 for r in rows if r["arch"] != REFERENCE)
-    spread = (
-        "**One training per cell: no interval is printed.** A bootstrap over one run per n has no "
-        "spread between trainings to show; each value describes that training only."
-        if one_run
-        else "[95 % stratified-bootstrap CI] over training runs (seeds resampled within each n)."
-    )
-    body = []
-    for r in rows:
-        metric = METRICS[r["metric"]]
-        f = functools.partial(_in_unit, metric)
-        exact = r["runs"] == 1
-        iqm = f(r["iqm"]) + ("" if exact else interval(r["iqm_low"], r["iqm_high"], f))
-        mean = f(r["mean"]) + ("" if exact else interval(r["mean_low"], r["mean_high"], f))
-        body.append([r["scenario"], metric.heading, r["arch"], iqm, mean, f"{r['runs']} x {r['tasks']}"])
-    lines = markdown_table(
-        "**Aggregates over runs (rliable).** A run is one training seed at one n, scored by the mean "
-        "over its evaluation episodes; IQM (interquartile mean) and mean over runs x n. "
-        f"{REFERENCE} is the reference controller (no training: one exact run per n). {spread}",
-        ["scenario", "metric", "arch", "IQM", "mean", "runs x n"],
-        body,
-    )
-    body = []
-    for r in pairs:
-        metric = METRICS[r["metric"]]
-        p = f"{r['p_x_better']:.2f}" + interval(r["ci_low"], r["ci_high"], lambda v: f"{v:.2f}")
-        d = functools.partial(_difference, metric)
-        diff = d(r["difference"]) + interval(r["difference_low"], r["difference_high"], d) + f" {metric.unit}"
-        body.append([r["scenario"], metric.heading, r["x"], r["y"], p, diff, f"{r['runs_x']}, {r['runs_y']}"])
-    lines.append("")
-    lines += markdown_table(
-        "**Probability of improvement over runs (rliable), with the difference of means.** P(X > Y): "
-        "the chance that a run of X beats a run of Y at the same n (higher success; lower final distance "
-        "or episode length; a tie, or success rates within 1 percentage point, counts 1/2), averaged "
-        "over n. Difference: mean over n of (mean of X's "
-        "runs - mean of Y's runs), in percentage points, mm or steps (negative distance or length: X "
-        f"lower). {ONE_RUN_P if one_run else ''}"
-        "[95 % stratified-bootstrap CIs over runs where each trained side has several.]",
-        ["scenario", "metric", "X", "Y", "P(X > Y)", "difference X - Y", "runs X, Y"],
-        body,
-    )
-    return "\n".join(lines) + "\n"
-
-
-def _difference(metric: Metric, value: float) -> str:
-    """A difference already in the metric's unit, signed."""
-    return f"{value:+.{metric.unit_decimals}f}"

@@ -18,7 +18,7 @@ from softarm.report.data import seed_groups
 from softarm.report.labels import POLICIES, SCENARIOS
 from softarm.report.plotting import error_bars, save_figure
 from softarm.report.render import markdown_table, write_csv
-from softarm.stats import crossover_distribution, mean_difference, probability_of_improvement
+from softarm.stats import crossover_distribution, mean_difference, probability_of_improvement, within_tie
 
 PAIR = ARCH_PAIRS[0]
 """The default (X, Y) of :func:`improvement`: does distributed MAPPO improve on centralised PPO."""
@@ -48,8 +48,9 @@ def improvement_fields(x: str, y: str) -> tuple[str, ...]:
 
 def effect_verdict(metric: Metric, difference: float, low: float, high: float) -> str:
     """What the difference X - Y (in ``metric.unit``) says: ``X better``, ``Y better``, ``tie`` (a
-    difference within the metric's tie: 1 pp of success) or ``unresolved`` (its interval holds 0)."""
-    if abs(difference) < metric.tie * metric.scale:
+    difference within the metric's tie, 1 pp of success, in floating point: :func:`within_tie`) or
+    ``unresolved`` (its interval holds 0)."""
+    if metric.tie and within_tie(difference, metric.tie * metric.scale):
         return "tie"
     if low <= 0.0 <= high:
         return "unresolved"
@@ -136,7 +137,7 @@ def write_improvement(
         "P(X better): the probability that an episode of X ends closer to the target than an episode "
         "of Y (final distance), or succeeds where it fails (success), a tie counting 1/2: the "
         "Mann-Whitney statistic over all pairs of their episodes. Difference: mean of X - mean of Y, "
-        f"in mm or percentage points; a success difference below {tie:g} pp is a tie, and "
+        f"in mm or percentage points; a success difference of at most {tie:g} pp is a tie, and "
         f"'unresolved' means its interval holds 0. {spread}",
         [
             "Scenario",

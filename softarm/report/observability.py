@@ -17,10 +17,12 @@ and is listed as such.
 For each comparison and metric (success in pp, final distance in mm, :data:`METRICS`):
 
 - per n, the difference of means over runs, mean over the scenarios of (mean of X's runs - mean
-  of Y's), with a stratified-bootstrap 95 % CI over runs (:func:`~softarm.stats.run_mean_difference`),
+  of Y's), with a stratified-bootstrap 95 % CI over runs, each training's scenario scores resampled
+  together (:func:`~softarm.stats.run_mean_difference`),
   and rliable's probability of improvement over runs averaged over the scenarios, success rates
   within 1 pp counting as ties (:func:`~softarm.stats.run_probability_of_improvement`): effect
-  sizes, not tests;
+  sizes, not tests; with :data:`~softarm.significance.FEW_RUNS` or fewer runs a side that interval
+  is unreliable, and the row gives the n's own permutation p and its smallest attainable value;
 - one test pooling n: a permutation test of the training labels stratified by n, each training's
   scenario scores kept together (:func:`~softarm.significance.stratified_permutation_test`),
   statistic the mean over n and scenarios of the difference of means; then Holm's correction over
@@ -46,6 +48,7 @@ from softarm.config import ARCHS
 from softarm.lake.summary import scores
 from softarm.metrics import FINAL_DISTANCE, SUCCESS_RATE, Metric
 from softarm.significance import (
+    FEW_RUNS,
     holm,
     smallest_permutation_p,
     stratified_mean_difference,
@@ -180,12 +183,16 @@ def observability(
             base = {"comparison": comparison.name, "question": comparison.question, "metric": metric.name}
             base |= {"x": str(comparison.x), "y": str(comparison.y), "unit": metric.unit}
             per_n = []
+            whole = [0] * len(scenarios)  # a training's scenario scores are resampled together
             for n, (x, y) in zip(ns, strata):
-                diff, low, high = run_mean_difference(metric.scale * x, metric.scale * y, n_boot, seed=seed)
+                diff, low, high = run_mean_difference(
+                    metric.scale * x, metric.scale * y, n_boot, seed=seed, groups=whole
+                )
                 p_better, p_low, p_high = run_probability_of_improvement(
-                    metric.sign * x, metric.sign * y, tie=metric.tie, n_boot=n_boot, seed=seed
+                    metric.sign * x, metric.sign * y, tie=metric.tie, n_boot=n_boot, seed=seed, groups=whole
                 )
                 spread = x.shape[0] > 1 and y.shape[0] > 1
+                few = spread and min(x.shape[0], y.shape[0]) <= FEW_RUNS
                 per_n.append(p_better)
                 rows.append(
                     base
@@ -200,6 +207,7 @@ def observability(
                         "p_x_better_low": p_low if spread else None,
                         "p_x_better_high": p_high if spread else None,
                     }
+                    | (few_runs_test(x, y, permutations, seed) if few else {})
                 )
             xs, ys = [metric.scale * x for x, _ in strata], [metric.scale * y for _, y in strata]
             diff, low, high = stratified_mean_difference(xs, ys, n_boot, seed=seed)
@@ -226,6 +234,14 @@ def observability(
         row["p_holm"] = adjusted
         row["verdict"] = _verdict(row, adjusted)
     return rows, skipped
+
+
+def few_runs_test(x: np.ndarray, y: np.ndarray, permutations: int, seed: int) -> dict:
+    """A per-n row's ``p`` and ``p_floor`` beside its interval over :data:`FEW_RUNS` or fewer runs a
+    side: the permutation test of that n's training labels and the smallest p it can give; read
+    with the interval, outside Holm's family (which holds the pooled tests only)."""
+    _, p, _, _ = stratified_permutation_test([x], [y], permutations, seed=seed)
+    return {"p": p, "p_floor": smallest_permutation_p([(x.shape[0], y.shape[0])], permutations)}
 
 
 def _verdict(row: dict, adjusted: float) -> str:

@@ -24,6 +24,7 @@ from softarm.report.observability import (
 )
 from softarm.report.plotting import error_bars, save_figure
 from softarm.report.render import interval, markdown_table, write_csv
+from softarm.significance import FEW_RUNS
 
 FIELDS = (
     "comparison",
@@ -56,12 +57,12 @@ def caption(permutations: int, n_boot: int, seed: int, tests: int) -> str:
         "n, seed), scored in each scenario by the mean over its final evaluation episodes. Per n: "
         "*X - Y* is the mean over the scenarios of (mean of X's runs - mean of Y's runs), in "
         "percentage points (success) or mm (final distance, negative: X nearer the target), with a "
-        f"95 % stratified-bootstrap CI over runs ({n_boot} draws, runs resampled within each "
-        "scenario); *P(X better)* is rliable's probability of improvement, the share of pairs (a run "
+        f"95 % bootstrap CI over runs ({n_boot} draws, whole trainings resampled, each with its "
+        "scenario scores); *P(X better)* is rliable's probability of improvement, the share of pairs (a run "
         "of X, a run of Y) in which X's run is better (higher success, lower distance; success rates "
         "within 1 pp count 1/2), averaged over the scenarios, with its CI. These are effect sizes; "
         "the test is the *pooled* row: *X - Y* the mean over n of the per-n differences (CI resampling "
-        "within each n and scenario), *P(X better)* the mean over n; *p* the two-sided permutation "
+        "whole trainings within each n), *P(X better)* the mean over n; *p* the two-sided permutation "
         "test of the training labels stratified by n (within each n the trainings of X and Y are "
         "relabelled, each training's scenario scores kept together; statistic the pooled X - Y; "
         f"{permutations} Monte Carlo relabellings, seed {seed}, p = (1 + #{{|T*| >= |T|}}) / (1 + N), "
@@ -89,11 +90,16 @@ def observability_markdown(
         pooled = r["n"] == "pooled"
         n = f"pooled ({r['pooled_n']})" if pooled else r["n"]
         test = [f"{r['p']:.4f}", f"{r['p_holm']:.4f}", r["verdict"]] if pooled else ["", "", ""]
+        if not pooled and r.get("p") is not None:  # few runs a side: the interval alone misleads
+            test[0] = f"{r['p']:.4f} (smallest {r['p_floor']:.4f})"
+            diff += " (unreliable)"
         cells = [r["comparison"], r["question"], metric.short, n, f"{r['runs_x']}, {r['runs_y']}"]
         body.append([*cells, diff, p_better, *test])
     header = ["X vs Y", "question", "metric", "n", "runs X, Y", "X - Y [95 % CI]", "P(X better) [95 % CI]"]
     lines = markdown_table(caption(permutations, n_boot, seed, tests), [*header, "p", "Holm p", "verdict"], body)
     lines += unreachable(rows)
+    if any(r["n"] != "pooled" and r.get("p") is not None for r in rows):
+        lines += ["", FEW_RUNS_NOTE]
     lines += [
         "",
         "Settings: " + "; ".join(f"**{label}** {SETTINGS[label]} (`{lake}`)" for label, lake in lakes.items()),
@@ -102,6 +108,14 @@ def observability_markdown(
         lines += ["", "Not run (their settings or archs are not among the inputs):", ""]
         lines += [f"- {s['comparison']} ({s['question']}): {s['reason']}" for s in skipped]
     return "\n".join(lines) + "\n"
+
+
+FEW_RUNS_NOTE = (
+    f"**{FEW_RUNS} or fewer runs a side:** a per-n interval over so few trainings is *unreliable* (it "
+    "resamples a handful of values and comes out too narrow); such a row gives, in *p*, that n's own "
+    "two-sided permutation p of the training labels and the smallest p its run counts allow (0.1000 "
+    "for 3 against 3), outside Holm's correction."
+)
 
 
 def unreachable(rows: list[dict]) -> list[str]:

@@ -8,7 +8,6 @@ import scipy.stats
 from softarm.cli import main
 from softarm.metrics import FINAL_DISTANCE, SUCCESS_RATE
 from softarm.report.aggregate import (
-    aggregate_markdown,
     aggregates,
     improvements,
     performance_profiles,
@@ -16,6 +15,8 @@ from softarm.report.aggregate import (
     run_scores,
     score_matrices,
 )
+from softarm.report.aggregate_render import aggregate_markdown
+from softarm.significance import smallest_permutation_p
 from tests.report.conftest import (
     assert_rows_share_y,
     axes_grid,
@@ -156,3 +157,23 @@ def test_performance_profiles_rows_share_their_y_axis(drawn, tmp_path):
     profiles_figure(profiles, taus, tmp_path / "p.png")
     [fig] = drawn
     assert_rows_share_y(axes_grid(fig, 2))
+
+
+def test_three_runs_a_side_give_the_permutation_p_beside_an_unreliable_interval():
+    three = scores_frame({"mappo": MAPPO[:3, :1], "ppo": PPO[:3, :1], "scripted": PPO[:1, :1]})  # n = 2 only
+    pairs = {(r["metric"], r["x"], r["y"]): r for r in improvements(three, n_boot=200)}
+    learners = pairs["success_rate", "mappo", "ppo"]
+    assert learners["few_runs"] and learners["difference_low"] is not None
+    # Every MAPPO run above every PPO run: the observed split and its mirror, 2 of C(6, 3) = 20.
+    assert learners["p"] == pytest.approx(0.1) and learners["p_floor"] == pytest.approx(0.1)
+    reference = pairs["success_rate", "mappo", "scripted"]  # one exact run: no relabelling test
+    assert reference["few_runs"] and reference["p"] is None
+    md = aggregate_markdown(aggregates(three, n_boot=100), list(pairs.values()))
+    assert "| 3, 3 (interval unreliable; p 0.100, smallest 0.100) |" in md and "| 3, 1 (interval unreliable) |" in md
+    assert "3 or fewer runs on a trained side the difference's bootstrap interval is *unreliable*" in md
+    # Two n of 3 against 3: the strata's 20^2 relabellings, each with its mirror.
+    two = {r["metric"]: r for r in improvements(scores_frame({"mappo": MAPPO[:3], "ppo": PPO[:3]}), n_boot=100)}
+    assert two["success_rate"]["p"] == pytest.approx(smallest_permutation_p([(3, 3)] * 2)) == pytest.approx(2 / 400)
+    four = improvements(scores_frame({"mappo": MAPPO, "ppo": PPO}), n_boot=100)
+    assert not any(r["few_runs"] or r["p"] is not None for r in four)
+    assert "unreliable" not in aggregate_markdown([], four)

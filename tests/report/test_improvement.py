@@ -58,6 +58,10 @@ def test_effect_verdict_counts_small_success_differences_as_ties():
     assert effect_verdict(SUCCESS_RATE, 5.0, 2.0, 8.0) == "X better"
     assert effect_verdict(SUCCESS_RATE, -5.0, -8.0, -2.0) == "Y better"
     assert effect_verdict(FINAL_DISTANCE, -2.2, -2.5, -1.9) == "X better"  # X ends 2.2 mm closer
+    one_pp = 100 * (1.00 - 0.99)  # 1.0000000000000009: exactly the tie, up to rounding
+    assert effect_verdict(SUCCESS_RATE, one_pp, 0.5, 1.5) == "tie"
+    assert effect_verdict(SUCCESS_RATE, -one_pp, -1.5, -0.5) == "tie"
+    assert effect_verdict(SUCCESS_RATE, 1.1, 0.5, 1.5) == "X better"
     assert effect_verdict(FINAL_DISTANCE, 0.3, -0.1, 0.7) == "unresolved"
 
 

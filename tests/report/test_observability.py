@@ -110,6 +110,34 @@ def test_a_large_effect_survives_holm_and_an_exchangeable_comparison_does_not(re
     assert all("p_holm" not in r for r in rows if r["n"] != "pooled")  # per n: effect sizes only
 
 
+def test_per_n_intervals_resample_whole_trainings(result):
+    from softarm.stats import run_mean_difference
+
+    rows, _ = result
+    # Every seed scores the same in each scenario: its three scores are resampled together.
+    x = 100 * np.tile(np.array(SUCCESS["k0", "mappo"])[:, None], len(SCENARIOS))
+    y = 100 * np.tile(np.array(SUCCESS["full", "mappo"])[:, None], len(SCENARIOS))
+    row = _row(rows, "mappo (k0) vs mappo (full)", "success_rate", "4")
+    whole = run_mean_difference(x, y, n_boot=200, groups=[0] * len(SCENARIOS))
+    assert (row["difference_low"], row["difference_high"]) == pytest.approx(whole[1:])
+    assert whole[1:] != pytest.approx(run_mean_difference(x, y, n_boot=200)[1:])
+
+
+def test_three_runs_a_side_give_each_n_its_permutation_p(setting_lakes):
+    from softarm.report.observability_render import observability_markdown
+
+    runs = run_scores({label: final_episodes(lake) for label, lake in setting_lakes.items()})
+    rows, skipped = observability(runs.filter(pl.col("seed") < 3), n_boot=50, permutations=500)
+    cost = _row(rows, "mappo (k0) vs mappo (full)", "final_distance", "4")
+    assert cost["p"] == pytest.approx(0.1) and cost["p_floor"] == pytest.approx(0.1)  # 2 of C(6, 3)
+    assert all(r["p"] is not None for r in rows if r["n"] != "pooled")
+    table = observability_markdown(rows, skipped, {}, 500, 50, 0)
+    assert "+30.0 [" in table and " mm (unreliable) |" in table and "| 0.1000 (smallest 0.1000) |" in table
+    assert "**3 or fewer runs a side:**" in table
+    five = observability(runs, n_boot=20, permutations=100)[0]
+    assert all(r.get("p") is None for r in five if r["n"] != "pooled")
+
+
 def test_comparisons_without_their_settings_are_listed_as_not_run(result):
     _, skipped = result
     assert [s["comparison"] for s in skipped] == [c.name for c in FAMILY if "k1" in c.name]
