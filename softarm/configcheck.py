@@ -11,7 +11,7 @@ from typing import Any
 from softarm.budgets import PRESETS, resolve_preset
 from softarm.config import ARCHS, BASELINES, SCENARIOS
 from softarm.configfile import env_config
-from softarm.rl.hparams import resolve_hparams
+from softarm.rl.hparams import arch_hparams, resolve_hparams
 
 
 def validate_workflow_config(config: dict[str, Any]) -> None:
@@ -21,7 +21,8 @@ def validate_workflow_config(config: dict[str, Any]) -> None:
     own, and its typed parameter sets check the env, train and budget values and their cross-field
     rules (``physics.dt`` divides ``task.control_dt``; ``failure.actuator`` names an actuator,
     ``physics.n_elements`` has a forcing node and ``observation.neighbours`` is at most n - 1, for
-    every n of ``grid.n``; the task family's ranges).
+    every n of ``grid.n``; the task family's ranges; a reward variant of ``grid.archs`` and
+    ``train.reward`` agree).
     ValueError names the key.
     """
     for key, names in (("archs", ARCHS), ("scenarios", SCENARIOS), ("baselines", BASELINES)):
@@ -35,7 +36,9 @@ def validate_workflow_config(config: dict[str, Any]) -> None:
             env.observation.check(n)
         except ValueError as err:
             raise ValueError(f"env.{err} (n = {n} is in grid.n)") from None
-    resolve_hparams(config)
+    hparams = resolve_hparams(config)
+    for arch in config["grid"].get("archs", ()):
+        arch_hparams(arch, hparams)
     resolve_preset(config, config["budget"])
     for name in config.get("budgets") or {}:
         if name not in PRESETS:

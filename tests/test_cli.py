@@ -131,7 +131,8 @@ HOSTILE = {
     ),
     "arch sac": Hostile(
         (*EVALUATE, "--checkpoint", "CKPT"),
-        f"checkpoint CKPT {CRAFTED}arch must be one of ppo, mappo, ippo, mappo_nomsg, got 'sac'",
+        f"checkpoint CKPT {CRAFTED}arch must be one of ppo, mappo, ippo, mappo_nomsg, ppo_shaped, mappo_team, "
+        "got 'sac'",
         2,
         "crafted",
     ),

@@ -163,7 +163,7 @@ def test_workflow_config_checks_env_train_and_budget(config, key):
     [
         (
             {"grid": {"n": [2], "archs": ["ppo", "sac"]}},
-            "grid.archs must hold only ppo, mappo, ippo, mappo_nomsg; got 'sac'",
+            "grid.archs must hold only ppo, mappo, ippo, mappo_nomsg, ppo_shaped, mappo_team; got 'sac'",
         ),
         ({"grid": {"n": [2], "baselines": ["oracle"]}}, "grid.baselines must hold only random, scripted; got 'oracle'"),
         ({"budgets": {"tiny": {}}}, "budgets.tiny is not a budget preset (one of smoke, default, paper)"),

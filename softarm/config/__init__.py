@@ -16,6 +16,7 @@ from softarm.config.env import DisturbanceParams, EnvConfig, FailureParams, Obse
 from softarm.config.fields import Range, check_choices, check_interval, check_ranges, from_mapping, to_dict
 from softarm.config.names import (
     ARCH_PAIRS,
+    ARCH_VARIANTS,
     ARCHS,
     BASELINES,
     MAX_ELEMENTS,
@@ -30,12 +31,14 @@ from softarm.config.names import (
     STARTS,
     SUCCESS_RULES,
     TARGET_MODES,
+    base_arch,
 )
 from softarm.config.physics import PhysicsParams
 
 __all__ = [
     "ARCHS",
     "ARCH_PAIRS",
+    "ARCH_VARIANTS",
     "BASELINES",
     "MAX_ELEMENTS",
     "MAX_SECTIONS",
@@ -56,6 +59,7 @@ __all__ = [
     "PhysicsParams",
     "Range",
     "TaskParams",
+    "base_arch",
     "check_choices",
     "check_interval",
     "check_ranges",

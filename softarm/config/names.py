@@ -21,20 +21,41 @@ SUCCESS_RULES = ("reach", "hold", "none")
 paper's), ``task.hold_steps`` consecutive steps within it, or nothing (tracking)."""
 SCENARIOS = ("nominal", "disturbance", "actuator_failure")
 """Scenario 1, 2 and 3 of the paper."""
-ARCHS = ("ppo", "mappo", "ippo", "mappo_nomsg")
+ARCH_VARIANTS = {
+    "ppo_shaped": ("ppo", {"reward": "shaped"}),
+    "mappo_team": ("mappo", {"reward": "team"}),
+}
+"""The learners that are another's modules trained with other ``train`` settings, as (base arch,
+settings): PPO on the agents' shaped reward (mean_i r_i) and MAPPO on the team reward r, the two
+cells that, with ppo and mappo, cross architecture with reward (``train.reward``,
+docs/interpretation.md). A grid holds them beside their bases in one workflow directory."""
+ARCHS = ("ppo", "mappo", "ippo", "mappo_nomsg", *ARCH_VARIANTS)
 """The learners (softarm.rl.networks): centralised PPO and distributed MAPPO, the paper's two,
-and two ablations of MAPPO: IPPO (no messages, per-agent critics on o_i) and MAPPO without
-messages (c_i = 0, the centralised critic kept)."""
+two ablations of MAPPO: IPPO (no messages, per-agent critics on o_i) and MAPPO without
+messages (c_i = 0, the centralised critic kept), and the reward variants of ``ARCH_VARIANTS``."""
 ARCH_PAIRS = (
     ("mappo", "ppo"),
     ("mappo_nomsg", "ppo"),
     ("mappo", "mappo_nomsg"),
     ("mappo_nomsg", "ippo"),
     ("mappo", "ippo"),
+    ("mappo", "mappo_team"),
+    ("ppo_shaped", "ppo"),
+    ("mappo", "ppo_shaped"),
+    ("mappo_team", "ppo"),
 )
 """The (X, Y) whose P(X beats Y) the reports give when both are in the grid: the paper's comparison;
 the decentralised actors on per-agent rewards (without messages); the message channel; the
-centralised critic (docs/interpretation.md); and messages and critic at once."""
+centralised critic (docs/interpretation.md); messages and critic at once; then the reward with the
+architecture held (MAPPO, then PPO, on the shaped reward against the team reward) and the
+architecture with the reward held (shaped, then team)."""
+
+
+def base_arch(arch: str) -> str:
+    """The arch whose modules ``arch`` trains: its base where it is one of ``ARCH_VARIANTS``."""
+    return ARCH_VARIANTS[arch][0] if arch in ARCH_VARIANTS else arch
+
+
 PAPER_ARCHS = ("ppo", "mappo")
 """The paper's two learners: the default grid, and the learners the benchmarks project the paper's workflow for."""
 BASELINES = ("random", "scripted")

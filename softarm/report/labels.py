@@ -45,6 +45,24 @@ POLICIES = {
             "MAPPO without messages",
             "tab:brown",
         ),
+        Policy(
+            "ppo_shaped",
+            "ppo_shaped",
+            "PPO, shaped r",
+            "PPO on the shaped reward",
+            "PPO on the shaped reward",
+            "centralised PPO on the agents' shaped reward (mean of the r_i)",
+            "tab:cyan",
+        ),
+        Policy(
+            "mappo_team",
+            "mappo_team",
+            "MAPPO, team r",
+            "MAPPO on the team reward",
+            "MAPPO on the team reward",
+            "distributed MAPPO on the team reward r",
+            "tab:red",
+        ),
         Policy("random", "random", "Random", "Random", "random", "the random policy", "tab:gray"),
         Policy(
             "scripted",
@@ -58,7 +76,8 @@ POLICIES = {
     )
 }
 """Every arch of the lake. The tables' rows abbreviate the message-free ablation (``MAPPO, no msg``)
-to fit a column; legends and prose spell it out."""
+and the reward variants (``PPO, shaped r``) to fit a column; legends and prose spell them out. Each
+variant's colour is a neighbour of its base's."""
 REFERENCE = "scripted"
 """The controller every learner is ranked against: no training, no noise, one exact run per n."""
 REFERENCE_LABEL = POLICIES[REFERENCE].row

@@ -9,15 +9,17 @@ dataclass is built (:class:`softarm.config.Range`). How much a training gets is 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import Any, ClassVar
 
-from softarm.config import MAX_SECTIONS, Range, check_ranges, from_mapping
+from softarm.config import ARCH_VARIANTS, MAX_SECTIONS, Range, check_ranges, from_mapping
 from softarm.rl.precision import PRECISIONS
 
 ENTROPIES = ("gaussian", "per_dim", "squashed")
 MESSAGES = ("mean_field", "neighbours")
 """MAPPO's message topologies (``train.messages``, docs/interpretation.md)."""
+REWARDS = ("paper", "team", "shaped")
+"""What the learners are trained on (``train.reward``, :func:`softarm.rl.rollout.head_rewards`)."""
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,13 @@ class Hyperparams:
     message_rounds: int = 1
     """Rounds of message passing per control step with ``messages: neighbours``; in 1..11
     (MAX_SECTIONS - 1: more reach no farther); ``mean_field`` is one round."""
+    reward: str = "paper"
+    """What each learner's heads are trained on (r and r_i: :func:`softarm.envs.reward.rewards`):
+    ``paper``, the paper's, PPO on the team reward r and agent i of a per-agent learner on its
+    shaped r_i; ``team``, r for every head (each agent gets r); ``shaped``, the agents' shaped
+    rewards for every learner (PPO on mean_i r_i, agent i on r_i). ``team`` and ``shaped`` train
+    PPO and MAPPO on the same reward, so that their comparison isolates the architecture
+    (docs/interpretation.md)."""
     init_log_std: float = -0.5
     """Initial log standard deviation of the pre-tanh Gaussian (not given by the paper); in [-20, 20]."""
     log_std_min: float = -math.inf
@@ -118,6 +127,8 @@ class Hyperparams:
             raise ValueError(f"train.precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
         if self.entropy not in ENTROPIES:
             raise ValueError(f"train.entropy must be one of {', '.join(ENTROPIES)}, got {self.entropy!r}")
+        if self.reward not in REWARDS:
+            raise ValueError(f"train.reward must be one of {', '.join(REWARDS)}, got {self.reward!r}")
         if self.messages not in MESSAGES:
             raise ValueError(f"train.messages must be one of {', '.join(MESSAGES)}, got {self.messages!r}")
         if self.messages == "mean_field" and self.message_rounds != 1:
@@ -134,3 +145,19 @@ class Hyperparams:
 def resolve_hparams(config: dict[str, Any]) -> Hyperparams:
     """The :class:`Hyperparams` of a loaded config mapping (its ``train`` section)."""
     return from_mapping(Hyperparams, config.get("train"), prefix="train")
+
+
+def arch_hparams(arch: str, hp: Hyperparams) -> Hyperparams:
+    """``hp`` with the settings ``arch`` trains with where it is one of ``ARCH_VARIANTS`` (as is
+    otherwise). A config that sets one of them otherwise than its default is refused (ValueError
+    naming it): the grid's ``train`` section holds for the other archs, the variant fixes its own."""
+    if arch not in ARCH_VARIANTS:
+        return hp
+    base, settings = ARCH_VARIANTS[arch]
+    defaults = {f.name: f.default for f in fields(Hyperparams)}
+    for key, value in settings.items():
+        if getattr(hp, key) not in (value, defaults[key]):
+            raise ValueError(
+                f"train.{key} is {getattr(hp, key)!r}, but arch {arch} is {base} with train.{key} {value!r}"
+            )
+    return replace(hp, **settings)

@@ -28,7 +28,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from softarm.config import ObservationParams
+from softarm.config import ObservationParams, base_arch
 from softarm.envs.observations import agent_obs_dim, local_observation_layout, state_dim
 from softarm.rl.hparams import Hyperparams
 
@@ -69,7 +69,7 @@ class CentralisedPPO(nn.Module):
     """One Tanh-Gaussian actor on s giving the joint action (3n), and V(s)."""
 
     arch = "ppo"
-    team_reward = True
+    team_reward = True  # its reward under train.reward: paper (softarm.rl.rollout.trains_on_team_reward)
 
     def __init__(self, n_sections: int, hp: Hyperparams, critic: bool = True) -> None:
         super().__init__()
@@ -106,9 +106,10 @@ def observation_index(n: int) -> torch.Tensor:
 
 
 class PerAgent(nn.Module):
-    """What the per-agent architectures share: n heads of 3 action dims, the per-agent rewards,
-    and each agent's observation o_i gathered from s (``observation``: the paper's ``full`` o_i
-    by default, or a ``local`` one, as :func:`softarm.envs.observations.agent_observations` defines them)."""
+    """What the per-agent architectures share: n heads of 3 action dims, the per-agent rewards
+    (under ``train.reward: paper``), and each agent's observation o_i gathered from s
+    (``observation``: the paper's ``full`` o_i by default, or a ``local`` one, as
+    :func:`softarm.envs.observations.agent_observations` defines them)."""
 
     team_reward = False
 
@@ -283,15 +284,16 @@ ARCH_MODULES = {
     "ippo": IndependentPPO,
     "mappo_nomsg": functools.partial(DistributedMAPPO, messages=False),
 }
-"""The modules of each value of ``softarm.config.ARCHS``."""
+"""The modules of each value of ``softarm.config.ARCHS`` but its reward variants, which are their base's."""
 
 
 def build_agent(
     arch: str, n_sections: int, hp: Hyperparams, critic: bool = True, observation: ObservationParams | None = None
 ) -> Agent:
-    """The modules of ``arch``; ``critic=False`` builds the actor side only (execution).
-    ``observation`` (default: the paper's full o_i) is what the per-agent actors observe, and
-    IPPO's critics; ``ppo`` sees s whatever it is."""
+    """The modules of ``arch`` (of its base arch for a variant of ``ARCH_VARIANTS``); ``critic=False``
+    builds the actor side only (execution). ``observation`` (default: the paper's full o_i) is what
+    the per-agent actors observe, and IPPO's critics; ``ppo`` sees s whatever it is."""
+    arch = base_arch(arch)
     if arch == "ppo":
         return CentralisedPPO(n_sections, hp, critic)
     return ARCH_MODULES[arch](n_sections, hp, critic, observation=observation)

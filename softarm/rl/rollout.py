@@ -64,7 +64,7 @@ class Rollout(NamedTuple):
     u: torch.Tensor
     """[T, B, H, A] pre-tanh actions; the env received f_max * tanh(u)."""
     reward: torch.Tensor
-    """[T, B, H] team reward (PPO) or per-agent rewards (MAPPO)."""
+    """[T, B, H] what each head is trained on (:func:`head_rewards`)."""
     terminated: torch.Tensor
     """[T, B] float 1 on success or blow-up (no bootstrap)."""
     done: torch.Tensor
@@ -81,6 +81,20 @@ class EpisodeStats(NamedTuple):
     episodes: int
 
 
+def head_rewards(reward: np.ndarray, agent_rewards: np.ndarray, heads: int, team: bool) -> np.ndarray:
+    """[B, H] the reward of each of ``heads`` heads: the team reward r [B] for every head
+    (``team``), or the agents' shaped rewards r_i [B, n], one per head, their mean for one head."""
+    if team:
+        return np.repeat(reward[:, None], heads, axis=1)
+    return agent_rewards.mean(axis=1, keepdims=True) if heads == 1 else agent_rewards
+
+
+def trains_on_team_reward(agent: torch.nn.Module, reward: str) -> bool:
+    """Whether ``agent``'s heads get the team reward under ``train.reward`` (else the shaped r_i):
+    under ``paper`` the arch's own (r for PPO, r_i for the per-agent learners)."""
+    return agent.team_reward if reward == "paper" else reward == "team"
+
+
 def collect_rollout(
     env: ArmBatch,
     agent: torch.nn.Module,
@@ -89,9 +103,10 @@ def collect_rollout(
     state: np.ndarray,
     episode: dict[str, np.ndarray],
     steps: int,
-    team_reward: bool,
+    reward: str,
 ) -> tuple[Rollout, np.ndarray, EpisodeStats]:
-    """Run ``steps`` control steps of every arm from ``state`` [B, 6n+3] (raw), sampling actions.
+    """Run ``steps`` control steps of every arm from ``state`` [B, 6n+3] (raw), sampling actions;
+    each head is trained on what ``reward`` (``train.reward``) gives it.
 
     The actor runs in fp32 whatever ``train.precision``: at 32 rows bf16 autocast is slower
     (casts outweigh the matmuls), and the behaviour policy is then exactly the evaluated one.
@@ -109,6 +124,7 @@ def collect_rollout(
     terminated = np.empty((steps, batch), dtype=np.float32)
     done = np.empty((steps, batch), dtype=np.float32)
     returns, lengths, successes = [], [], []
+    team = trains_on_team_reward(agent, reward)
     std = torch.exp(policy_log_std(agent).detach())
     x = norm(state)
     with torch.no_grad():
@@ -122,7 +138,7 @@ def collect_rollout(
                 norm.update(result.final_state)
             final_obs[t] = norm(result.final_state)
             x = norm(result.state)
-            rewards[t] = torch.from_numpy(result.reward[:, None] if team_reward else result.agent_rewards)
+            rewards[t] = torch.from_numpy(head_rewards(result.reward, result.agent_rewards, heads, team))
             terminated[t] = result.terminated
             ended = result.terminated | result.truncated
             done[t] = ended

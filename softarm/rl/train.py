@@ -26,7 +26,7 @@ from softarm.envs.observations import state_dim
 from softarm.envs.task import TaskStream
 from softarm.lake.schema import TRAINING
 from softarm.rl.checkpoint import link_checkpoint, save_checkpoint
-from softarm.rl.hparams import Hyperparams, resolve_hparams
+from softarm.rl.hparams import Hyperparams, arch_hparams, resolve_hparams
 from softarm.rl.networks import build_agent
 from softarm.rl.ppo import make_batch, make_optimizer, ppo_update
 from softarm.rl.precision import Precision, announce, resolve_precision
@@ -66,7 +66,8 @@ class RunSpec:
         }
 
     def config_hash(self) -> str:
-        """Hash of the configuration shared by a grid (budget, hyperparameters, env), not of arch/n/seed."""
+        """Hash of the configuration shared by a grid (budget, hyperparameters, env), not of arch/n/seed
+        (a reward variant's hyperparameters are its own: ``ARCH_VARIANTS``)."""
         shared = {k: v for k, v in self.resolved().items() if k in ("budget", "train", "env")}
         return hashlib.sha256(json.dumps(shared, sort_keys=True).encode()).hexdigest()[:16]
 
@@ -86,7 +87,8 @@ def resolve_spec(arch: str, n: int, seed: int, budget: str, config_path: str | P
         env.observation.check(n)
     except ValueError as err:
         raise ValueError(f"env.{err}") from None
-    return RunSpec(arch, n, seed, budget, resolve_preset(config, budget).train, resolve_hparams(config), env)
+    hparams = arch_hparams(arch, resolve_hparams(config))
+    return RunSpec(arch, n, seed, budget, resolve_preset(config, budget).train, hparams, env)
 
 
 class Learner:
@@ -125,7 +127,7 @@ class Learner:
             self.state,
             self.episode,
             self.spec.budget.steps_per_arm,
-            team_reward=self.agent.team_reward,
+            reward=self.spec.hparams.reward,
         )
 
     def step(self) -> dict[str, float]:

@@ -149,7 +149,7 @@ HOSTILE = [
         "training-arch-unknown",
         None,
         [[*INGEST, "--arch", "sac", "--seed", "0"]],
-        "--arch must be one of ppo, mappo, ippo, mappo_nomsg; got 'sac'",
+        "--arch must be one of ppo, mappo, ippo, mappo_nomsg, ppo_shaped, mappo_team; got 'sac'",
     ),
     # Writes that a link would take out of the working directory.
     (

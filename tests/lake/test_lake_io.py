@@ -101,7 +101,8 @@ def test_partition_keys_and_names_are_checked(tmp_path):
         (
             EPISODES,
             {"arch": "sac"},
-            "lake partition arch='sac' must be one of ppo, mappo, ippo, mappo_nomsg, random, scripted",
+            "lake partition arch='sac' must be one of ppo, mappo, ippo, mappo_nomsg, ppo_shaped, mappo_team, "
+            "random, scripted",
         ),
         (
             EPISODES,

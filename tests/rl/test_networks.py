@@ -3,7 +3,7 @@ import pytest
 import torch
 from torch import nn
 
-from softarm.config import ARCHS, ObservationParams
+from softarm.config import ARCHS, ObservationParams, base_arch
 from softarm.envs.observations import agent_observations
 from softarm.rl.hparams import Hyperparams
 from softarm.rl.networks import DistributedMAPPO, IndependentPPO, StackedLinear, build_agent, observation_index
@@ -100,7 +100,8 @@ def test_mappo_without_messages_is_mappo_with_c_zero():
 @pytest.mark.parametrize("arch", ARCHS)
 def test_every_arch_builds_with_its_reward_and_heads(arch):
     agent = build_agent(arch, 3, Hyperparams())
-    assert agent.arch == arch and agent.heads == (1 if arch == "ppo" else 3) and agent.team_reward == (arch == "ppo")
+    base = base_arch(arch)  # a reward variant has its base's modules
+    assert agent.arch == base and agent.heads == (1 if base == "ppo" else 3) and agent.team_reward == (base == "ppo")
     s = torch.randn(2, 6 * 3 + 3)
     assert agent.mean(s).reshape(2, -1).shape == (2, 9) and agent.value(s).shape == (2, agent.heads)
     actor_side = build_agent(arch, 3, Hyperparams(), critic=False)

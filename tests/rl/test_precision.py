@@ -63,7 +63,7 @@ def test_next_values_reused_from_the_following_step_equal_a_direct_evaluation():
         arms.reset(),
         {"return": np.zeros(4)},
         20,
-        team_reward=True,
+        "paper",
     )
     assert stats.episodes >= 8
     with torch.no_grad():

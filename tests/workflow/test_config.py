@@ -8,7 +8,10 @@ from tests.workflow.workflow_helpers import assert_stopped_before_any_job, snake
 @pytest.mark.parametrize(
     ("override", "expected"),
     [
-        ({"grid": {"archs": ["ppo", "sac"]}}, ["grid.archs must hold only ppo, mappo, ippo, mappo_nomsg; got 'sac'"]),
+        (
+            {"grid": {"archs": ["ppo", "sac"]}},
+            ["grid.archs must hold only ppo, mappo, ippo, mappo_nomsg, ppo_shaped, mappo_team; got 'sac'"],
+        ),
         ({"grid": {"n": [0]}}, ["0 is less than the minimum of 1", "['grid']['n']"]),
         ({"grid": {"n": [2, 13]}}, ["13 is greater than the maximum of 12", "['grid']['n']"]),
         ({"budgets": {"smoke": {"train": {"updates": -5}}}}, ["['budgets']['smoke']['train']['updates']"]),

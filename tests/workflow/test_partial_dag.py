@@ -101,8 +101,23 @@ def test_ablation_override_adds_the_two_ablations_as_archs(workdir):
     trainings = 4 * 4 * 5  # (arch, n, seed)
     assert counts["train"] == trainings and counts["evaluate"] == 3 * trainings
     assert counts["evaluate_curve"] == trainings and counts["evaluate_baseline"] == 2 * 4 * 3
-    assert counts["improvement"] == len(ARCH_PAIRS) == 5 and counts["render"] == 4
+    pairs = [(x, y) for x, y in ARCH_PAIRS if {x, y} <= {"ppo", "mappo", "ippo", "mappo_nomsg"}]
+    assert counts["improvement"] == len(pairs) == 5 and counts["render"] == 4
     for arch in ("ippo", "mappo_nomsg"):
         assert f"results/runs/{arch}/n12/seed4/checkpoints/update_00300.pt" in result.stdout + result.stderr
-    for x, y in ARCH_PAIRS:
+    for x, y in pairs:
         assert f"results/tables/{x}_vs_{y}.md" in result.stdout + result.stderr
+
+def test_reward_override_runs_the_two_by_two_in_one_directory(workdir):
+    result = snakemake(workdir, "-n", "--configfile", "config.yaml", "workflow/overrides/reward.yaml")
+    assert result.returncode == 0, result.stderr[-3000:]
+    log = result.stdout + result.stderr
+    counts = job_counts(log)
+    trainings = 4 * 3 * 5  # (arch, n, seed)
+    assert counts["train"] == trainings and counts["evaluate"] == 3 * trainings
+    assert counts["evaluate_baseline"] == 2 * 3 * 3 and counts["render"] == 4
+    archs = {"ppo", "ppo_shaped", "mappo", "mappo_team"}
+    pairs = [(x, y) for x, y in ARCH_PAIRS if {x, y} <= archs]
+    assert counts["improvement"] == len(pairs) == 5 and {x for pair in pairs for x in pair} == archs
+    for x, y in pairs:
+        assert f"results/tables/{x}_vs_{y}.md" in log

@@ -10,6 +10,7 @@ from softarm.config import (
     ARCHS as ALL_ARCHS,
     BASELINES as ALL_BASELINES,
     SCENARIOS as ALL_SCENARIOS,
+    base_arch,
     to_dict,
 )
 from softarm.configcheck import validate_workflow_config
@@ -131,7 +132,7 @@ def train_priority(wildcards):
     """Longest trainings first, so that the largest MAPPO does not start last and set the wall
     time: MAPPO's update grows with n (one actor head per agent, an n-output critic), PPO's
     barely does (`softarm bench workflow`)."""
-    return 1 + int(wildcards.n) if wildcards.arch == "mappo" else 1
+    return 1 + int(wildcards.n) if base_arch(wildcards.arch) == "mappo" else 1
 
 
 def train_config_json():

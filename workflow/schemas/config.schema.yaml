@@ -60,7 +60,8 @@ properties:
         type: array
         description: >-
           Learners (softarm.config.ARCHS); ppo is the centralised policy, mappo the distributed
-          one, ippo and mappo_nomsg the ablations of MAPPO (docs/interpretation.md).
+          one, ippo and mappo_nomsg the ablations of MAPPO, ppo_shaped and mappo_team the two
+          trained on the other's reward (train.reward; docs/interpretation.md).
         items: {type: string}
         minItems: 1
         uniqueItems: true
@@ -145,7 +146,8 @@ properties:
     type: object
     description: >-
       Overrides of the PPO/MAPPO hyperparameters (softarm.rl.hparams.Hyperparams; each number's
-      range is in its field's docstring and checked by softarm before any job).
+      range is in its field's docstring and checked by softarm before any job), e.g. reward:
+      paper | team | shaped, what the learners are trained on.
     default: {}
   budgets:
     type: object
