@@ -7,9 +7,19 @@ import sys
 import zipfile
 from pathlib import Path
 
+import pytest
 import yaml
 
+from softarm.rl.precision import EMULATED_BF16_PENALTY, native_bf16
+
 ROOT = Path(__file__).resolve().parents[2]
+
+needs_native_bf16 = pytest.mark.skipif(
+    not native_bf16(),
+    reason=f"bf16 is emulated on this CPU (no AVX-512 BF16, AMX or Arm BF16), {EMULATED_BF16_PENALTY}: "
+    "these bf16 trainings run where bf16 is native",
+)
+"""Marks a test that trains in bf16: minutes where bf16 is emulated, so it runs only where bf16 is native."""
 
 
 def write_config(path: Path, budget: dict | None = None, train: dict | None = None, env: dict | None = None) -> Path:

@@ -8,7 +8,7 @@ from softarm.envs.core import ArmBatch
 from softarm.evaluation.trained import load_policy
 from softarm.rl.train import resolve_spec, train
 from softarm.tracking import Tracker
-from tests.rl.rl_helpers import write_config
+from tests.rl.rl_helpers import needs_native_bf16, write_config
 
 # A target 0.2 m from the rest tip, a short horizon: reachable within a few updates.
 EASY = {"task": {"target": [0.95, 0.15, 0.1], "horizon": 200}}
@@ -22,7 +22,7 @@ def final_tip_distance(policy, n: int, steps: int = 200) -> float:
     return float(np.linalg.norm(state[:, 3 * n - 3 : 3 * n] - np.asarray(policy.env_config.task.target), axis=1).mean())
 
 
-@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+@pytest.mark.parametrize("precision", ["fp32", pytest.param("bf16", marks=needs_native_bf16)])
 @pytest.mark.parametrize("arch", ["ppo", "mappo"])
 def test_tiny_budget_improves_return(tmp_path, arch, precision):
     config = write_config(

@@ -18,7 +18,7 @@ from softarm.rl.ppo import make_batch
 from softarm.rl.rollout import RunningNorm, collect_rollout, gae
 from softarm.rl.rundir import RunDir
 from softarm.rl.train import Learner, resolve_spec, train
-from tests.rl.rl_helpers import write_config
+from tests.rl.rl_helpers import needs_native_bf16, write_config
 
 
 @pytest.mark.parametrize("bad", ["fp16", "BF16", "", 16])
@@ -72,6 +72,7 @@ def test_next_values_reused_from_the_following_step_equal_a_direct_evaluation():
     torch.testing.assert_close(make_batch(agent, rollout, hp).advantage, adv.reshape(-1, 1), rtol=0, atol=1e-6)
 
 
+@needs_native_bf16
 @pytest.mark.parametrize("arch", ["ppo", "mappo"])
 def test_bf16_resume_is_bit_identical(tmp_path, arch):
     budget = {"updates": 4, "rollout_steps": 256, "num_arms": 8, "checkpoint_every": 4}

@@ -1,8 +1,15 @@
-"""The config is validated, naming the bad key, before any job runs; the workflow lints clean."""
+"""The config is validated, naming the bad key, before any job runs; the workflow lints clean.
+
+The validators the Snakefile and common.smk call decide each case in process (checked_config); one
+case per call site goes through snakemake, which must stop before any job.
+"""
+
+import time
 
 import pytest
+import yaml
 
-from tests.workflow.workflow_helpers import assert_stopped_before_any_job, snakemake
+from tests.workflow.workflow_helpers import assert_refused, assert_stopped_before_any_job, checked_config, snakemake
 
 
 @pytest.mark.parametrize(
@@ -38,7 +45,18 @@ from tests.workflow.workflow_helpers import assert_stopped_before_any_job, snake
         ({"env": {"task": {"horizon": 0}}}, ["task.horizon"]),
     ],
 )
-def test_bad_config_stops_before_any_job(workdir, override, expected):
+def test_bad_config_is_refused_naming_the_key(tmp_path, override, expected):
+    path = tmp_path / "override.yaml"
+    path.write_text(yaml.safe_dump(override))
+    with pytest.raises(Exception) as err:  # ValueError from softarm, WorkflowError from the schema
+        checked_config(path)
+    assert_refused(err.value, expected)
+
+
+def test_bad_config_stops_before_any_job(workdir):
+    # The schema's call in the Snakefile, end to end.
+    override = {"grid": {"n": [2, 13]}}
+    expected = ["13 is greater than the maximum of 12", "['grid']['n']"]
     assert_stopped_before_any_job(snakemake(workdir, "-n", overrides=override), expected, workdir)
 
 
@@ -54,10 +72,21 @@ def test_bad_config_stops_before_any_job(workdir, override, expected):
     ],
     ids=["duplicate key", "alias bomb"],
 )
-def test_a_config_file_snakemake_reads_leniently_stops_the_run_at_once(workdir, text, expected):
-    (workdir / "override.yaml").write_text(text)
+def test_a_config_file_snakemake_reads_leniently_is_refused_at_once(tmp_path, text, expected):
+    path = tmp_path / "override.yaml"
+    path.write_text(text)
+    start = time.monotonic()
+    with pytest.raises(ValueError) as err:
+        checked_config(path)
+    assert time.monotonic() - start < 10
+    assert_refused(err.value, expected)
+
+
+def test_a_config_file_snakemake_reads_leniently_stops_the_run_at_once(workdir):
+    # The strict re-reading in common.smk, end to end: Snakemake alone would keep the last 'budget'.
+    (workdir / "override.yaml").write_text("budget: smoke\ngrid: {n: [2]}\nbudget: paper\n")
     result = snakemake(workdir, "-n", "--configfile", "override.yaml", timeout=120)
-    assert_stopped_before_any_job(result, expected, workdir)
+    assert_stopped_before_any_job(result, ["override.yaml: duplicate key 'budget' (line 3)"], workdir)
 
 
 def test_defaults_fill_missing_sections(workdir):

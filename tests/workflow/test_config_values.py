@@ -5,7 +5,7 @@ import re
 
 import pytest
 
-from tests.workflow.workflow_helpers import assert_stopped_before_any_job, snakemake
+from tests.workflow.workflow_helpers import assert_refused, checked_config, snakemake
 
 NOTATION = {
     "env": "{physics: {youngs_modulus: 2.0e6, dt: 2.5e-4}, task: {horizon: 1e3}}",
@@ -58,13 +58,15 @@ def test_scientific_notation_via_config_on_the_command_line(workdir):
         ("env={task: {horizon: 1e3x}}", ["env.task.horizon must be an integer, got '1e3x'"]),
     ],
 )
-def test_bad_value_via_config_stops_before_any_job(workdir, config, expected):
-    assert_stopped_before_any_job(snakemake(workdir, "-n", "--config", "budget=smoke", config), expected, workdir)
+def test_bad_value_via_config_is_refused(config, expected):
+    with pytest.raises(ValueError) as err:
+        checked_config(config=("budget=smoke", config))
+    assert_refused(err.value, expected)
 
 
 def test_actuator_is_checked_against_every_n_of_the_grid(workdir):
-    fine = snakemake(workdir, "-n", "--config", "budget=smoke", "grid={n: [8, 4]}", "env={failure: {actuator: 3}}")
-    assert fine.returncode == 0, fine.stderr
+    checked_config(config=("budget=smoke", "grid={n: [8, 4]}", "env={failure: {actuator: 3}}"))
+    # softarm's checks in common.smk, end to end: the run stops before any job.
     bad = snakemake(workdir, "-n", "--config", "budget=smoke", "grid={n: [8, 3]}", "env={failure: {actuator: 3}}")
     output = bad.stdout + bad.stderr
     assert bad.returncode != 0 and "env.failure.actuator must be in 0..2 for n_sections=3, got 3" in output

@@ -54,6 +54,32 @@ def snakemake(workdir: Path, *args: str, overrides: dict | None = None, timeout:
     return subprocess.run(cmd, cwd=workdir, env=workflow_env(), capture_output=True, text=True, timeout=timeout)
 
 
+def checked_config(*configfiles: Path, config: tuple[str, ...] = (), base: Path = REPO / "config.yaml") -> dict:
+    """What the Snakefile and workflow/rules/common.smk do with the config before any job, in
+    process: ``base``, each ``--configfile`` and the ``--config`` entries merged as Snakemake merges
+    them, numbers resolved, the schema (filling its defaults), each file read again strictly, then
+    softarm's checks. Raises what would stop the run; returns the config the rules read."""
+    from snakemake.cli import parse_config
+    from snakemake.common.configfile import load_configfile
+    from snakemake.utils import update_config, validate
+
+    from softarm.configcheck import validate_workflow_config
+    from softarm.configfile import load_config, resolve_scalars
+
+    overrides = {}
+    for path in configfiles:
+        update_config(overrides, load_configfile(path))
+    update_config(overrides, parse_config(list(config)))
+    merged = load_configfile(base)
+    update_config(merged, overrides)
+    merged = resolve_scalars(merged)
+    validate(merged, schema=str(REPO / "workflow/schemas/config.schema.yaml"))
+    for path in (*configfiles, base):
+        load_config(path)
+    validate_workflow_config(merged)
+    return merged
+
+
 def job_counts(output: str) -> dict[str, int]:
     """The 'Job stats' table of a (dry) run: rule -> jobs; empty when nothing is to be done."""
     counts = {}
@@ -66,6 +92,15 @@ def job_counts(output: str) -> dict[str, int]:
             break
         counts[match.group(1)] = int(match.group(2))
     return counts
+
+
+def assert_refused(error: Exception, expected: list[str]) -> None:
+    """``error`` names every ``expected`` text; softarm's own errors (ValueError) in one line."""
+    message = str(error)
+    for text in expected:
+        assert text in message
+    if isinstance(error, ValueError):
+        assert "\n" not in message, message
 
 
 def assert_stopped_before_any_job(result: subprocess.CompletedProcess, expected: list[str], workdir: Path) -> None:
