@@ -8,9 +8,11 @@
           episodes/arch=A/n=N/seed=S/scenario=C/update=U/*.parquet   one row per episode
           steps/arch=A/n=N/seed=S/scenario=C/update=U/*.parquet      one row per step (a few episodes)
           training/arch=A/n=N/seed=S/*.parquet                       one row per update
+          provenance/arch=A/n=N/seed=S/*.parquet                     one row: what could confound it
         curves/episodes/...         every scheduled checkpoint's evaluation (learning curves): a lake
                                     of its own, so the last checkpoint's is not twice in one partition
-        mean_action/episodes/...    one mean-action episode per final cell: a lake of its own
+        mean_action/episodes/...    the final cells by their mean action (the sampled episodes where the
+                                    task is drawn, one episode where it is fixed): a lake of its own
         runs/A/nN/seedS/            a training's run folder (softarm.rl.rundir.RunDir draws it)
         config/train.yaml           the config sections the trainings read
         config/env.yaml             ... and the evaluations and figures read
@@ -78,7 +80,7 @@ class WorkflowDir:
 
     @property
     def mean_action(self) -> Path:
-        """The lake of the mean-action episode of every final cell."""
+        """The lake of every final cell by its mean action (rule evaluate, ``--mean-action-out``)."""
         return self.results / "mean_action"
 
     def cell(
@@ -98,6 +100,10 @@ class WorkflowDir:
     def training(self, arch: object = "{arch}", n: object = "{n}", seed: object = "{seed}") -> Path:
         """One training's partition of the lake's ``training`` table (its metrics, one row per update)."""
         return self.lake / "training" / f"arch={arch}" / f"n={n}" / f"seed={seed}"
+
+    def provenance(self, arch: object = "{arch}", n: object = "{n}", seed: object = "{seed}") -> Path:
+        """One training's partition of the lake's ``provenance`` table (what could confound it, one row)."""
+        return self.lake / "provenance" / f"arch={arch}" / f"n={n}" / f"seed={seed}"
 
     # results/: runs, config, tracking
     @property

@@ -2,12 +2,13 @@
 
 The folder is itself a workflow directory: ``snakemake --directory DIR --config from_lake=true``
 remakes every table and figure in it from its lake, without checkpoints or an MLflow store.
-It keeps the lake's ``episodes`` and ``training`` partitions, the learning-curve and mean-action lakes, each
-run's ``train_summary.json`` and training benchmark (the training-cost table), the config files
-the figures read, and the tables and figures themselves. Left out: the checkpoints, the MLflow
-store, the logs, and the per-step lake (5-6 MB per cell at the paper budget, more than all the
-rest together), so the snapshot figure is published but not remade. Nor Snakemake's state
-(``.snakemake/``, the ``.snakemake_timestamp`` in each partition folder): run debris.
+It keeps the lake's ``episodes``, ``training`` and ``provenance`` partitions, the learning-curve
+and mean-action lakes, each run's ``train_summary.json`` and training benchmark (the
+training-cost table), the config files the figures read, and the tables and figures themselves.
+Left out: the checkpoints, the MLflow store, the logs, and the per-step lake (5-6 MB per cell at
+the paper budget, more than all the rest together), so the snapshot figure is published but not
+remade. Nor Snakemake's state (``.snakemake/``, the ``.snakemake_timestamp`` in each partition
+folder): run debris.
 
 Beside them it writes ``manifest.json`` (:class:`Manifest`): the command that made the folder,
 the code's commit, the configuration hash, the wall time and the machine, as data rather than
@@ -33,6 +34,7 @@ TREES = tuple(
     for path in (
         _HERE.lake / "episodes",
         _HERE.lake / "training",
+        _HERE.lake / "provenance",
         _HERE.curves / "episodes",
         _HERE.mean_action / "episodes",
         _HERE.config_dir,
@@ -42,7 +44,7 @@ TREES = tuple(
 )
 """Folders published whole (without temporaries and Snakemake's timestamps)."""
 
-DATA_TREES = TREES[:4]
+DATA_TREES = TREES[:5]
 """The lakes: what :func:`add` merges into a published folder (the tables and figures are remade)."""
 
 FILES = (str(_HERE.run("*", "*", "*").summary), str(_HERE.train_benchmark("*", "*", "*")))

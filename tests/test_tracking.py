@@ -11,6 +11,7 @@ from pathlib import Path
 import polars as pl
 import pytest
 
+from softarm.rl.provenance import PROVENANCE_KEYS, code_hash
 from softarm.rl.rundir import RunDir
 from softarm.rl.train import METRIC_COLUMNS, resolve_spec, train
 from softarm.tracking import EXPERIMENT, Tracker, ensure_experiment, ensure_training_run
@@ -29,6 +30,8 @@ def test_unreachable_store_does_not_stop_training(tmp_path, monkeypatch, capsys)
     assert err.count("MLflow store") == 1 and "metrics.parquet" in err
     assert summary["mlflow_run_id"] is None and summary["updates"] == 3
     assert summary["precision"] == spec.hparams.precision == "fp32"
+    assert tuple(summary["provenance"]) == PROVENANCE_KEYS and summary["provenance"]["code_hash"] == code_hash()
+    assert summary["provenance"]["observation"] == "full" and summary["provenance"]["budget"] == "smoke"
     frame = pl.read_parquet(tmp_path / "run" / "metrics.parquet")
     assert frame.columns == list(METRIC_COLUMNS) and frame.height == 3
     assert frame.schema["update"] == pl.Int64 and frame.schema["entropy"] == pl.Float64
@@ -63,6 +66,8 @@ def test_two_trainings_share_one_sqlite_store(tmp_path):
         assert run.info.status == "FINISHED"
         assert run.data.tags["n"] == str(2 + i) and run.data.tags["arch"] == "ppo" and "config_hash" in run.data.tags
         assert run.data.params["train.clip"] == "0.2"
+        assert run.data.params["provenance.code_hash"] == code_hash()
+        assert run.data.params["provenance.precision"] == "fp32" and run.data.params["provenance.reward"] == "team"
         assert len(client.get_metric_history(run_id, "entropy")) == 3
 
 

@@ -29,8 +29,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--mean-action-out",
         type=Path,
-        help="also run the checkpoint's one mean-action episode (episode 0, no step rows) into this lake: "
-        "with the scenario's fixed start, target, impulse and failure, every such episode is the same",
+        help="also evaluate the checkpoint's mean action into this lake (no step rows): over the same "
+        "episodes where the task is drawn, else its one episode 0 (with the scenario's fixed start, "
+        "target, impulse and failure, every such episode is the same)",
     )
     p.set_defaults(func=run_evaluate)
 
@@ -254,8 +255,14 @@ def run_evaluate(args: argparse.Namespace) -> int:
     }
     _evaluate_one(args, loaded, cell, episodes, args.episode_start, step_episodes, parent, source)
     if args.mean_action_out is not None:
+        from softarm.envs.task import needs_draws
+
         mean = _policy(args, cfg, args.checkpoint, None, deterministic=True)
-        _evaluate_one(args, mean, cell, 1, 0, 0, parent, source, out=args.mean_action_out)
+        # A drawn task: the same episodes (the same draws, by eval seed and index) by the mean action.
+        # The paper's fixed task makes every mean-action episode the same: one says it all.
+        drawn = needs_draws(mean.env_config, args.scenario)
+        count, start = (episodes, args.episode_start) if drawn else (1, 0)
+        _evaluate_one(args, mean, cell, count, start, 0, parent, source, out=args.mean_action_out)
     return 0
 
 

@@ -29,8 +29,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.add_argument("--format", choices=("table", "csv", "json"), default="table")
     q.set_defaults(func=run_sql)
 
-    t = sub.add_parser("ingest-training", help="copy a run's metrics.parquet into LAKE/training/")
-    t.add_argument("--run", type=Path, required=True, help="training run directory (holds metrics.parquet)")
+    t = sub.add_parser(
+        "ingest-training",
+        help="copy a run's metrics.parquet into LAKE/training/ and its provenance into LAKE/provenance/",
+    )
+    t.add_argument(
+        "--run", type=Path, required=True, help="training run directory (holds metrics.parquet, train_summary.json)"
+    )
     t.add_argument("--arch", required=True, help="the run's learner")
     t.add_argument("--n", type=int, required=True, help="the run's sections")
     t.add_argument("--seed", type=int, required=True, help="the run's training seed")
@@ -125,12 +130,14 @@ def run_sql(args: argparse.Namespace) -> int:
 
 
 def run_ingest(args: argparse.Namespace) -> int:
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     from softarm.config import ARCHS, SEED_MAX
     from softarm.envs.core import check_n_sections
     from softarm.lake.io import write_table
-    from softarm.lake.schema import TRAINING
+    from softarm.lake.schema import PROVENANCE, TRAINING
+    from softarm.rl.provenance import from_summary
     from softarm.rl.rundir import RunDir
 
     check_n_sections(args.n)
@@ -138,12 +145,18 @@ def run_ingest(args: argparse.Namespace) -> int:
         raise ValueError(f"--arch must be one of {', '.join(ARCHS)}; got {args.arch!r}")
     if not 0 <= args.seed <= SEED_MAX:
         raise ValueError(f"--seed must be in 0..{SEED_MAX}, got {args.seed}")
-    source = RunDir(args.run).metrics
-    if not source.is_file():
-        raise FileNotFoundError(f"training metrics {source} do not exist")
-    table = pq.read_table(source)
-    path = write_table(args.out, TRAINING, {"arch": args.arch, "n": args.n, "seed": args.seed}, "part-0.parquet", table)
-    print(f"training: {path} ({table.num_rows} updates)")
+    run = RunDir(args.run)
+    if not run.metrics.is_file():
+        raise FileNotFoundError(f"training metrics {run.metrics} do not exist")
+    summary = run.read_summary()
+    if summary is None:
+        raise FileNotFoundError(f"training summary {run.summary} does not exist or is not JSON")
+    partition = {"arch": args.arch, "n": args.n, "seed": args.seed}
+    table = pq.read_table(run.metrics)
+    path = write_table(args.out, TRAINING, partition, "part-0.parquet", table)
+    provenance = pa.Table.from_pylist([from_summary(summary)], schema=PROVENANCE.schema)
+    write_table(args.out, PROVENANCE, partition, "part-0.parquet", provenance)
+    print(f"training: {path} ({table.num_rows} updates), its provenance beside it")
     return 0
 
 

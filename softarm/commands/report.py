@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from softarm.commands import labelled_lake, report_observability
+from softarm.commands import report_compare, report_observability
 from softarm.config import ARCH_PAIRS, ARCHS
 from softarm.layout import WorkflowDir
 
@@ -79,6 +79,11 @@ def register(subparsers) -> None:
     aggregate.add_argument(
         "--bootstrap-seed", type=int, default=0, help="seed of the bootstrap draws (default: %(default)s)"
     )
+    aggregate.add_argument(
+        "--mean-action-lake",
+        help="lake of the learners' mean-action episodes: each learner meets the (deterministic) scripted "
+        "controller by its mean action instead of its sampled actions",
+    )
     _filters(aggregate)
     aggregate.set_defaults(func=_aggregate)
 
@@ -127,27 +132,7 @@ def register(subparsers) -> None:
     _filters(settling, n_boot=False)
     settling.set_defaults(func=_settling_time)
 
-    compare = sub.add_parser(
-        "compare", help="two lakes of one grid that differ in one factor (fp32/bf16, budgets), per (scenario, arch, n)"
-    )
-    compare.add_argument(
-        "--base", required=True, metavar="LABEL=LAKE", help="the reference lake, e.g. fp32=study/fp32/results/lake"
-    )
-    compare.add_argument(
-        "--other", required=True, metavar="LABEL=LAKE", help="the lake compared with it, e.g. bf16=..."
-    )
-    compare.add_argument("--scenario", nargs="+", default=["nominal"], help="scenarios compared (default: %(default)s)")
-    _writes(compare, "STEM.md, STEM.csv")
-    compare.add_argument("--note", default="", help="a line appended to the Markdown table (how it was run)")
-    compare.add_argument("--n-boot", type=int, default=1000, help="bootstrap draws (default: %(default)s)")
-    compare.add_argument(
-        "--curves",
-        nargs=2,
-        metavar=("BASE_CURVES", "OTHER_CURVES"),
-        help="both lakes' curves (results/curves): adds P(other reaches --level sooner) per arch",
-    )
-    compare.add_argument("--level", type=float, default=0.9, help="success level of --curves (default: %(default)s)")
-    compare.set_defaults(func=_compare)
+    report_compare.register(sub)
 
     cost = sub.add_parser("training-cost", help="wall time, env steps/s, samples/s per (arch, n)")
     cost.add_argument("--summaries", nargs="+", required=True, help="train_summary.json files")
@@ -230,9 +215,26 @@ def _seeds(args) -> int:
 
 
 def _aggregate(args) -> int:
-    from softarm.report.aggregate import write_aggregate
+    import polars as pl
 
-    _print_paths(write_aggregate(_final(args), Path(args.out), Path(args.figure), args.n_boot, args.bootstrap_seed))
+    from softarm.report.aggregate import write_aggregate
+    from softarm.report.confounds import pair_notes, read_provenance
+    from softarm.report.data import final_episodes
+    from softarm.report.labels import REFERENCE
+
+    episodes, mean_action = _final(args), None
+    if args.mean_action_lake:
+        mean_action = _restrict(final_episodes(args.mean_action_lake), args)
+    learners = [arch for arch in ARCHS if arch in set(episodes["arch"].to_list())]
+    provenance = read_provenance(args.lake)
+    against_reference = episodes if mean_action is None else pl.concat([mean_action, episodes], how="diagonal")
+    notes = pair_notes(provenance, episodes, ARCH_PAIRS)
+    reference_notes = pair_notes(provenance, against_reference, [(arch, REFERENCE) for arch in learners])
+    notes = "\n".join([notes, *reference_notes.splitlines()[1:]]) if notes else reference_notes
+    paths = write_aggregate(
+        episodes, Path(args.out), Path(args.figure), args.n_boot, args.bootstrap_seed, notes, mean_action
+    )
+    _print_paths(paths)
     return 0
 
 
@@ -302,35 +304,6 @@ def _snapshots(args) -> int:
     target = env_config(load_config(args.config)).task.target
     steps = _restrict(read_table(args.lake, "steps"), args)
     print(snapshots(snapshot_steps(steps, args.snapshot_n), target, Path(args.figure)))
-    return 0
-
-
-def _compare(args) -> int:
-    import polars as pl
-
-    from softarm.report.compare import compare, sooner_section, write_comparison
-    from softarm.report.data import final_episodes
-
-    (base, base_lake), (other, other_lake) = labelled_lake("--base", args.base), labelled_lake("--other", args.other)
-    if base == other:
-        raise ValueError(f"--base and --other have the same label {base!r}")
-    episodes = {
-        label: final_episodes(lake).filter(pl.col("scenario").is_in(args.scenario))
-        for label, lake in ((base, base_lake), (other, other_lake))
-    }
-    rows = compare(episodes, base, other, n_boot=args.n_boot)
-    if not rows:
-        raise ValueError(f"the two lakes share no learned (arch, n, seed) cell in scenarios {args.scenario}")
-    extra = ""
-    if args.curves:
-        if not 0.0 < args.level <= 1.0:
-            raise ValueError(f"--level must be in (0, 1], got {args.level}")
-        for curves in args.curves:
-            if not Path(curves).is_dir():
-                raise FileNotFoundError(f"--curves {curves} does not exist")
-        lakes = {base: (base_lake, Path(args.curves[0])), other: (other_lake, Path(args.curves[1]))}
-        extra = sooner_section(lakes, args.level, n_boot=args.n_boot)
-    _print_paths(write_comparison(rows, Path(args.out), Path(args.figure), base, other, args.note, extra))
     return 0
 
 

@@ -170,7 +170,32 @@ TRAINING = TableSpec(
 """One row per PPO update of a training run: the run's ``metrics.parquet`` (:class:`softarm.rl.rundir.RunDir`)
 has exactly these columns, in this order; :mod:`softarm.rl.train` takes its metric names from here."""
 
-TABLES = {spec.name: spec for spec in (EPISODES, STEPS, TRAINING)}
+PROVENANCE = TableSpec(
+    name="provenance",
+    partition_keys=("arch", "n", "seed"),
+    schema=pa.schema(
+        [
+            pa.field(name, pa.string(), nullable=False)
+            for name in (
+                "precision",
+                "cpu_model",
+                "cpu_capability",
+                "torch_version",
+                "code_hash",
+                "config_hash",
+                "commit",
+                "budget",
+                "observation",
+                "messages",
+                "reward",
+            )
+        ]
+    ),
+)
+"""One row per training: what could confound a comparison with others (softarm.rl.provenance's
+``PROVENANCE_KEYS``, the same names), ``unknown`` where the training did not record it."""
+
+TABLES = {spec.name: spec for spec in (EPISODES, STEPS, TRAINING, PROVENANCE)}
 
 PARTITION_TYPES = {
     "arch": pa.string(),

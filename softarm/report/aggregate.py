@@ -62,6 +62,12 @@ def run_scores(episodes: pl.DataFrame) -> pl.DataFrame:
     return scores(episodes.filter(pl.col("arch").is_in([*ARCHS, REFERENCE])), by=("scenario", "arch", "n", "seed"))
 
 
+def evaluation_mode(episodes: pl.DataFrame) -> str:
+    """How ``episodes`` were scored: ``mean action``, ``sampled``, or ``mixed``."""
+    modes = set(episodes["deterministic"].to_list())
+    return {frozenset({True}): "mean action", frozenset({False}): "sampled"}.get(frozenset(modes), "mixed")
+
+
 def _metrics(scores: pl.DataFrame) -> list[Metric]:
     return [metric for metric in RUN_SCORES if metric.name in scores.columns]
 
@@ -130,7 +136,12 @@ def aggregates(scores: pl.DataFrame, n_boot: int, seed: int = 0) -> list[dict]:
 
 
 def improvements(
-    scores: pl.DataFrame, n_boot: int, seed: int = 0, pairs: Sequence[tuple[str, str]] = ARCH_PAIRS
+    scores: pl.DataFrame,
+    n_boot: int,
+    seed: int = 0,
+    pairs: Sequence[tuple[str, str]] = ARCH_PAIRS,
+    reference_scores: pl.DataFrame | None = None,
+    reference_evaluation: str = "sampled",
 ) -> list[dict]:
     """Per (scenario, metric, (X, Y)): rliable's P(X > Y) over tasks with its 95 % CI (run scores
     within the metric's ``tie`` counted as ties, :func:`run_probability_of_improvement`), and the
@@ -142,14 +153,26 @@ def improvements(
     also get ``p``, the two-sided permutation test of the training labels stratified by n
     (:func:`~softarm.significance.stratified_permutation_test`), and ``p_floor``, the smallest p
     their run counts allow; against the reference (one exact run) no such test exists.
+
+    ``reference_scores``: the learners' run scores by their mean action (and the reference's), so
+    that every learner meets the deterministic reference in its evaluation mode; without them the
+    learners' sampled scores are used there. Each row's ``evaluation`` says how its runs were
+    scored: ``sampled`` between learners, ``reference_evaluation`` against the reference.
     """
     rows = []
     for scenario in sorted(set(scores["scenario"].to_list())):
         for metric in _metrics(scores):
             matrices, ns = score_matrices(scores, scenario, metric)
-            wanted = [*pairs, *((arch, REFERENCE) for arch in ARCHS)]
-            present = {f"{x},{y}": (matrices[x], matrices[y]) for x, y in wanted if x in matrices and y in matrices}
-            for key, (x_matrix, y_matrix) in present.items():
+            against = matrices
+            if reference_scores is not None:
+                against, _ = score_matrices(reference_scores.filter(pl.col("scenario") == scenario), scenario, metric)
+            present = {
+                f"{x},{y}": (matrices[x], matrices[y], "sampled") for x, y in pairs if x in matrices and y in matrices
+            }
+            for x in ARCHS:
+                if x in against and REFERENCE in against:
+                    present[f"{x},{REFERENCE}"] = (against[x], against[REFERENCE], reference_evaluation)
+            for key, (x_matrix, y_matrix, evaluation) in present.items():
                 x, y = key.split(",")
                 y_fixed = y == REFERENCE
                 spread = x_matrix.shape[0] > 1 and (y_fixed or y_matrix.shape[0] > 1)
@@ -183,6 +206,7 @@ def improvements(
                         "runs_y": int(y_matrix.shape[0]),
                         "tasks": len(ns),
                         "few_runs": few,
+                        "evaluation": evaluation,
                     }
                     | test
                 )
@@ -269,19 +293,38 @@ IMPROVEMENT_FIELDS = (
     "tasks",
     "p",
     "p_floor",
+    "evaluation",
 )
 
 
 def write_aggregate(
-    episodes: pl.DataFrame, out_stem: Path, figure: Path, n_boot: int, bootstrap_seed: int = 0
+    episodes: pl.DataFrame,
+    out_stem: Path,
+    figure: Path,
+    n_boot: int,
+    bootstrap_seed: int = 0,
+    notes: str = "",
+    mean_action: pl.DataFrame | None = None,
 ) -> list[Path]:
-    """STEM.md (both tables), STEM.csv (IQM and mean), STEM_improvement.csv, and the profiles figure."""
+    """STEM.md (both tables, then ``notes``: what else differs between the archs compared),
+    STEM.csv (IQM and mean), STEM_improvement.csv, and the profiles figure. ``mean_action``: the
+    learners' mean-action episodes, which meet the scripted controller (:func:`improvements`)."""
     scores = run_scores(episodes)
     if scores.is_empty():
         raise ValueError("the lake holds no learner episodes to aggregate")
-    rows, pairs = aggregates(scores, n_boot, bootstrap_seed), improvements(scores, n_boot, bootstrap_seed)
+    scripted, learners = episodes.filter(pl.col("arch") == REFERENCE), episodes.filter(pl.col("arch") != REFERENCE)
+    reference = None if mean_action is None else run_scores(pl.concat([mean_action, scripted], how="diagonal"))
+    modes = (evaluation_mode(learners if mean_action is None else mean_action), evaluation_mode(scripted))
+    rows = aggregates(scores, n_boot, bootstrap_seed)
+    pairs = improvements(
+        scores,
+        n_boot,
+        bootstrap_seed,
+        reference_scores=reference,
+        reference_evaluation=modes[0] if modes[0] == modes[1] else " against ".join(modes),
+    )
     paths = [
-        write_text(out_stem.with_suffix(".md"), aggregate_markdown(rows, pairs)),
+        write_text(out_stem.with_suffix(".md"), aggregate_markdown(rows, pairs) + (f"\n{notes}\n" if notes else "")),
         write_csv(out_stem.with_suffix(".csv"), rows, AGGREGATE_FIELDS),
         write_csv(out_stem.with_name(out_stem.name + "_improvement.csv"), pairs, IMPROVEMENT_FIELDS),
     ]

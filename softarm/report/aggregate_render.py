@@ -21,6 +21,14 @@ FEW_RUNS_NOTE = (
 )
 
 
+EVALUATION_NOTE = (
+    " Evaluation: how the runs compared were scored. *sampled*: every action drawn from the policy; "
+    f"*mean action*: the learners' deterministic mean action, the mode {REFERENCE} acts in; *sampled "
+    f"against mean action*: the learners sampled against the deterministic {REFERENCE}, a comparison that "
+    "mixes the controller with the evaluation mode."
+)
+
+
 def _in_unit(metric: Metric, value: float) -> str:
     """A run score in the lake's unit, printed in the metric's."""
     return f"{metric.scale * value:.{metric.unit_decimals}f}"
@@ -61,7 +69,7 @@ def aggregate_markdown(rows: list[dict], pairs: list[dict]) -> str:
         if r.get("few_runs"):  # beside the interval, what so few runs allow
             test = "" if r["p"] is None else f"; p {r['p']:.3f}, smallest {r['p_floor']:.3f}"
             runs += f" (interval unreliable{test})"
-        body.append([r["scenario"], metric.heading, r["x"], r["y"], p, diff, runs])
+        body.append([r["scenario"], metric.heading, r["x"], r["y"], p, diff, runs, r.get("evaluation", "sampled")])
     lines.append("")
     lines += markdown_table(
         "**Probability of improvement over runs (rliable), with the difference of means.** P(X > Y): "
@@ -71,8 +79,8 @@ def aggregate_markdown(rows: list[dict], pairs: list[dict]) -> str:
         "runs - mean of Y's runs), in percentage points, mm or steps (negative distance or length: X "
         f"lower). {ONE_RUN_P if one_run else ''}"
         "[95 % stratified-bootstrap CIs over runs where each trained side has several.]"
-        f"{FEW_RUNS_NOTE if any(r.get('few_runs') for r in pairs) else ''}",
-        ["scenario", "metric", "X", "Y", "P(X > Y)", "difference X - Y", "runs X, Y"],
+        f"{FEW_RUNS_NOTE if any(r.get('few_runs') for r in pairs) else ''}{EVALUATION_NOTE}",
+        ["scenario", "metric", "X", "Y", "P(X > Y)", "difference X - Y", "runs X, Y", "evaluation"],
         body,
     )
     return "\n".join(lines) + "\n"

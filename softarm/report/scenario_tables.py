@@ -161,8 +161,9 @@ MEAN_ACTION_LABEL = "Success, mean action (seeds)"
 
 
 def mean_action_rows(episodes: pl.DataFrame) -> list[dict]:
-    """Per (scenario, arch, n): the training seeds whose mean-action episode succeeds, k of S, as
-    table rows (metric ``mean_action_success``: the fraction, with a Wilson interval over seeds)."""
+    """Per (scenario, arch, n): the training seeds whose mean-action episodes all succeed (one
+    episode on the paper's fixed task), k of S, as table rows (metric ``mean_action_success``: the
+    fraction, with a Wilson interval over seeds)."""
     rows = []
     cells = unique_episodes(episodes.filter(pl.col("arch").is_in(ARCHS) & pl.col("deterministic")))
     for (scenario, arch, n), part in sorted(cells.group_by(["scenario", "arch", "n"]), key=lambda kv: kv[0]):

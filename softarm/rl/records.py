@@ -10,12 +10,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from softarm.rl.precision import Precision
+from softarm.rl.provenance import training_provenance
 from softarm.rl.rundir import RunDir
 from softarm.tracking import Tracker, training_run
 
 if TYPE_CHECKING:
-    from softarm.rl.train import Learner, RunSpec
+    from softarm.rl.train import Learner
 
 
 def git_commit() -> str | None:
@@ -32,15 +32,17 @@ def git_commit() -> str | None:
     return out.stdout.strip() or None
 
 
-def open_tracking(run: RunDir, spec: RunSpec, tracker: Tracker, commit: str | None, precision: Precision) -> str | None:
+def open_tracking(run: RunDir, learner: Learner, tracker: Tracker, commit: str | None) -> str | None:
     """Start the run's MLflow run, or reopen the one ``tracking.json`` names if it is in the same store;
-    its params are the resolved spec and the precision the updates run in."""
+    its params are the resolved spec, the precision the updates run in and the training's provenance."""
+    spec = learner.spec
     previous = run.read_tracking()
     previous_run = previous.get("run_id") if previous.get("tracking_uri") == tracker.uri else None
     name, tags = training_run(spec.arch, spec.n, spec.seed, spec.budget_name, spec.config_hash(), commit)
     run_id = tracker.start(
         run_name=name,
-        params=spec.resolved() | {"precision_effective": precision.effective},
+        params=spec.resolved()
+        | {"precision_effective": learner.precision.effective, "provenance": training_provenance(learner, commit)},
         tags=tags,
         run_id=previous_run,
     )
@@ -69,6 +71,8 @@ def write_summary(
         "mlflow_run_id": run_id,
         "git_commit": commit,
         "config_hash": spec.config_hash(),
+        # What could confound a comparison with other trainings: of the process that finished it.
+        "provenance": training_provenance(learner, commit),
     }
     run.write_summary(summary)
     return summary

@@ -229,7 +229,7 @@ def train(
         commit = git_commit()
         tracker = tracker or Tracker()
         tracker.stopping = lambda: stop.signum is not None  # a SIGTERM before a store call cuts it short too
-        run_id = open_tracking(run, spec, tracker, commit, learner.precision)
+        run_id = open_tracking(run, learner, tracker, commit)
 
         saved = learner.update  # the newest update on disk
         last_save = time.monotonic()

@@ -105,6 +105,9 @@ def test_cli_smoke_lake_summary_and_sql(tmp_path, trained_run, capsys):
     assert "episodes/arch=random/n=2/seed=1/scenario=disturbance/update=0/part-000004-000007-seed1.parquet" in files
     assert "steps/arch=random/n=2/seed=1/scenario=disturbance/update=0/part-000000-000003-seed1.parquet" in files
     assert "training/arch=mappo/n=3/seed=1/part-0.parquet" in files
+    provenance = pl.read_parquet(lake / "provenance/arch=mappo/n=3/seed=1/part-0.parquet").row(0, named=True)
+    recorded = json.loads((trained_run / "train_summary.json").read_text())["provenance"]
+    assert provenance == recorded and provenance["reward"] == "shaped"
     assert not any("steps/arch=random" in f and "000004" in f for f in files)  # no sampled episode there
 
     summary = lake_summary(lake)
@@ -418,3 +421,27 @@ def test_sigkill_during_an_evaluation_leaves_no_partial_file_and_a_rerun_complet
         (got,), (want,) = table_files(lake, table), table_files(tmp_path / "reference", table)
         assert got.relative_to(lake) == want.relative_to(tmp_path / "reference")
         assert pq.read_table(got).equals(pq.read_table(want))
+
+
+def test_where_the_task_is_drawn_the_mean_action_meets_the_same_episodes(tmp_path, trained_run, capsys):
+    config = tmp_path / "drawn.yaml"
+    config.write_text(
+        yaml.safe_dump(
+            {
+                "budget": "smoke",
+                "env": {"task": {"horizon": 30, "target_mode": "sampled"}},
+                "budgets": {"smoke": {"evaluate": {"episodes": 4, "curve_episodes": 3, "step_episodes": 1}}},
+            }
+        )
+    )
+    checkpoint = str(trained_run / "checkpoints" / "update_00003.pt")
+    argv = ["evaluate", "--checkpoint", checkpoint, "--scenario", "nominal", "--eval-seed", "2", "--config"]
+    argv += [str(config), "--out", str(tmp_path / "lake"), "--mean-action-out", str(tmp_path / "mean"), "--quiet"]
+    assert softarm(*argv) == 0
+    capsys.readouterr()
+    sampled = pl.read_parquet(tmp_path / "lake" / "episodes").sort("episode")
+    mean = pl.read_parquet(tmp_path / "mean" / "episodes").sort("episode")
+    assert mean.height == sampled.height == 4 and mean["deterministic"].all() and not sampled["deterministic"].any()
+    targets = ["episode", "eval_seed", "target_x", "target_y", "target_z"]
+    assert mean.select(targets).equals(sampled.select(targets))  # the same drawn tasks, episode for episode
+    assert sampled["target_x"].n_unique() == 4

@@ -195,6 +195,7 @@ def workdir(tmp_path, monkeypatch):
     pq.write_table(rows(EPISODES, 3), outside / "x.parquet")
     (work / "run").mkdir()
     pq.write_table(rows(TRAINING, 2), work / "run" / "metrics.parquet")
+    (work / "run" / "train_summary.json").write_text('{"arch": "ppo", "n": 4, "seed": 0}')
     monkeypatch.chdir(work)
     monkeypatch.setenv("SOFTARM_NO_MLFLOW", "1")
     return tmp_path

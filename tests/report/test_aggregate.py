@@ -121,6 +121,10 @@ def test_cli_writes_tables_and_profiles(synthetic_lake, tmp_path):
     assert pairs.height == 3 * 3 * 3  # mappo vs ppo, and each learner vs the reference
     assert set(zip(pairs["x"], pairs["y"])) == {("mappo", "ppo"), ("ppo", "scripted"), ("mappo", "scripted")}
     assert "| nominal | final distance (mm) | mappo | scripted |" in md and " mm |" in md
+    # No provenance beside this lake: nothing can be shown equal; the scripted controller (no
+    # training) is compared on its evaluation mode only, sampled here like the learners'.
+    assert "- *mappo against ppo: besides arch, precision (mappo: unknown; ppo: unknown);" in md
+    assert "- *mappo against scripted:* nothing but arch differs" in md
     assert (tmp_path / "profiles.png").stat().st_size > 10_000
 
 

@@ -133,3 +133,34 @@ def test_report_compare_adds_the_sample_efficiency_of_both_curves(synthetic_lake
     assert "| ppo | 0.50 [" in table and "| mappo | 0.50 [" in table
     code, out, _ = _compare_cli(tmp_path / "x", f"a={lake}", f"b={lake}", "--curves", curves, str(tmp_path / "no"))
     assert code != 0 and "--curves" in capsys.readouterr().err and not out.with_suffix(".md").exists()
+
+
+def _with_provenance(lake, **values):
+    """``lake`` with a provenance row per training: equal everywhere but for ``values``."""
+    import pyarrow as pa
+
+    from softarm.lake.schema import PROVENANCE
+
+    row = {field.name: "same" for field in PROVENANCE.schema} | values
+    for arch in ("ppo", "mappo"):
+        for n in (2, 4, 8):
+            for seed in (0, 1):
+                partition = {"arch": arch, "n": n, "seed": seed}
+                write_table(
+                    lake, PROVENANCE, partition, "part-0.parquet", pa.Table.from_pylist([row], PROVENANCE.schema)
+                )
+    return lake
+
+
+def test_report_compare_lists_what_else_differs_beside_its_factor(synthetic_lake, tmp_path):
+    fp32 = _with_provenance(_copy_with(synthetic_lake, tmp_path, "fp32", 0.95, 0.4), precision="fp32", code_hash="a")
+    bf16 = _with_provenance(_copy_with(synthetic_lake, tmp_path, "bf16", 0.05, 0.6), precision="bf16", code_hash="b")
+    code, out, _ = _compare_cli(tmp_path, f"fp32={fp32}", f"bf16={bf16}", "--factor", "precision")
+    assert code == 0
+    table = out.with_suffix(".md").read_text()
+    assert "- mappo: *bf16 against fp32: besides precision, code (bf16: b; fp32: a) differ*" in table
+    assert "association" in table and "precision (" not in table
+
+    _with_provenance(bf16, precision="bf16", code_hash="a")
+    _compare_cli(tmp_path, f"fp32={fp32}", f"bf16={bf16}", "--factor", "precision")
+    assert "- ppo: *bf16 against fp32:* nothing but precision differs" in out.with_suffix(".md").read_text()

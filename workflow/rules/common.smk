@@ -63,8 +63,9 @@ STEPS = str(WF.cell(table="steps"))
 BASELINE_EPISODES = str(WF.cell(arch="{policy}", seed=0))
 BASELINE_STEPS = str(WF.cell(table="steps", arch="{policy}", seed=0))
 TRAINING = str(WF.training())
+PROVENANCE = str(WF.provenance())
 CURVE = str(WF.cell(WF.curves, scenario="nominal"))  # every checkpoint's evaluation: a lake of its own
-MEAN_ACTION_EPISODES = str(WF.cell(WF.mean_action))  # one mean-action episode per final cell
+MEAN_ACTION_EPISODES = str(WF.cell(WF.mean_action))  # every final cell by its mean action
 GRID_FILTER = " ".join(["--n", *map(str, NS), "--seeds", *map(str, SEEDS), "--archs", *ARCHS, *BASELINES])
 # Every episode its own target (docs/interpretation.md, "The task family"): the workspace analysis.
 SAMPLED_TARGETS = (config["env"].get("task") or {}).get("target_mode", "fixed") == "sampled"

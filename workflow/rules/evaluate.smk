@@ -65,9 +65,9 @@ rule evaluate:
     output:
         episodes=directory(EPISODES),
         steps=directory(STEPS),
-        # With a fixed start, target, impulse and failure, the mean action makes every episode
-        # the same: one episode per cell, in a lake of its own, says whether the deterministic
-        # policy succeeds there (run in this job to pay the start-up once).
+        # The mean action, in a lake of its own (run in this job to pay the start-up once): over
+        # the same drawn episodes where the task is drawn; with a fixed start, target, impulse and
+        # failure every such episode is the same, and one per cell says it all.
         mean_action=directory(MEAN_ACTION_EPISODES),
     log:
         job_log("evaluate/{arch}_n{n}_seed{seed}_{scenario}"),

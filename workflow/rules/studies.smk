@@ -37,11 +37,12 @@ if BASE:
             curves=input_curves,
             stem=output_stem,
             note=STUDY["compare"].get("note", ""),
+            factor=STUDY["compare"].get("factor", "config_hash"),
             n_boot=N_BOOT,
         shell:
             "softarm report compare --base {params.base:q} --other {params.other:q} "
             "--curves {params.base_curves:q} {params.curves} --out {params.stem} --figure {output.figure} "
-            "--note {params.note:q} --n-boot {params.n_boot} > {log} 2>&1"
+            "--note {params.note:q} --factor {params.factor} --n-boot {params.n_boot} > {log} 2>&1"
 
     rule base_aggregate:
         # The rliable aggregates of the base's same cells: MAPPO vs PPO there, beside this

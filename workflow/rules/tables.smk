@@ -109,8 +109,9 @@ rule aggregate:
     # rliable over training runs (one score per seed and n): IQM, mean, P(X > Y), profiles.
     input:
         episodes=final_evals(baselines=False),
-        # The scripted controller: the reference every learner is ranked against.
+        # The scripted controller: the reference every learner is ranked against, by its mean action.
         scripted=scripted_evals(),
+        mean_action=mean_action_evals(SCENARIOS),
     output:
         md=report_table("aggregate.md", "aggregate"),
         csv=f"{TABLES}/aggregate.csv",
@@ -128,12 +129,13 @@ rule aggregate:
         runtime=30,
     params:
         lake=input_lake,
+        mean_action=input_mean_action,
         stem=output_stem,
         grid=GRID_FILTER,
         n_boot=N_BOOT,
     shell:
-        "softarm report aggregate --lake {params.lake} --out {params.stem} --figure {output.figure} "
-        "{params.grid} --n-boot {params.n_boot} > {log} 2>&1"
+        "softarm report aggregate --lake {params.lake} --mean-action-lake {params.mean_action} "
+        "--out {params.stem} --figure {output.figure} {params.grid} --n-boot {params.n_boot} > {log} 2>&1"
 
 
 rule sample_efficiency:

@@ -84,8 +84,10 @@ rule train:
 rule ingest_training:
     input:
         metrics=rules.train.output.metrics,
+        summary=rules.train.output.summary,
     output:
         training=directory(TRAINING),
+        provenance=directory(PROVENANCE),
     log:
         job_log("ingest_training/{arch}_n{n}_seed{seed}"),
     benchmark:

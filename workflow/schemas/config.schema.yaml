@@ -224,6 +224,14 @@ properties:
           label: {type: string, pattern: "^[a-z][a-z0-9_]*$", description: "The base's name in the comparison (e.g. grid)."}
           workdir: {type: string, description: "The base workflow directory, relative to this one (e.g. ../.. for a remedy's folder)."}
           note: {type: string, default: "", description: "A line appended to the comparison's Markdown table (how it was run)."}
+          factor:
+            type: string
+            enum: [precision, cpu_model, cpu_capability, torch_version, code_hash, config_hash, commit, budget, observation, messages, reward, evaluation]
+            default: config_hash
+            description: >-
+              The recorded key the two directories' runs are meant to differ in (softarm.rl.provenance,
+              or the evaluation mode): config_hash for a training setting. Every other recorded
+              difference is listed under the comparison, which is then worded as an association.
       settings:
         type: object
         description: >-
