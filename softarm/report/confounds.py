@@ -17,6 +17,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 import polars as pl
+import yaml
 
 from softarm.config import BASELINES
 from softarm.lake.query import table_files
@@ -44,22 +45,23 @@ def read_provenance(lake: str | Path) -> pl.DataFrame:
     """One row per training of the lake at ``lake`` (a workflow directory's or published folder's
     ``results/lake``): :data:`RUN_KEYS` and :data:`~softarm.rl.provenance.PROVENANCE_KEYS`. From
     the lake's ``provenance`` table where it has the training, else from the training's
-    ``results/runs/.../train_summary.json`` beside the lake and the folder's ``manifest.json``
-    (:func:`~softarm.rl.provenance.from_summary`)."""
+    ``results/runs/.../train_summary.json`` beside the lake, the folder's ``manifest.json`` and
+    its ``results/config/train.yaml`` (:func:`~softarm.rl.provenance.from_summary`)."""
     lake = Path(lake)
     rows = {}
     if table_files(lake, "provenance"):
         for row in read_table(lake, "provenance").iter_rows(named=True):
             rows[tuple(row[k] for k in RUN_KEYS)] = row
-    manifest_path = lake.parent.parent / "manifest.json"
+    manifest_path, config_path = lake.parent.parent / "manifest.json", lake.parent / "config" / "train.yaml"
     manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {}
+    config = yaml.safe_load(config_path.read_text()) if config_path.is_file() else None
     for path in sorted((lake.parent / "runs").glob("*/n*/seed*/train_summary.json")):
         try:
             summary = json.loads(path.read_text())
             key = (str(summary["arch"]), int(summary["n"]), int(summary["seed"]))
         except (OSError, ValueError, KeyError, TypeError):
             raise ValueError(f"{path} is not a training summary") from None
-        rows.setdefault(key, dict(zip(RUN_KEYS, key)) | from_summary(summary, manifest))
+        rows.setdefault(key, dict(zip(RUN_KEYS, key)) | from_summary(summary, manifest, config))
     schema = {"arch": pl.Utf8, "n": pl.Int64, "seed": pl.Int64} | {k: pl.Utf8 for k in PROVENANCE_KEYS}
     return pl.DataFrame([{k: row[k] for k in schema} for row in rows.values()], schema=schema)
 

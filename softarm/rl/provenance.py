@@ -94,9 +94,13 @@ def training_provenance(learner: Learner, commit: str | None) -> dict[str, str]:
     }
 
 
-def from_summary(summary: dict[str, Any], manifest: dict[str, Any] | None = None) -> dict[str, str]:
+def from_summary(
+    summary: dict[str, Any], manifest: dict[str, Any] | None = None, config: dict[str, Any] | None = None
+) -> dict[str, str]:
     """:data:`PROVENANCE_KEYS` of a training from its ``train_summary.json``: what it recorded, else
-    what a published folder's ``manifest.json`` says (precision, CPU, commit), else :data:`UNKNOWN`."""
+    what a published folder's ``manifest.json`` says (precision, CPU, commit) and, where the
+    training's configuration hash is the folder's, what the folder's ``config/train.yaml``
+    (``config``) set (an explicit precision, the observation, the messages), else :data:`UNKNOWN`."""
     manifest = manifest or {}
     recorded = dict(summary.get("provenance") or {})
     fallback = {
@@ -109,4 +113,21 @@ def from_summary(summary: dict[str, Any], manifest: dict[str, Any] | None = None
         "commit": summary.get("git_commit") or manifest.get("commit"),
         "budget": summary.get("budget"),
     }
+    if config and summary.get("config_hash") and summary.get("config_hash") == manifest.get("config_hash"):
+        fallback |= _from_config(config) | {k: v for k, v in fallback.items() if v is not None}
     return {key: str(recorded.get(key) or fallback.get(key) or UNKNOWN) for key in PROVENANCE_KEYS}
+
+
+def _from_config(config: dict[str, Any]) -> dict[str, str | None]:
+    """The keys a workflow's ``config/train.yaml`` decides: an explicit precision (``auto`` depends
+    on the CPU), the observation and the message topology, with their defaults."""
+    train = config.get("train") or {}
+    observation = (config.get("env") or {}).get("observation") or {}
+    kind, neighbours = observation.get("kind", "full"), observation.get("neighbours")
+    messages, rounds = train.get("messages", "mean_field"), train.get("message_rounds", 1)
+    precision = train.get("precision", "fp32")
+    return {
+        "precision": precision if precision in ("fp32", "bf16") else None,
+        "observation": str(kind) + ("" if neighbours is None else f" k={neighbours}"),
+        "messages": str(messages) + (f" x{rounds}" if rounds != 1 else ""),
+    }

@@ -74,3 +74,14 @@ def test_the_schema_offers_every_factor_a_comparison_may_name():
     schema = yaml.safe_load((ROOT / "workflow/schemas/config.schema.yaml").read_text())
     factor = schema["properties"]["study"]["properties"]["compare"]["properties"]["factor"]
     assert factor["enum"] == list(COMPARED_FACTORS)
+
+
+def test_a_folders_config_counts_only_for_the_trainings_of_its_configuration():
+    config = {"train": {"precision": "bf16"}, "env": {"observation": {"kind": "local", "neighbours": 0}}}
+    manifest = {"config_hash": "abc"}
+    own = from_summary({"arch": "mappo", "config_hash": "abc"}, manifest, config)
+    assert own["precision"] == "bf16" and own["observation"] == "local k=0" and own["messages"] == "mean_field"
+    added = from_summary({"arch": "mappo", "config_hash": "xyz"}, manifest, config)  # merged in from elsewhere
+    assert added["precision"] == UNKNOWN and added["observation"] == UNKNOWN
+    auto = from_summary({"arch": "ppo", "config_hash": "abc"}, manifest, {"train": {"precision": "auto"}})
+    assert auto["precision"] == UNKNOWN and auto["observation"] == "full"  # auto depends on the CPU
