@@ -15,6 +15,7 @@ LAYERS = (
     {"rl"},
     {"evaluation", "layout", "configcheck"},
     {"report", "physics_study", "publish", "progress", "bench"},
+    {"regeneration"},
     {"commands"},
     {"cli"},
 )

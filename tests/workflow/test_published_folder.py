@@ -6,6 +6,7 @@ run a shell command (Snakemake evaluates YTE even with ``-n``), a hidden part fi
 cell's part file, and ``results/tables`` a link to a folder elsewhere.
 """
 
+import shutil
 import subprocess
 from types import SimpleNamespace
 
@@ -13,8 +14,9 @@ import pyarrow as pa
 import pytest
 
 from softarm.lake.io import write_table
-from softarm.lake.schema import EPISODES
-from tests.workflow.workflow_helpers import BIN, copy_workflow, job_counts, snakemake
+from softarm.lake.schema import EPISODES, TRAINING
+from softarm.layout import WorkflowDir
+from tests.workflow.workflow_helpers import BIN, REPO, copy_workflow, job_counts, snakemake
 
 # The user's configuration: one cell, so the folder's lake is a single partition.
 GRID = {
@@ -28,9 +30,9 @@ HIDDEN = "a hidden part file (a part file's name starts with neither . nor _)"
 YTE = '__use_yte__: true\nreport:\n  n_boot: ?__import__("os").system("touch {marker}") + 10\n'
 
 
-def episodes(count: int, success: bool) -> pa.Table:
+def episodes(count: int, success: bool, schema: pa.Schema = EPISODES.schema) -> pa.Table:
     columns = {}
-    for field in EPISODES.schema:
+    for field in schema:
         if field.name == "episode":
             columns[field.name] = pa.array(range(count), pa.int64())
         elif field.name == "success":
@@ -53,6 +55,14 @@ def folder(tmp_path):
     copy_workflow(repo)
     lake = published / "results" / "lake"
     write_table(lake, EPISODES, CELL, "part-0.parquet", episodes(10, success=False))
+    # The rest of what the grid names, which a regeneration requires (softarm.regeneration.sources).
+    for other in (published / "results" / "mean_action", published / "results" / "curves"):
+        write_table(other, EPISODES, CELL, "part-0.parquet", episodes(1, success=False))
+    training = {key: CELL[key] for key in TRAINING.partition_keys}
+    write_table(lake, TRAINING, training, "part-0.parquet", episodes(1, success=False, schema=TRAINING.schema))
+    summary = WorkflowDir(published).run(**training).summary
+    summary.parent.mkdir(parents=True)
+    summary.write_text("{}\n")
     hidden = lake / EPISODES.partition_dir(**CELL) / ".x.parquet"
     write_table(lake, EPISODES, CELL, "x.parquet", episodes(10, success=True)).rename(hidden)
     marker = tmp_path / "pwned"
@@ -119,3 +129,29 @@ def test_regenerating_a_crafted_folder_runs_nothing_counts_no_hidden_file_and_wr
 
     assert not marker.exists()
     assert {p.name: p.read_bytes() for p in outside.iterdir()} == before
+
+
+# The smallest published folder a regeneration runs on from its manifest (its whole grid).
+SHIPPED = "docs/results/workspace_longer"
+SHIPPED_OVERRIDES = ("workflow/overrides/workspace.yaml", "workflow/overrides/workspace_longer.yaml")
+
+
+def test_a_regeneration_that_misses_a_cell_stops_before_any_job_naming_it(workdir):
+    published = workdir / "published"
+    shutil.copytree(REPO / SHIPPED, published)
+    command = ["--cores", "1", "--forceall", "--directory", str(published), "--configfile", "config.yaml"]
+    command += [*SHIPPED_OVERRIDES, "--config", "from_lake=true"]
+    intact = snakemake(workdir, "-n", *command)
+    assert intact.returncode == 0, intact.stderr[-3000:]
+
+    cell = "results/lake/episodes/arch=ppo/n=2/seed=3/scenario=disturbance"
+    shutil.rmtree(published / cell)
+    for name in ("seeds.md", "scenario2_3.md"):  # stale tables: a run that went on would keep them
+        (published / "results/tables" / name).write_text("FAKE\n")
+    for dry_run in (["-n"], []):
+        result = snakemake(workdir, *dry_run, *command)
+        output = result.stdout + result.stderr
+        assert result.returncode != 0 and "Job stats" not in output
+        assert f"from_lake: {cell} is missing in {published.resolve()} (missing: 1 of the 97 partitions" in output
+    assert (published / "results/tables/seeds.md").read_text() == "FAKE\n"
+    assert not (published / "logs").exists()

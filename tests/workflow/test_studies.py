@@ -4,10 +4,16 @@ in a remedy's folder beside its base, the ablation folder two levels up (as in d
 from pathlib import Path
 
 from softarm.layout import WorkflowDir
-from tests.workflow.workflow_helpers import job_counts, snakemake
+from tests.workflow.workflow_helpers import REPO, checked_config, job_counts, plant_sources, snakemake
 
 GRID = {"arch": ("ppo", "mappo"), "n": (2, 8), "seed": (0, 1, 2)}
 NOMINAL_ONLY = "grid={scenarios: [nominal]}"  # the remedies ran the nominal scenario only
+
+
+def _published(root: Path, override: str, *config: str) -> None:
+    """What the published folder ``root`` holds for the override and ``--config`` entries (and
+    the folders its study reads): a from_lake run refuses a folder that lacks a cell of its grid."""
+    plant_sources(root, checked_config(REPO / "workflow/overrides" / override, config=("from_lake=true", *config)))
 
 
 def _lake_folders(root: Path, scenarios: tuple[str, ...]) -> None:
@@ -27,6 +33,7 @@ def test_a_remedy_study_is_remade_from_its_lake_and_its_bases(workdir):
     _lake_folders(base, ("nominal", "disturbance", "actuator_failure"))
     remedy = base / "remedies" / "stagger"
     _lake_folders(remedy, ("nominal",))
+    _published(remedy, "stagger.yaml", NOMINAL_ONLY)
     result = snakemake(
         workdir, "study", "-n", "-p", "--directory", str(remedy), "--configfile", "config.yaml",
         "workflow/overrides/stagger.yaml", "--config", "from_lake=true", NOMINAL_ONLY,
@@ -84,6 +91,7 @@ def test_the_local_observability_study_reads_its_five_settings_published_folders
         _cells(local / setting, ("mappo", "mappo_nomsg", "ippo"), ns, seeds)
     for setting in ("k0_neighbours", "k1_neighbours"):
         _cells(local / setting, ("mappo",), ns, seeds)
+    _published(local / "k0", "local_observability_k0.yaml")
     result = snakemake(
         workdir, "study", "-n", "-p", "--directory", str(local / "k0"), "--configfile", "config.yaml",
         "workflow/overrides/local_observability_k0.yaml", "--config", "from_lake=true",
@@ -107,6 +115,7 @@ def test_a_sampled_target_workflow_makes_the_workspace_analysis(workdir):
     config = WorkflowDir(folder).config_dir / "env.yaml"  # published beside the lake: the family's ranges
     config.parent.mkdir(parents=True)
     config.write_text("task: {target_mode: sampled}\n")
+    _published(folder, "workspace.yaml")
     table = str(WorkflowDir().table("workspace"))
     result = snakemake(
         workdir, "-n", table, "--directory", str(folder), "--configfile", "config.yaml",
@@ -125,6 +134,7 @@ def test_a_reduced_observability_study_reads_the_settings_and_archs_it_ran(workd
     _cells(k0, ("mappo", "mappo_nomsg"), ns, seeds)  # no IPPO, no sibling settings
     grid = "grid={archs: [mappo, mappo_nomsg], n: [4, 8], seeds: [0, 1, 2]}"
     dropped = "study={settings: {k1: null, k0_neighbours: null, k1_neighbours: null}}"
+    _published(k0, "local_observability_k0.yaml", grid, dropped)
     result = snakemake(
         workdir, "study", "-n", "-p", "--directory", str(k0), "--configfile", "config.yaml",
         "workflow/overrides/local_observability_k0.yaml", "--config", "from_lake=true", grid, dropped,

@@ -80,6 +80,23 @@ def checked_config(*configfiles: Path, config: tuple[str, ...] = (), base: Path 
     return merged
 
 
+def plant_sources(root: Path, config: dict) -> None:
+    """What a published folder holds for ``config`` (softarm.regeneration.sources), so that a
+    ``from_lake`` dry run in ``root`` finds every source: an empty part file in each partition
+    folder that has none (a dry run reads none), ``{}`` in each file that is absent."""
+    from softarm.regeneration import sources
+
+    for path in sources(config, root):
+        if path.suffix in (".json", ".yaml"):
+            path.parent.mkdir(parents=True, exist_ok=True)
+            if not path.exists():
+                path.write_text("{}\n")
+        else:
+            path.mkdir(parents=True, exist_ok=True)
+            if not any(path.rglob("*.parquet")):
+                (path / "part-0.parquet").touch()
+
+
 def job_counts(output: str) -> dict[str, int]:
     """The 'Job stats' table of a (dry) run: rule -> jobs; empty when nothing is to be done."""
     counts = {}

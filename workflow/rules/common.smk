@@ -16,6 +16,7 @@ from softarm.config import (
 from softarm.configcheck import validate_workflow_config
 from softarm.configfile import load_config
 from softarm.layout import OUTPUT_ROOTS, WorkflowDir
+from softarm.regeneration import check_sources
 
 # Snakemake reads a config file leniently (a key given twice keeps its last value): each is read
 # again, strictly (softarm.configfile.load_config), so that one stops the run naming the file.
@@ -31,6 +32,10 @@ validate_workflow_config(config)
 ESCAPES = symlinks_out(OUTPUT_ROOTS)
 if ESCAPES:
     raise ValueError(f"{ESCAPES[0]} is a symbolic link out of the working directory {os.getcwd()}: outputs stay in it")
+# From the lake, every cell is a source: Snakemake would keep a table whose cell is missing (an
+# existing output whose input no rule makes), so each source the grid names must be there.
+if config["from_lake"]:
+    check_sources(config)
 
 BUDGET = config["budget"]
 # The preset (softarm.budgets) with the config's overrides: the numbers are written nowhere else.
