@@ -59,6 +59,36 @@ def _unpublished(_folder: str, names: list[str]) -> list[str]:
     return [name for name in names if name.endswith(".tmp") or name in DEBRIS]
 
 
+def _tree(root: Path) -> list[Path]:
+    """``root`` and what :func:`publish` copies of it (a link listed, never followed); none if absent."""
+    if not os.path.lexists(root):
+        return []
+    found = [root]
+    for folder, dirs, files in os.walk(root):
+        skipped = set(_unpublished(folder, dirs + files))
+        dirs[:] = [name for name in dirs if name not in skipped]
+        found += [Path(folder, name) for name in dirs + files if name not in skipped]
+    return found
+
+
+def _refuse_links(workdir: Path, sources: list[Path], nothing: str) -> None:
+    """ValueError naming the first symbolic link among ``sources`` or the folders between ``workdir``
+    and them: copied, a link planted in a workflow directory (``results/tables/x.md -> ~/.ssh/...``)
+    would publish its target's contents. Checked before anything is written."""
+    checked: set[Path] = set()
+    for source in sources:
+        path = workdir
+        for part in source.relative_to(workdir).parts:
+            path = path / part
+            if path in checked:
+                continue
+            if path.is_symlink():
+                raise ValueError(
+                    f"--from: {path} is a symbolic link; a published folder holds its own files, not links ({nothing})"
+                )
+            checked.add(path)
+
+
 @dataclasses.dataclass
 class Manifest:
     """A published folder's provenance, ``manifest.json`` beside its results: what made it, as data.
@@ -154,12 +184,15 @@ def publish(
     ``manifest.json`` (:func:`manifest_of`); bytes per part.
 
     The copy is staged beside ``out`` and renamed onto it, so ``out`` appears whole or not at all.
+    A symbolic link in what it would copy is refused, naming it, before anything is written.
     """
     workdir, out = Path(workdir), Path(out)
     if not (WorkflowDir(workdir).lake / "episodes").is_dir():
         raise FileNotFoundError(f"--from: {workdir} has no results/lake/episodes (not a workflow directory)")
     if out.exists():
         raise ValueError(f"--out: {out} exists; publish into a new folder")
+    sources = [path for tree in TREES for path in _tree(workdir / tree)]
+    _refuse_links(workdir, sources + [src for pattern in FILES for src in workdir.glob(pattern)], "nothing written")
     staging = out.parent / f".{out.name}.{os.getpid()}.publish.tmp"
     shutil.rmtree(staging, ignore_errors=True)
     sizes: dict[str, int] = {}
@@ -194,8 +227,9 @@ def add(workdir: str | Path, out: str | Path, sections: Sequence[int] | None = N
     ``sections``: only the cells of these n (learners and baselines); None: every cell.
 
     A file that ``out`` holds already must be byte for byte ``workdir``'s: otherwise a ValueError
-    names it and nothing is copied. Each file is written whole or not at all, and a repeated
-    ``add`` copies nothing, so an interrupted one is finished by running it again.
+    names it and nothing is copied; so does a symbolic link among what it would copy. Each file is
+    written whole or not at all, and a repeated ``add`` copies nothing, so an interrupted one is
+    finished by running it again.
     """
     workdir, out = Path(workdir), Path(out)
     if not (WorkflowDir(workdir).lake / "episodes").is_dir():
@@ -214,7 +248,9 @@ def add(workdir: str | Path, out: str | Path, sections: Sequence[int] | None = N
         for pattern in (str(_HERE.run("*", n, "*").summary), str(_HERE.train_benchmark("*", n, "*"))):
             plan += [(pattern, src, out / src.relative_to(workdir), None) for src in sorted(workdir.glob(pattern))]
     record = _HERE.config_dir / "added" / workdir.resolve().name
-    for src in sorted(WorkflowDir(workdir).config_dir.glob("*")):
+    configs = sorted(WorkflowDir(workdir).config_dir.glob("*"))
+    _refuse_links(workdir, [src for _, src, _, _ in plan] + configs, "nothing copied")
+    for src in configs:
         if src.is_file():
             plan.append((str(_HERE.config_dir), src, out / record / src.name, None))
     conflicts = [dest for _, src, dest, _ in plan if dest.exists() and dest.read_bytes() != src.read_bytes()]

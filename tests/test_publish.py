@@ -165,3 +165,40 @@ def test_add_with_n_takes_only_those_cells(workdir, tmp_path, capsys):
     capsys.readouterr()
     assert main(["workflow", "publish", "--from", str(seeds), "--n", "6", "--out", str(tmp_path / "new")]) == 2
     assert "--n: only with --add" in capsys.readouterr().err
+
+
+LINKED = [
+    "results/config/leak.yaml",
+    "results/tables/leak.md",
+    "results/lake/episodes/arch=mappo/n=2/seed=0/scenario=nominal/update=4/leak.parquet",
+    "results/runs/mappo/n2",  # a linked folder on the way to a run summary
+]
+
+
+@pytest.mark.parametrize(
+    ("adding", "linked"),
+    [(False, name) for name in LINKED] + [(True, name) for name in LINKED if "tables" not in name],  # add: no tables
+)
+def test_a_symbolic_link_is_refused_naming_it_before_anything_is_written(workdir, tmp_path, capsys, linked, adding):
+    """Followed, a link planted in a workflow directory would publish the contents of its target."""
+    secret = tmp_path / "secret"
+    (secret / "seed0").mkdir(parents=True)
+    (secret / "seed0" / "train_summary.json").write_text('{"secret": 1}')
+    (secret / "key").write_text("secret")
+    out = tmp_path / "published"
+    if adding:
+        publish(workdir, out)
+    link = workdir / linked
+    if link.exists():
+        shutil.rmtree(link)
+    link.symlink_to(secret if linked.endswith("n2") else secret / "key")
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file() and not p.is_symlink()}
+    argv = ["workflow", "publish", "--from", str(workdir), "--out", str(out), *(["--add"] if adding else [])]
+    assert main(argv) == 2
+    nothing = "nothing copied" if adding else "nothing written"
+    assert capsys.readouterr().err == (
+        f"softarm workflow: error: --from: {link} is a symbolic link; a published folder holds its own files, "
+        f"not links ({nothing})\n"
+    )
+    assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file() and not p.is_symlink()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["workflow", "secret", *(["published"] * adding)])

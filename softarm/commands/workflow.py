@@ -56,7 +56,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     publish.add_argument(
         "--n", nargs="+", type=int, help="with --add: only the cells of these section counts (default: every cell)"
     )
-    publish.add_argument("--command", help="manifest.json: the command that made the workflow directory")
+    publish.add_argument(  # not args.command: that is the CLI's command name, which its errors begin with
+        "--command", dest="made_by", help="manifest.json: the command that made the workflow directory"
+    )
     publish.add_argument("--wall-time", type=float, help="manifest.json: that command's wall time, in seconds")
     publish.add_argument("--regenerate", help="manifest.json: the command that remakes the tables from the lake")
     publish.set_defaults(func=_publish)
@@ -141,7 +143,7 @@ def _publish(args: argparse.Namespace) -> int:
     elif args.n:
         raise ValueError("--n: only with --add (a new folder holds the whole workflow directory)")
     else:
-        sizes = publish(args.workdir, args.out, args.command, args.wall_time, args.regenerate)
+        sizes = publish(args.workdir, args.out, args.made_by, args.wall_time, args.regenerate)
     for part, size in sizes.items():
         print(f"{size / 1e6:8.2f} MB  {part}")
     print(f"{sum(sizes.values()) / 1e6:8.2f} MB  in {args.out}")

@@ -38,7 +38,8 @@ def table_files(lake: str | Path, table: str) -> list[Path]:
     a hidden or underscore ``*.parquet`` (a reader globbing the folder would count it), a symbolic
     link (to a file or a folder, inside or outside the lake, or a loop), a FIFO or any other file
     that is not regular, a file that is not in its partition or not of the schema, a partition
-    value that is not an integer of int64 where the key is one. A table without a folder has none.
+    value that is not the canonical text of an int64 (``n=2``; not ``n=02``, ``n=+2``, ``seed=1.0``)
+    where the key is one. A table without a folder has none.
     """
     if table not in TABLES:
         raise ValueError(f"unknown lake table {table!r} (tables: {', '.join(TABLES)})")
@@ -118,7 +119,7 @@ def _kind(mode: int) -> str:
 
 def _partition_problem(keys: tuple[str, ...], dirs: tuple[str, ...]) -> str | None:
     """Why a file in the folders ``dirs`` (below the table's) is not in a partition of ``keys``:
-    an integer key holds the digits of an int64, a name key a plain name (read as written, no
+    an integer key holds an int64 as str() writes it, a name key a plain name (read as written, no
     percent-decoding that one reader would do and another not)."""
     expected = "/".join(f"{k}=..." for k in keys)
     if len(dirs) != len(keys) or any(not d.startswith(f"{k}=") for k, d in zip(keys, dirs)):
@@ -130,6 +131,8 @@ def _partition_problem(keys: tuple[str, ...], dirs: tuple[str, ...]) -> str | No
                 return f"partition {directory} is not an integer"
             if int(value) > INT64_MAX:
                 return f"partition {directory} is beyond int64 (at most {INT64_MAX})"
+            if value != str(int(value)):  # n=02 beside n=2 would be a second name for one cell
+                return f"partition {directory} is not the canonical text of its value ({key}={int(value)})"
         elif not PLAIN_NAME.fullmatch(value):
             return f"partition {directory} is not a plain name (letters, digits, _ and -)"
     return None

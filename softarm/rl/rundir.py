@@ -13,6 +13,7 @@
       train_summary.json           what the run did (updates, steps, wall time, MLflow run id)
       tracking.json                the MLflow run and store, so a resumed run reopens its run
       stale/                       the files of a run of another configuration, set aside
+      train.lock                   held (flock) by the training writing the folder; its pid inside
 
 The workflow declares only the final checkpoint as an output, so Snakemake never deletes
 ``resume/`` and a rerun continues from it. Every file is written whole or not at all
@@ -21,15 +22,18 @@ The workflow declares only the final checkpoint as an output, so Snakemake never
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import os
 import re
 import shutil
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from softarm.atomic import atomic_write
+from softarm.atomic import atomic_write, check_stays_inside
 
 CHECKPOINT_NAME = re.compile(r"update_(\d{5,})\.pt")
 RUN_FILES = ("checkpoints", "resume", "metrics.parquet", "train_summary.json", "tracking.json")
@@ -118,6 +122,35 @@ class RunDir:
     def stale_dir(self) -> Path:
         return self.root / "stale"
 
+    @property
+    def lock_file(self) -> Path:
+        return self.root / "train.lock"
+
+    @contextlib.contextmanager
+    def locked(self) -> Iterator[None]:
+        """Hold the folder for one writer: an exclusive ``flock`` on ``train.lock``, taken before
+        anything else is written (the folder itself is made only where no link leads it out of the
+        working directory). The kernel releases it when the process ends, however it ends, so a
+        run killed by SIGKILL resumes. ValueError names the pid of the training holding it.
+        """
+        check_stays_inside(self.root)
+        self.root.mkdir(parents=True, exist_ok=True)
+        # The lock is the file's inode: it is never replaced or removed (atomic_write would give a
+        # second writer a fresh inode to lock), and only its pid is rewritten, in place.
+        fd = os.open(self.lock_file, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)  # a planted link: ELOOP
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+                who = f"pid {holder}" if holder.isdigit() else "another process"
+                raise ValueError(f"run folder {self.root} in use by {who}") from None
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+            yield
+        finally:
+            os.close(fd)
+
     def checkpoint(self, update: int) -> Path:
         """The scheduled checkpoint after ``update`` updates."""
         return self.checkpoint_dir / f"update_{update:05d}.pt"
@@ -178,8 +211,19 @@ class RunDir:
         _write_json(self.summary, summary)
 
     def read_tracking(self) -> dict[str, Any]:
-        """``tracking.json`` (``run_id``, ``tracking_uri``), empty when absent; ValueError when damaged."""
-        return json.loads(self.tracking.read_text()) if self.tracking.is_file() else {}
+        """``tracking.json`` (``run_id``, ``tracking_uri``), empty when absent. An empty, damaged or
+        non-mapping one (a kill mid-write by an older version, a hand edit) is reported, naming it,
+        and read as absent: it only names the MLflow run to reopen, so resuming must not stop on it."""
+        if not self.tracking.is_file():
+            return {}
+        data = _read_json(self.tracking)
+        if data is None:
+            print(
+                f"softarm: warning: {self.tracking} is not a JSON mapping; read as absent (a new MLflow run)",
+                file=sys.stderr,
+            )
+            return {}
+        return data
 
     def write_tracking(self, run_id: str | None, tracking_uri: str) -> None:
         _write_json(self.tracking, {"run_id": run_id, "tracking_uri": tracking_uri})

@@ -215,78 +215,83 @@ def train(
     ``resume/`` only, so the scheduled files are the same however the run was interrupted.
     SIGTERM/SIGINT raise :class:`TrainingInterrupted` once the state is saved.
     ``tracker`` defaults to a :class:`softarm.tracking.Tracker` on the default store.
+    The folder's lock (:meth:`RunDir.locked`) is held throughout: a second training into ``out``
+    refuses in one line while this one runs.
     """
     from tqdm import tqdm
 
     run = RunDir(out)
     budget = spec.budget
-    with StopSignals() as stop:
-        learner = Learner(spec)
-        rows = resume(run, learner)  # the newest checkpoint of this configuration, if any
-        announce(learner.precision)
-        wall_base = rows[-1]["wall_time_s"] if rows and not math.isnan(rows[-1]["wall_time_s"]) else 0.0
+    with run.locked():  # a second training into the folder refuses before anything is written
+        with StopSignals() as stop:
+            learner = Learner(spec)
+            rows = resume(run, learner)  # the newest checkpoint of this configuration, if any
+            announce(learner.precision)
+            wall_base = rows[-1]["wall_time_s"] if rows and not math.isnan(rows[-1]["wall_time_s"]) else 0.0
 
-        commit = git_commit()
-        tracker = tracker or Tracker()
-        tracker.stopping = lambda: stop.signum is not None  # a SIGTERM before a store call cuts it short too
-        run_id = open_tracking(run, learner, tracker, commit)
+            commit = git_commit()
+            tracker = tracker or Tracker()
+            tracker.stopping = lambda: stop.signum is not None  # a SIGTERM before a store call cuts it short too
+            run_id = open_tracking(run, learner, tracker, commit)
 
-        saved = learner.update  # the newest update on disk
-        last_save = time.monotonic()
+            saved = learner.update  # the newest update on disk
+            last_save = time.monotonic()
 
-        def save(scheduled: bool) -> Path:
-            nonlocal saved, last_save
-            # Progress metrics first: a kill between the two leaves rows past the checkpoint, never fewer.
-            run.write_progress(rows)
-            newest = run.resume_checkpoint(learner.update)
-            if scheduled:
-                save_checkpoint(run.checkpoint(learner.update), learner.payload())
-                link_checkpoint(run.checkpoint(learner.update), newest)
-            else:
-                save_checkpoint(newest, learner.payload())
-            run.prune_resume(keep=learner.update)
-            saved, last_save = learner.update, time.monotonic()
-            tracker.flush()
-            return newest
+            def save(scheduled: bool) -> Path:
+                nonlocal saved, last_save
+                # Progress metrics first: a kill between the two leaves rows past the checkpoint, never fewer.
+                run.write_progress(rows)
+                newest = run.resume_checkpoint(learner.update)
+                if scheduled:
+                    save_checkpoint(run.checkpoint(learner.update), learner.payload())
+                    link_checkpoint(run.checkpoint(learner.update), newest)
+                else:
+                    save_checkpoint(newest, learner.payload())
+                run.prune_resume(keep=learner.update)
+                saved, last_save = learner.update, time.monotonic()
+                tracker.flush()
+                return newest
 
-        start = time.perf_counter()
-        bar = tqdm(total=budget.updates, initial=learner.update, unit="upd", disable=not progress, dynamic_ncols=True)
-        try:
-            while learner.update < budget.updates and stop.signum is None:
-                metrics = learner.step()
-                row = {
-                    "update": learner.update,
-                    "env_steps": learner.env_steps,
-                    "wall_time_s": wall_base + time.perf_counter() - start,
-                } | metrics
-                rows.append(row)
-                tracker.log_metrics({k: row[k] for k in METRIC_COLUMNS if k != "update"}, step=learner.update)
-                bar.update(1)
-                bar.set_postfix(
-                    steps_s=f"{metrics['env_steps_per_s']:.0f}",
-                    ret=f"{metrics['mean_return']:.2f}",
-                    succ=f"{metrics['success_rate']:.2f}",
-                    refresh=False,
-                )
-                scheduled = learner.update % budget.checkpoint_every == 0 or learner.update == budget.updates
-                due = checkpoint_minutes > 0 and time.monotonic() - last_save >= 60 * checkpoint_minutes
-                if scheduled or due:
-                    save(scheduled)
-            if learner.update < budget.updates:  # stopped by a signal
-                newest = save(scheduled=False) if learner.update > saved else None
-                raise TrainingInterrupted(stop.signum, learner.update, newest)
-            # A rerun of a finished run whose outputs Snakemake removed: give the final state its names back.
-            final, newest = run.checkpoint(budget.updates), run.resume_checkpoint(budget.updates)
-            if not final.is_file():
-                link_checkpoint(newest, final)
-            elif not newest.is_file():
-                link_checkpoint(final, newest)
-            run.write_metrics(rows)
-        except BaseException:
-            tracker.finish(status="KILLED")
-            raise
-        finally:
-            bar.close()
-        tracker.finish()
+            start = time.perf_counter()
+            bar = tqdm(
+                total=budget.updates, initial=learner.update, unit="upd", disable=not progress, dynamic_ncols=True
+            )
+            try:
+                while learner.update < budget.updates and stop.signum is None:
+                    metrics = learner.step()
+                    row = {
+                        "update": learner.update,
+                        "env_steps": learner.env_steps,
+                        "wall_time_s": wall_base + time.perf_counter() - start,
+                    } | metrics
+                    rows.append(row)
+                    tracker.log_metrics({k: row[k] for k in METRIC_COLUMNS if k != "update"}, step=learner.update)
+                    bar.update(1)
+                    bar.set_postfix(
+                        steps_s=f"{metrics['env_steps_per_s']:.0f}",
+                        ret=f"{metrics['mean_return']:.2f}",
+                        succ=f"{metrics['success_rate']:.2f}",
+                        refresh=False,
+                    )
+                    scheduled = learner.update % budget.checkpoint_every == 0 or learner.update == budget.updates
+                    due = checkpoint_minutes > 0 and time.monotonic() - last_save >= 60 * checkpoint_minutes
+                    if scheduled or due:
+                        save(scheduled)
+                if learner.update < budget.updates:  # stopped by a signal
+                    newest = save(scheduled=False) if learner.update > saved else None
+                    raise TrainingInterrupted(stop.signum, learner.update, newest)
+                # A rerun of a finished run whose outputs Snakemake removed: give the final state its names back.
+                final, newest = run.checkpoint(budget.updates), run.resume_checkpoint(budget.updates)
+                if not final.is_file():
+                    link_checkpoint(newest, final)
+                elif not newest.is_file():
+                    link_checkpoint(final, newest)
+                run.write_metrics(rows)
+            except BaseException:
+                tracker.finish(status="KILLED")
+                raise
+            finally:
+                bar.close()
+            tracker.finish()
 
-    return write_summary(run, learner, rows, run_id, commit)
+        return write_summary(run, learner, rows, run_id, commit)

@@ -5,6 +5,7 @@ FIFO is never opened, a link never followed), so that a new reader or writer can
 them through again.
 """
 
+import fcntl
 import hashlib
 import os
 import shutil
@@ -28,6 +29,7 @@ READERS = [["lake", "summary", "--lake", "lake"], ["lake", "sql", "SELECT count(
 EVALUATE = ["evaluate", "--policy", "random", "--n", "2", "--scenario", "nominal", "--episodes", "1"]
 EVALUATE += ["--out", "lake", "--no-mlflow", "--quiet"]
 INGEST = ["lake", "ingest-training", "--run", "run", "--n", "4", "--out", "lake"]
+TRAIN = ["train", "--arch", "ppo", "--n", "2", "--budget", "smoke", "--no-progress", "--out"]
 
 
 def rows(spec, count: int) -> pa.Table:
@@ -72,6 +74,19 @@ def lake_linked_out() -> Path:
 def fifo(path) -> Path:
     os.mkfifo(path)
     return Path(path)
+
+
+HELD: list[int] = []
+"""Descriptors of the locks a row holds while its commands run (released with the test process)."""
+
+
+def run_in_use() -> str:
+    """``run`` held by a training (this process, for the test): its lock taken, as a writer holds it."""
+    fd = os.open("run/train.lock", os.O_RDWR | os.O_CREAT)
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    os.write(fd, f"{os.getpid()}\n".encode())
+    HELD.append(fd)
+    return str(os.getpid())
 
 
 CELLS = "lake/episodes/arch=ppo/n=4"
@@ -126,6 +141,23 @@ HOSTILE = [
         READERS,
         "lake file {culprit}: partition arch=a%2Fb is not a plain name (letters, digits, _ and -)",
     ),
+    # A partition value not written as its type writes it is a second name for a cell (an alias).
+    *(
+        (
+            f"partition-alias-{name}",
+            lambda alias=alias: copy_of_part(
+                f"lake/episodes/arch=ppo/{alias}/scenario=nominal/update=200/part-0.parquet"
+            ),
+            READERS,
+            f"lake file {{culprit}}: partition {alias.split('/')[which]} {problem}",
+        )
+        for name, alias, which, problem in (
+            ("leading-zero", "n=04/seed=0", 0, "is not the canonical text of its value (n=4)"),
+            ("plus-sign", "n=+4/seed=0", 0, "is not an integer"),
+            ("float", "n=4/seed=1.0", 1, "is not an integer"),
+            ("hex", "n=4/seed=0x1", 1, "is not an integer"),
+        )
+    ),
     # Values that would become a partition or a column the lake cannot hold: refused by flag.
     (
         "seed-label-beyond-int64",
@@ -159,6 +191,14 @@ HOSTILE = [
         "refusing to write lake/training/arch=ppo/n=4/seed=0/part-0.parquet: {culprit} is a symbolic link out of "
         "the working directory {work}",
     ),
+    (
+        "run-folder-linked-out",
+        lambda: link("runs", OUTSIDE.resolve(), folder=True),
+        [[*TRAIN, "runs/ppo"]],
+        "refusing to write runs/ppo: runs is a symbolic link out of the working directory {work}",
+    ),
+    # A run folder has one writer: a second training into it would interleave their checkpoints.
+    ("run-folder-in-use", run_in_use, [[*TRAIN, "run"]], "run folder run in use by pid {culprit}"),
     (
         "config-folder-linked-out",
         lambda: link("results", OUTSIDE.resolve(), folder=True),

@@ -2,6 +2,7 @@
 
 import os
 import random
+import shutil
 import signal
 import subprocess
 import time
@@ -12,6 +13,7 @@ import torch
 
 from softarm.rl.checkpoint import load_checkpoint
 from softarm.rl.resume import DETERMINISTIC_COLUMNS
+from softarm.rl.rundir import RunDir
 from softarm.rl.train import TrainingInterrupted, resolve_spec, train
 from softarm.tracking import Tracker
 from tests.rl.rl_helpers import ROOT, run_train, train_command, write_config
@@ -211,6 +213,33 @@ def test_resume_skips_a_damaged_newest_checkpoint(tiny, tmp_path, capsys):
     assert summary["updates"] == 5
     final = "checkpoints/update_00005.pt"
     assert (reference / final).read_bytes() == (out / final).read_bytes()
+
+
+@pytest.mark.parametrize("tracking", ["", "[1, 2]"])
+def test_a_damaged_tracking_file_does_not_block_resuming(tiny, tmp_path, capsys, tracking):
+    """tracking.json only names the MLflow run to reopen: empty or a list, it is named and read as absent."""
+    spec, reference = tiny
+    out = tmp_path / "resumed"
+    shutil.copytree(reference / "checkpoints", out / "checkpoints")
+    (out / "tracking.json").write_text(tracking)
+    train(spec, out, progress=False, tracker=Offline())
+    err = capsys.readouterr().err
+    assert f"softarm: warning: {out / 'tracking.json'} is not a JSON mapping" in err and "resuming" in err
+    assert (out / "checkpoints/update_00005.pt").read_bytes() == (
+        reference / "checkpoints/update_00005.pt"
+    ).read_bytes()
+
+
+def test_a_second_training_into_a_folder_in_use_refuses_before_writing(tiny, tmp_path):
+    """Two trainings into one folder would interleave their checkpoints: the second refuses."""
+    spec, _ = tiny
+    run = RunDir(tmp_path / "busy")
+    with run.locked():
+        with pytest.raises(ValueError, match=f"^run folder {run.root} in use by pid {os.getpid()}$"):
+            train(spec, run.root, progress=False, tracker=Offline())
+    assert sorted(p.name for p in run.root.iterdir()) == ["train.lock"]
+    train(spec, run.root, progress=False, tracker=Offline())  # free again: it trains
+    assert run.read_summary()["updates"] == TINY["updates"]
 
 
 @pytest.mark.slow

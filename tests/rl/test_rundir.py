@@ -1,6 +1,10 @@
 """RunDir: the layout of a run folder and the reading and writing of its files."""
 
 import math
+import os
+import signal
+import subprocess
+import sys
 
 import polars as pl
 import pytest
@@ -127,9 +131,17 @@ def test_summary_and_tracking_files(tmp_path):
     assert run.mlflow_run_id() == "r1" and math.isnan(run.read_summary()["wall_time_s"])
     run.summary.write_text("{truncated")
     assert run.read_summary() is None
-    run.tracking.write_text("{truncated")
-    with pytest.raises(ValueError):  # a damaged tracking.json is not silently a new MLflow run
-        run.read_tracking()
+
+
+@pytest.mark.parametrize("text", ["", "{truncated", "[1, 2]", "null"])
+def test_a_damaged_tracking_file_is_named_and_read_as_absent(tmp_path, capsys, text):
+    """It only names the MLflow run to reopen: resuming goes on, without it, and says so."""
+    run = RunDir(tmp_path)
+    run.tracking.write_text(text)
+    assert run.read_tracking() == {}
+    assert capsys.readouterr().err == (
+        f"softarm: warning: {run.tracking} is not a JSON mapping; read as absent (a new MLflow run)\n"
+    )
 
 
 def test_newest_valid_checkpoint_falls_back_from_one_whose_checksum_fails(tmp_path, capsys):
@@ -147,3 +159,51 @@ def test_newest_valid_checkpoint_falls_back_from_one_whose_checksum_fails(tmp_pa
         f"softarm train: warning: skipping checkpoint {run.resume_checkpoint(3)} is corrupted: "
         "its contents do not match the checksum written with it\n"
     )
+
+
+def test_a_run_folder_has_one_writer_and_the_lock_is_named_by_its_pid(tmp_path):
+    run = RunDir(tmp_path / "run")
+    with run.locked():
+        assert run.lock_file.read_text() == f"{os.getpid()}\n"
+        with pytest.raises(ValueError, match=rf"^run folder {run.root} in use by pid {os.getpid()}$"):
+            with run.locked():  # another open file description: flock refuses it, even in this process
+                pass
+        run.set_aside()  # not a run file: the lock stays where the next writer looks for it
+        assert run.lock_file.is_file() and not (run.stale_dir / "train.lock").exists()
+    with run.locked():  # released with the first
+        pass
+
+
+def test_the_lock_dies_with_a_killed_holder(tmp_path):
+    """SIGKILL leaves ``train.lock`` behind, but not its lock: the rerun resumes."""
+    run = RunDir(tmp_path / "run")
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            f"from softarm.rl.rundir import RunDir\nwith RunDir({str(run.root)!r}).locked():\n"
+            "    print('held', flush=True)\n    import time; time.sleep(60)",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline() == "held\n"
+        with pytest.raises(ValueError, match=f"in use by pid {holder.pid}$"):
+            with run.locked():
+                pass
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    with run.locked():
+        assert run.lock_file.read_text() == f"{os.getpid()}\n"
+
+
+def test_a_planted_lock_link_is_not_followed(tmp_path):
+    run, elsewhere = RunDir(tmp_path / "run"), tmp_path / "elsewhere"
+    run.root.mkdir()
+    run.lock_file.symlink_to(elsewhere)
+    with pytest.raises(OSError):
+        with run.locked():
+            pass
+    assert not elsewhere.exists()
