@@ -21,7 +21,8 @@ for counts such as ``budgets.paper.train.updates``.
 A config file is data from anywhere, so :func:`load_config` reads it strictly: at most
 ``MAX_CONFIG_BYTES``, no key twice in one mapping (YAML would keep the last silently), and at
 most ``MAX_CONFIG_VALUES`` values once its aliases are expanded (nine levels of ten aliases,
-an "alias bomb", would otherwise expand to 10^9 values in the first traversal, and hang it).
+an "alias bomb", would otherwise expand to 10^9 values in the first traversal, and hang it), and
+no ``__use_yte__`` (a YTE template is code to Snakemake).
 :func:`resolve_scalars` holds to the same bound, for a config Snakemake has loaded.
 """
 
@@ -195,6 +196,13 @@ def load_config(path: str | Path | None) -> dict[str, Any]:
         return {}
     if not isinstance(data, dict):
         raise ValueError(f"config file {path} must hold a mapping at top level")
+    if "__use_yte__" in data:
+        # Snakemake has already evaluated such a file when this runs; refused so that no one takes
+        # the template for a config (docs/workflow.md, "A published folder is data").
+        raise ValueError(
+            f"config file {path}: __use_yte__ is refused: Snakemake evaluates a YTE template's "
+            "expressions, which runs code (a config holds plain values)"
+        )
     unknown = sorted(set(data) - set(SECTIONS), key=str)
     if unknown:
         # A misplaced key (``precision: bf16`` outside ``train:``) would otherwise be ignored.

@@ -46,7 +46,8 @@ HOSTILE = {
     "file of 50 MB": Hostile("# " + "x" * MAX_CONFIG_BYTES + "\n", "is over 1 MiB (a config is a few KB)"),
     "nested too deeply": Hostile("train: " + "[" * 5000 + "]" * 5000 + "\n", "is nested too deeply"),
     "YTE template": Hostile(
-        '__use_yte__: true\nreport:\n  n_boot: ?__import__("os").getpid()\n', "unknown top-level key '__use_yte__'"
+        '__use_yte__: true\nreport:\n  n_boot: ?__import__("os").getpid()\n',
+        "__use_yte__ is refused: Snakemake evaluates a YTE template's expressions, which runs code",
     ),
     "actor_hidden 1e9": Hostile(
         "train: {actor_hidden: 1e9}\n", "train.actor_hidden must be an integer in 1..4096, got 1000000000"
