@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -116,6 +117,30 @@ class _Refused(ValueError):
         super().__init__(f"{problem} (line {node.start_mark.line + 1})")
 
 
+_DECIMAL = re.compile(r"[-+]?[1-9][0-9_]*")  # YAML 1.1 reads a leading 0 as octal, which has no digit limit
+
+
+def _long_integers(node: yaml.Node, key: str, checked: set[int]) -> None:
+    """Refuse an integer of more digits than Python converts (``sys.get_int_max_str_digits``), naming
+    its key: the constructor's ValueError would name neither key nor file."""
+    if id(node) in checked:
+        return
+    checked.add(id(node))
+    if isinstance(node, yaml.ScalarNode):
+        limit = sys.get_int_max_str_digits()
+        digits = len(node.value.lstrip("+-").replace("_", ""))
+        if node.tag == "tag:yaml.org,2002:int" and limit and digits > limit and _DECIMAL.fullmatch(node.value):
+            raise _Refused(f"{key} is an integer of {digits} digits, over the {limit} Python reads", node)
+    elif isinstance(node, yaml.MappingNode):
+        for key_node, value in node.value:
+            name = key_node.value if isinstance(key_node, yaml.ScalarNode) and len(key_node.value) <= 100 else "?"
+            _long_integers(key_node, f"a key of {key or 'the top level'}", checked)
+            _long_integers(value, f"{key}.{name}" if key else name, checked)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            _long_integers(item, f"{key}[{i}]", checked)
+
+
 class _StrictLoader(yaml.SafeLoader):
     """PyYAML's safe loader that refuses a key twice in one mapping and more than
     ``MAX_CONFIG_VALUES`` values with the aliases expanded (:class:`_Refused`)."""
@@ -145,6 +170,7 @@ class _StrictLoader(yaml.SafeLoader):
             return size
 
         expanded(node, frozenset())
+        _long_integers(node, "", set())
         return node
 
     def construct_mapping(self, node: yaml.Node, deep: bool = False) -> dict:

@@ -245,3 +245,30 @@ def test_a_flag_has_one_name_only(argv, flag, capsys):
         cli.main(list(argv))
     assert exit_.value.code == 2
     assert f"unrecognized arguments: {flag}" in capsys.readouterr().err
+
+
+BOUNDED_FLAGS = [
+    (("report", "aggregate", "--n-boot", "0"), "--n-boot", "1..1000000, got 0"),  # was an IndexError
+    (("report", "aggregate", "--n-boot", "-5"), "--n-boot", "1..1000000, got -5"),  # numpy's negative dimensions
+    (("report", "improvement", "--n-boot", "0"), "--n-boot", "1..1000000, got 0"),
+    (("report", "compare", "--n-boot", "0"), "--n-boot", "1..1000000, got 0"),
+    (("report", "workspace", "--n-boot", "0"), "--n-boot", "1..1000000, got 0"),
+    (("report", "observability", "--n-boot", "0"), "--n-boot", "1..1000000, got 0"),
+    (("report", "aggregate", "--n-boot", "ten"), "--n-boot", "1..1000000, got ten"),
+    (("report", "workspace", "--bins", "100000000", "100000000", "6"), "--bins", "1..1000, got 100000000"),  # memory
+    (("report", "workspace", "--bins", "6", "0", "6"), "--bins", "1..1000, got 0"),
+]
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag", "expected"), BOUNDED_FLAGS, ids=[" ".join(a[1:]) for a, _, _ in BOUNDED_FLAGS]
+)
+def test_a_count_out_of_its_bounds_is_refused_where_it_is_parsed(argv, flag, expected, capsys):
+    """Checked by the flag's type (softarm.commands.bounded_int), before any lake is read."""
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(list(argv))
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and "Traceback" not in err
+    assert (
+        err.splitlines()[-1] == f"softarm {argv[0]} {argv[1]}: error: argument {flag}: must be an integer in {expected}"
+    )

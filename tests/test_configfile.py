@@ -60,6 +60,11 @@ HOSTILE = {
     "f_max of 400 digits": Hostile(
         "env: {task: {f_max: 1" + "0" * 400 + "}}\n", "env.task.f_max must be a number, got an integer of 401 digits"
     ),
+    "integer of 5000 digits": Hostile(
+        "env: {task: {horizon: 1" + "0" * 4999 + "}}\n",
+        "env.task.horizon is an integer of 5000 digits, over the 4300 Python reads (line 1)",
+    ),
+    "mixed-type keys": Hostile("env: {task: {1: 2, foo: 3}}\n", "unknown key env.task.1 (allowed: blowup_distance, "),
     "gravity inf": Hostile("env: {physics: {gravity: .inf}}\n", "physics.gravity must be in [-1000, 1000], got inf"),
     "target far away": Hostile(
         "env: {task: {target: [1e9, 0, 0]}}\n", "task.target[0] must be in [-100, 100], got 1000000000.0"

@@ -2,9 +2,41 @@
 
 from __future__ import annotations
 
+import argparse
 import contextlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
+
+MAX_BOOT = 1_000_000
+"""Most bootstrap draws ``--n-boot`` takes (the schema's ``report.n_boot``)."""
+
+
+def bounded_int(low: int, high: int) -> Callable[[str], int]:
+    """An argparse type: an integer in ``low..high``, or argparse's error naming the flag
+    (``argument --n-boot: must be an integer in 1..1000000, got 0``) instead of a traceback from
+    whatever the value would reach (an IndexError at 0 draws, a MemoryError at 10^8 bins)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or not low <= value <= high:
+            shown = text if len(text) <= 40 else f"{text[:20]}... ({len(text)} characters)"
+            raise argparse.ArgumentTypeError(f"must be an integer in {low}..{high}, got {shown}")
+        return value
+
+    return parse
+
+
+def add_n_boot(parser: argparse.ArgumentParser) -> None:
+    """``--n-boot``, the bootstrap draws of a report's intervals, checked where it is parsed."""
+    parser.add_argument(
+        "--n-boot",
+        type=bounded_int(1, MAX_BOOT),
+        default=1000,
+        help=f"bootstrap draws, 1..{MAX_BOOT} (default: %(default)s)",
+    )
 
 
 @contextlib.contextmanager

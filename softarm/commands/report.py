@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from softarm.commands import report_compare, report_observability
+from softarm.commands import add_n_boot, report_compare, report_observability
 from softarm.config import ARCH_PAIRS, ARCHS
 from softarm.layout import WorkflowDir
 
@@ -23,7 +23,7 @@ def _filters(parser: argparse.ArgumentParser, n_boot: bool = True) -> None:
     parser.add_argument("--n", nargs="+", type=int, help="keep these section counts")
     parser.add_argument("--seeds", nargs="+", type=int, help="keep these training seeds (learners only)")
     if n_boot:
-        parser.add_argument("--n-boot", type=int, default=1000, help="bootstrap draws (default: %(default)s)")
+        add_n_boot(parser)
 
 
 def _writes(parser: argparse.ArgumentParser, stem: str | None, figure: str = "PNG path") -> None:

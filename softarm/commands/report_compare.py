@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from softarm.commands import labelled_lake
+from softarm.commands import add_n_boot, labelled_lake
 from softarm.config import ARCHS
 from softarm.rl.provenance import COMPARED_FACTORS
 
@@ -34,7 +34,7 @@ def register(sub) -> None:
         help="the recorded key the two lakes are meant to differ in; every other recorded difference is "
         "listed under the table (default: %(default)s, a training setting)",
     )
-    compare.add_argument("--n-boot", type=int, default=1000, help="bootstrap draws (default: %(default)s)")
+    add_n_boot(compare)
     compare.add_argument(
         "--curves",
         nargs=2,

@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from softarm.commands import labelled_lake
+from softarm.commands import add_n_boot, labelled_lake
 
 
 def register(sub) -> None:
@@ -28,7 +28,7 @@ def register(sub) -> None:
     parser.add_argument("--figure", required=True, help="PNG of X - Y per n, one panel per metric")
     parser.add_argument("--n", nargs="+", type=int, help="keep these section counts")
     parser.add_argument("--seeds", nargs="+", type=int, help="keep these training seeds")
-    parser.add_argument("--n-boot", type=int, default=1000, help="bootstrap draws (default: %(default)s)")
+    add_n_boot(parser)
     parser.add_argument(
         "--permutations", type=int, default=20_000, help="Monte Carlo relabellings per test (default: %(default)s)"
     )
@@ -49,9 +49,8 @@ def _observability(args: argparse.Namespace) -> int:
     from softarm.report.observability import SETTINGS
     from softarm.report.observability_render import write_observability
 
-    for option, value in (("--n-boot", args.n_boot), ("--permutations", args.permutations)):
-        if value < 1:
-            raise ValueError(f"{option} must be at least 1, got {value}")
+    if args.permutations < 1:
+        raise ValueError(f"--permutations must be at least 1, got {args.permutations}")
     lakes: dict[str, Path] = {}
     for value in args.setting:
         label, lake = labelled_lake("--setting", value)

@@ -11,7 +11,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from softarm.commands import bounded_int
 from softarm.commands.report import _env_config, _filters, _print_paths, _restrict, _writes
+
+MAX_BINS = 1000
+"""Most bins ``--bins`` takes per axis: a map of 10^6 cells, far finer than any lake's episodes
+(10^8 would exhaust memory before a line is written)."""
 
 
 def register(sub) -> None:
@@ -27,10 +32,10 @@ def register(sub) -> None:
     workspace.add_argument(
         "--bins",
         nargs=3,
-        type=int,
+        type=bounded_int(1, MAX_BINS),
         default=[6, 8, 6],
         metavar=("THETA", "PHI", "DISTANCE"),
-        help="bins over theta, phi and the distance from the rest tip (default: %(default)s)",
+        help=f"bins over theta, phi and the distance from the rest tip, each 1..{MAX_BINS} (default: %(default)s)",
     )
     workspace.add_argument(
         "--bootstrap-seed", type=int, default=0, help="seed of the bootstrap draws (default: %(default)s)"

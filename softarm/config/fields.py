@@ -147,7 +147,7 @@ def from_mapping(cls: type[T], values: Mapping[str, Any] | None, prefix: str = "
         raise ValueError(f"{prefix or cls.__name__} must be a mapping, got {values!r}")
     hints = typing.get_type_hints(cls)
     known = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - known)
+    unknown = sorted(set(values) - known, key=str)  # a YAML key may be a number: `1: 2` beside `foo: 3`
     if unknown:
         where = f"{prefix}." if prefix else ""
         raise ValueError(f"unknown key {where}{unknown[0]!s} (allowed: {', '.join(sorted(known))})")

@@ -108,19 +108,57 @@ COST_FIELDS = (
 )
 
 
+BENCHMARK_COLUMNS = ("s", "max_rss", "cpu_time")
+"""The measurements of a Snakemake benchmark the cost table reads (``h:m:s`` is ``s`` as text)."""
+
+
 def read_benchmark(path: Path) -> dict[str, float]:
-    """The last line of a Snakemake benchmark TSV (s, max_rss in MB, cpu_time, ...)."""
+    """The last line of a Snakemake benchmark TSV: :data:`BENCHMARK_COLUMNS` (s, max_rss in MB,
+    cpu_time [s]) as numbers, NaN where Snakemake wrote ``NA`` (not measured). Anything else there
+    is refused naming the file: read as NaN, it would pass for a measurement Snakemake did not make."""
     lines = [ln for ln in Path(path).read_text().splitlines() if ln.strip()]
     if len(lines) < 2:
         raise ValueError(f"benchmark file {path} holds no measurement")
     header, values = lines[0].split("\t"), lines[-1].split("\t")
+    if len(values) != len(header):
+        raise ValueError(f"benchmark file {path}: its last line has {len(values)} values for {len(header)} columns")
     out = {}
     for key, value in zip(header, values):
+        if key not in BENCHMARK_COLUMNS:
+            continue
         try:
-            out[key] = float(value)
+            number = math.nan if value.strip() == "NA" else float(value)
         except ValueError:
-            out[key] = math.nan
+            number = None
+        if number is None or math.isinf(number):
+            raise ValueError(f"benchmark file {path}: {key} is {value[:40]!r}, not a number (or NA)")
+        out[key] = number
     return out
+
+
+SUMMARY_FIELDS = ("arch", "n", "updates", "env_steps", "wall_time_s", "env_steps_per_s", "samples_per_s")
+"""What the cost table reads of a ``train_summary.json``."""
+
+
+def read_train_summary(path: Path) -> dict:
+    """``path``'s :data:`SUMMARY_FIELDS`; a ValueError names the file where one is missing or not a
+    number (``arch``: a name), or where the file is not a JSON mapping."""
+    try:
+        summary = json.loads(Path(path).read_text())
+    except ValueError as err:
+        raise ValueError(f"train summary {path} is not JSON ({err})") from None
+    if not isinstance(summary, dict):
+        raise ValueError(f"train summary {path} holds a JSON {type(summary).__name__}, not a mapping")
+    for key in SUMMARY_FIELDS:
+        if key not in summary:
+            raise ValueError(f"train summary {path} has no {key!r}")
+        value = summary[key]
+        kind = str if key == "arch" else int if key in ("n", "updates", "env_steps") else (int, float)
+        if isinstance(value, bool) or not isinstance(value, kind):
+            raise ValueError(
+                f"train summary {path}: {key} is {str(value)[:40]!r}, not {'a name' if kind is str else 'a number'}"
+            )
+    return summary
 
 
 def training_cost(summaries: list[Path], benchmarks: list[Path]) -> list[dict]:
@@ -132,8 +170,8 @@ def training_cost(summaries: list[Path], benchmarks: list[Path]) -> list[dict]:
         raise ValueError(f"{len(summaries)} train summaries but {len(benchmarks)} benchmark files")
     cells: dict[tuple[str, int], list[tuple[dict, dict]]] = {}
     for summary_path, bench_path in zip(summaries, benchmarks):
-        summary = json.loads(Path(summary_path).read_text())
-        cells.setdefault((summary["arch"], int(summary["n"])), []).append((summary, read_benchmark(bench_path)))
+        summary = read_train_summary(summary_path)
+        cells.setdefault((summary["arch"], summary["n"]), []).append((summary, read_benchmark(bench_path)))
     rows = []
     for (arch, n), runs in sorted(cells.items(), key=lambda kv: (kv[0][1], kv[0][0])):
         wall = np.array([s["wall_time_s"] for s, _ in runs], dtype=float)

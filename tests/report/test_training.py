@@ -184,3 +184,57 @@ def test_training_cost_legend_lists_only_the_archs_run(synthetic_lake, drawn, tm
         assert len(bars) == len(archs) * len(ns)  # no empty series of learners not run
         centres = sorted(b.get_x() + b.get_width() / 2 for b in bars)
         assert np.mean(centres) == pytest.approx(np.mean(range(len(ns))))  # the bars of an n centred on it
+
+
+BENCH_HEADER = "s\th:m:s\tmax_rss\tmax_vms\tmax_uss\tmax_pss\tio_in\tio_out\tmean_load\tcpu_time\n"
+HOSTILE_COST = [
+    ("summary a list", "summary", "[1, 2]", "train summary {path} holds a JSON list, not a mapping"),  # a TypeError
+    ("summary without n", "summary", '{"arch": "ppo"}', "train summary {path} has no 'n'"),  # a KeyError
+    ("summary not JSON", "summary", "{truncated", "train summary {path} is not JSON (Expecting"),
+    ("summary n a name", "summary", None, "train summary {path}: n is 'two', not a number"),
+    (
+        "benchmark text",
+        "benchmark",
+        f"{BENCH_HEADER}abc\t0:00:12\t512\t0\t0\t0\t0\t0\t0\t11\n",
+        "benchmark file {path}: s is 'abc'",
+    ),
+    (
+        "benchmark inf",
+        "benchmark",
+        f"{BENCH_HEADER}12\t0:00:12\tinf\t0\t0\t0\t0\t0\t0\t11\n",
+        "benchmark file {path}: max_rss is",
+    ),
+    (
+        "benchmark short",
+        "benchmark",
+        f"{BENCH_HEADER}12\t0:00:12\n",
+        "benchmark file {path}: its last line has 2 values for 10",
+    ),
+]
+
+
+@pytest.mark.parametrize(("part", "text", "error"), [r[1:] for r in HOSTILE_COST], ids=[r[0] for r in HOSTILE_COST])
+def test_training_cost_refuses_a_damaged_file_naming_it(synthetic_lake, tmp_path, capsys, part, text, error):
+    """Read as NaN or raised from deep inside, these once passed silently or gave a traceback."""
+    summary, benchmark = tmp_path / "train_summary.json", tmp_path / "bench.tsv"
+    shutil.copy(synthetic_lake["summaries"][0], summary)
+    shutil.copy(synthetic_lake["benchmarks"][0], benchmark)
+    path = summary if part == "summary" else benchmark
+    if text is None:
+        text = summary.read_text().replace('"n": 2', '"n": "two"').replace('"n": 4', '"n": "two"')
+    path.write_text(text)
+    argv = ["report", "training-cost", "--summaries", str(summary), "--benchmarks", str(benchmark)]
+    assert main([*argv, "--out", str(tmp_path / "c"), "--figure", str(tmp_path / "c.png")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"softarm report: error: {error.format(path=path)}") and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "c.csv").exists()
+
+
+def test_an_unmeasured_benchmark_value_is_nan(tmp_path):
+    """Snakemake writes NA where it measured nothing (a job too short for its RSS sampler)."""
+    from softarm.report.training import read_benchmark
+
+    path = tmp_path / "bench.tsv"
+    path.write_text(f"{BENCH_HEADER}12.5\t0:00:12\tNA\tNA\tNA\tNA\tNA\tNA\tNA\t11\n")
+    bench = read_benchmark(path)
+    assert bench["s"] == 12.5 and np.isnan(bench["max_rss"]) and bench["cpu_time"] == 11.0
