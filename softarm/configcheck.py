@@ -21,7 +21,8 @@ def validate_workflow_config(config: dict[str, Any]) -> None:
     own, and its typed parameter sets check the env, train and budget values and their cross-field
     rules (``physics.dt`` divides ``task.control_dt``; ``failure.actuator`` names an actuator,
     ``physics.n_elements`` has a forcing node and ``observation.neighbours`` is at most n - 1, for
-    every n of ``grid.n``; the task family's ranges; a reward variant of ``grid.archs`` and
+    every n of ``grid.n``; a scenario's onset within ``task.horizon`` for every scenario of
+    ``grid.scenarios``; the task family's ranges; a reward variant of ``grid.archs`` and
     ``train.reward`` agree).
     ValueError names the key.
     """
@@ -36,6 +37,11 @@ def validate_workflow_config(config: dict[str, Any]) -> None:
             env.observation.check(n)
         except ValueError as err:
             raise ValueError(f"env.{err} (n = {n} is in grid.n)") from None
+    for scenario in config["grid"].get("scenarios", ()):
+        try:
+            env.check_scenario(scenario)
+        except ValueError as err:
+            raise ValueError(f"env.{err} (grid.scenarios holds {scenario})") from None
     hparams = resolve_hparams(config)
     for arch in config["grid"].get("archs", ()):
         arch_hparams(arch, hparams)

@@ -64,6 +64,16 @@ HOSTILE = {
         "env: {task: {horizon: 1" + "0" * 4999 + "}}\n",
         "env.task.horizon is an integer of 5000 digits, over the 4300 Python reads (line 1)",
     ),
+    "disturbance past the horizon": Hostile(
+        "env: {disturbance: {step: 5000}}\n",
+        "env.disturbance.step=5000 is beyond the episode: task.horizon=1000 control steps (steps 0..999)",
+        "",  # a training runs the nominal scenario only
+    ),
+    "failure past the horizon": Hostile(
+        "env: {task: {horizon: 200}, failure: {step_range: [0, 200]}}\n",
+        "env.failure.step_range[1]=200 is beyond the episode: task.horizon=200 control steps (steps 0..199)",
+        "",
+    ),
     "mixed-type keys": Hostile("env: {task: {1: 2, foo: 3}}\n", "unknown key env.task.1 (allowed: blowup_distance, "),
     "gravity inf": Hostile("env: {physics: {gravity: .inf}}\n", "physics.gravity must be in [-1000, 1000], got inf"),
     "target far away": Hostile(

@@ -152,6 +152,14 @@ def run_ingest(args: argparse.Namespace) -> int:
     if summary is None:
         raise FileNotFoundError(f"training summary {run.summary} does not exist or is not JSON")
     partition = {"arch": args.arch, "n": args.n, "seed": args.seed}
+    # The labels become the partition: a run filed under another learner's would count as its seeds.
+    recorded = {key: summary.get(key, "none") for key in partition}
+    if recorded != partition:
+        key = next(key for key in partition if recorded[key] != partition[key])
+        raise ValueError(
+            f"training summary {run.summary} is of arch={recorded['arch']} n={recorded['n']} "
+            f"seed={recorded['seed']}, not --{key} {partition[key]}"
+        )
     table = pq.read_table(run.metrics)
     path = write_table(args.out, TRAINING, partition, "part-0.parquet", table)
     provenance = pa.Table.from_pylist([from_summary(summary)], schema=PROVENANCE.schema)

@@ -273,6 +273,22 @@ class EnvConfig:
         if not self.failure.random_actuator:
             self.failure.resolve(n_sections)
 
+    def check_scenario(self, scenario: str) -> None:
+        """ValueError naming the key unless ``scenario``'s event can happen within an episode: an
+        onset (``step``, or every step of ``step_range``) at or past ``task.horizon`` would run the
+        scenario as nominal and record it as disturbed. Checked per scenario run, not when the
+        config is built: a short horizon is fine where the scenario is not run."""
+        params = {"disturbance": self.disturbance, "actuator_failure": self.failure}.get(scenario)
+        if params is None:
+            return
+        section = "disturbance" if scenario == "disturbance" else "failure"
+        key, onset = ("step_range[1]", params.step_range[1]) if params.step_range is not None else ("step", params.step)
+        if onset >= self.task.horizon:
+            raise ValueError(
+                f"{section}.{key}={onset} is beyond the episode: task.horizon={self.task.horizon} control steps "
+                f"(steps 0..{self.task.horizon - 1}), so the {scenario} scenario would run as nominal"
+            )
+
     @property
     def varies(self) -> bool:
         """Whether any episode parameter is drawn or evolves per episode (False: the paper's task)."""

@@ -112,6 +112,7 @@ class ArmBatch:
         self.autoreset = autoreset
         self.task = config.task
         config.check_sections(self.n)
+        config.check_scenario(scenario)
         self.nodes = forcing_nodes(self.n, config.physics.n_elements)
         failure = config.failure
         self.failed_actuator = (

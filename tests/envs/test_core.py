@@ -1,6 +1,7 @@
 """The task core: rewards, termination, scenarios, resets, bad input."""
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -213,3 +214,32 @@ def test_bad_task_parameters_are_rejected_by_name():
         TaskParams(horizon=0)
     with pytest.raises(ValueError, match="task.f_max"):
         TaskParams(f_max=-1.0)
+
+
+@pytest.mark.parametrize(
+    ("scenario", "config", "error"),
+    [
+        ("disturbance", EnvConfig(disturbance=DisturbanceParams(step=5000)), "disturbance.step=5000"),
+        ("actuator_failure", EnvConfig(failure=FailureParams(step=1000)), "failure.step=1000"),
+        (
+            "disturbance",
+            EnvConfig(disturbance=DisturbanceParams(step_range=(10, 1000))),
+            "disturbance.step_range[1]=1000",
+        ),
+    ],
+)
+def test_an_onset_past_the_horizon_is_refused_where_the_scenario_runs(scenario, config, error):
+    """Accepted, the scenario ran as nominal (100 % success) with the onset recorded as if it happened."""
+    with pytest.raises(
+        ValueError, match=rf"^{re.escape(error)} is beyond the episode: task.horizon=1000 control steps"
+    ):
+        ArmBatch(2, 1, scenario, config)
+    ArmBatch(2, 1, "nominal", config)  # the event is not run there
+    short = dataclasses.replace(config, task=TaskParams(horizon=5))
+    ArmBatch(2, 1, "nominal", short)
+    ArmBatch(
+        2,
+        1,
+        scenario,
+        dataclasses.replace(config, disturbance=DisturbanceParams(step=999), failure=FailureParams(step=999)),
+    )

@@ -13,7 +13,11 @@ import softarm  # noqa: F401  (registers SoftArm-v0)
 from softarm.config import EnvConfig
 from softarm.envs.gym_env import SoftArmEnv, SoftArmVectorEnv
 
-SHORT = dataclasses.replace(EnvConfig(), task=dataclasses.replace(EnvConfig().task, horizon=7))
+SHORT = dataclasses.replace(
+    EnvConfig(),
+    task=dataclasses.replace(EnvConfig().task, horizon=7),
+    disturbance=dataclasses.replace(EnvConfig().disturbance, step=3),  # within the horizon, so it acts
+)
 
 
 @pytest.mark.parametrize("scenario", ["nominal", "disturbance", "actuator_failure"])

@@ -183,6 +183,24 @@ HOSTILE = [
         [[*INGEST, "--arch", "sac", "--seed", "0"]],
         "--arch must be one of ppo, mappo, ippo, mappo_nomsg, ppo_shaped, mappo_team; got 'sac'",
     ),
+    # Labels a run's own summary contradicts would file it under another cell.
+    (
+        "training-under-other-labels",
+        None,
+        [[*INGEST, "--arch", "mappo", "--seed", "0"], [*INGEST, "--arch", "ppo", "--seed", "7"]],
+        "training summary run/train_summary.json is of arch=ppo n=4 seed=0, not --",
+    ),
+    # A scenario whose event falls past the horizon would run as nominal, recorded as disturbed.
+    *(
+        (
+            f"{scenario}-past-the-horizon",
+            lambda: Path("late.yaml").write_text("env: {disturbance: {step: 5000}, failure: {step: 5000}}\n") and None,
+            [[*EVALUATE[:5], "--scenario", scenario, *EVALUATE[7:], "--eval-seed", "0", "--config", "late.yaml"]],
+            f"{section}.step=5000 is beyond the episode: task.horizon=1000 control steps (steps 0..999), "
+            f"so the {scenario} scenario would run as nominal",
+        )
+        for scenario, section in (("disturbance", "disturbance"), ("actuator_failure", "failure"))
+    ),
     # Writes that a link would take out of the working directory.
     (
         "lake-linked-out",
