@@ -9,10 +9,12 @@ replication is the training, not the episode.
 
 The questions are one declared family of comparisons, :data:`FAMILY` (X vs Y, each a (setting,
 arch)): messages against none at k = 0 and k = 1 (MAPPO vs MAPPO without messages and vs IPPO),
-the chain topology against mean field, local MAPPO against full-observation MAPPO (what local
-observation costs) and against centralised PPO (how close local talking agents come to the
-controller that sees everything). A comparison whose setting or arch the inputs lack is not run
-and is listed as such.
+the chain topology against mean field, local MAPPO (both topologies) against full-observation
+MAPPO (what local observation costs) and against centralised PPO (how close local talking agents
+come to the controller that sees everything), and the controls of the last: full-observation
+MAPPO and IPPO against PPO, since per-section learners differ from PPO in more than what they
+observe (their actors, their rewards). A comparison whose setting or arch the inputs lack is not
+run and is listed as such.
 
 For each comparison and metric (success in pp, final distance in mm, :data:`METRICS`):
 
@@ -104,9 +106,16 @@ def _family() -> tuple[Comparison, ...]:
             Comparison(Side(k, "mappo"), Side(k, "ippo"), "messages"),
             Comparison(Side(chain, "mappo"), Side(k, "mappo"), "topology"),
             Comparison(Side(k, "mappo"), Side("full", "mappo"), "cost of local observation"),
+            Comparison(Side(chain, "mappo"), Side("full", "mappo"), "cost of local observation"),
             Comparison(Side(k, "mappo"), Side("full", "ppo"), "vs centralised"),
             Comparison(Side(chain, "mappo"), Side("full", "ppo"), "vs centralised"),
         ]
+    # The controls of "vs centralised": per-section learners that see everything, against PPO. A
+    # local learner's lead over PPO is about observation only as far as it exceeds theirs.
+    comparisons += [
+        Comparison(Side("full", "mappo"), Side("full", "ppo"), "control: per-section vs centralised"),
+        Comparison(Side("full", "ippo"), Side("full", "ppo"), "control: per-section vs centralised"),
+    ]
     return tuple(comparisons)
 
 

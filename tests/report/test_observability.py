@@ -66,9 +66,11 @@ def _row(rows, comparison, metric, n):
 
 
 def test_the_family_is_declared_once_and_names_only_known_settings():
-    assert len(FAMILY) == 12 and len({c.name for c in FAMILY}) == 12
+    assert len(FAMILY) == 16 and len({c.name for c in FAMILY}) == 16
     assert {side.setting for c in FAMILY for side in (c.x, c.y)} == set(SETTINGS)
-    assert setting_archs("full") == ["ppo", "mappo"] and setting_archs("k0_neighbours") == ["mappo"]
+    assert setting_archs("full") == ["ppo", "mappo", "ippo"] and setting_archs("k0_neighbours") == ["mappo"]
+    controls = [c.name for c in FAMILY if c.question.startswith("control")]
+    assert controls == ["mappo (full) vs ppo (full)", "ippo (full) vs ppo (full)"]
     assert setting_archs("k1") == ["mappo", "ippo", "mappo_nomsg"]
     with pytest.raises(ValueError, match="unknown setting 'k2'"):
         setting_archs("k2")
@@ -96,10 +98,10 @@ def test_differences_are_in_units_per_n_and_pooled(result):
 def test_a_large_effect_survives_holm_and_an_exchangeable_comparison_does_not(result):
     rows, _ = result
     pooled = [r for r in rows if r["n"] == "pooled"]
-    assert len(pooled) == 12  # 6 comparisons run x 2 metrics: the family Holm corrects over
+    assert len(pooled) == 18  # 9 comparisons run (the two controls among them) x 2 metrics: Holm's family
     cost = _row(rows, "mappo (k0) vs mappo (full)", "success_rate", "pooled")
     assert cost["p"] == pytest.approx(1 / 2001) and not cost["exact"] and cost["labellings"] == 2000
-    assert cost["p_holm"] == pytest.approx(12 / 2001) and cost["verdict"] == "X worse"
+    assert cost["p_holm"] == pytest.approx(18 / 2001) and cost["verdict"] == "X worse"
     assert cost["p_floor"] == pytest.approx(1 / 2001)  # Monte Carlo: 252^2 relabellings > 2000
     assert _row(rows, "mappo (k0) vs mappo (full)", "final_distance", "pooled")["verdict"] == "X worse"
     assert _row(rows, "mappo (k0) vs ppo (full)", "success_rate", "pooled")["verdict"] == "X worse"
@@ -168,7 +170,7 @@ def test_report_observability_writes_table_csv_and_figure(setting_lakes, tmp_pat
     assert "Not run" in table and "- mappo (k1) vs ippo (k1) (messages): no runs of" in table
     assert "No verdict can be reached" not in table  # 12 tests x 1/501 < 0.05
     csv = pl.read_csv(out.with_suffix(".csv"))
-    assert csv.height == 6 * 2 * 3  # comparisons x metrics x (two n and the pooled test)
+    assert csv.height == 9 * 2 * 3  # comparisons x metrics x (two n and the pooled test)
     assert csv.filter(pl.col("n") == "pooled")["p_holm"].null_count() == 0
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # --n keeps one n: the pooled test is that n's, 5 vs 5 runs, whose 252 relabellings are fewer
@@ -181,13 +183,14 @@ def test_report_observability_writes_table_csv_and_figure(setting_lakes, tmp_pat
     )
     assert code == 0 and cost["exact"].to_list() == [True, True] and cost["labellings"].to_list() == [252, 252]
     assert cost["p"].to_list() == pytest.approx([4 / 252, 2 / 252])
-    # 4 comparisons x 2 metrics with a floor of 2/252 each: Holm cannot go below 8 x 2/252 > 0.05,
+    # 6 comparisons (the two controls among them) x 2 metrics with a floor of 2/252 each: Holm
+    # cannot go below 12 x 2/252 > 0.05,
     # which the table says rather than letting "no difference shown" read as equality.
     assert cost["p_floor"].to_list() == pytest.approx([2 / 252, 2 / 252])
     assert "**No verdict can be reached with these trainings:** the smallest p a test here can give is 0.0079" in (
         out.with_suffix(".md").read_text()
     )
-    assert "no adjusted p can be below 0.063 > 0.05" in out.with_suffix(".md").read_text()
+    assert "no adjusted p can be below 0.095 > 0.05" in out.with_suffix(".md").read_text()
 
 
 @pytest.mark.parametrize(
@@ -215,6 +218,6 @@ def test_report_observability_names_a_setting_without_runs(setting_lakes, tmp_pa
     assert code != 0 and "--setting full: the lake" in err and "no learner runs" in err
     code, _, _ = _cli(tmp_path, f"full={setting_lakes['full']}", f"full={setting_lakes['k0']}")
     assert code != 0 and "--setting 'full' is given twice" in capsys.readouterr().err
-    code, _, _ = _cli(tmp_path, f"full={setting_lakes['full']}")
+    code, _, _ = _cli(tmp_path, f"k0_neighbours={setting_lakes['k0_neighbours']}")  # its comparisons need k0 or full
     err = capsys.readouterr().err
     assert code != 0 and "no comparison of the family can be run" in err and len(err.strip().splitlines()) == 1
