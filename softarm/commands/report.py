@@ -227,7 +227,8 @@ def _aggregate(args) -> int:
         mean_action = _restrict(final_episodes(args.mean_action_lake), args)
     learners = [arch for arch in ARCHS if arch in set(episodes["arch"].to_list())]
     provenance = read_provenance(args.lake)
-    against_reference = episodes if mean_action is None else pl.concat([mean_action, episodes], how="diagonal")
+    scripted = episodes.filter(pl.col("arch") == REFERENCE)
+    against_reference = episodes if mean_action is None else pl.concat([mean_action, scripted], how="diagonal")
     notes = pair_notes(provenance, episodes, ARCH_PAIRS)
     reference_notes = pair_notes(provenance, against_reference, [(arch, REFERENCE) for arch in learners])
     notes = "\n".join([notes, *reference_notes.splitlines()[1:]]) if notes else reference_notes

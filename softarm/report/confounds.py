@@ -112,24 +112,31 @@ def differences(
             continue
         if xs != ys or UNKNOWN in xs or len(xs) > 1:
             found[key] = (xs, ys)
+    # One known commit on both sides is one code, when the code's hash was not recorded yet.
+    if "commit" not in found and found.get("code_hash") == ([UNKNOWN], [UNKNOWN]) and "commit" not in factor:
+        del found["code_hash"]
     return found
 
 
 def confound_note(x_name: str, y_name: str, factor: str, diffs: Mapping[str, tuple[list[str], list[str]]]) -> str:
     """One paragraph for under a comparison of ``x_name`` with ``y_name`` named after ``factor``:
-    what else differs (so the result is an association), or that nothing else does."""
+    what else differs and what was not recorded (so the result is an association), or that
+    nothing else differs."""
     if not diffs:
         return (
             f"*{x_name} against {y_name}:* nothing but {factor} differs in what the runs recorded "
             "(precision, CPU kernels, torch, code, config, budget, observation, messages, reward, evaluation mode)."
         )
-    listed = "; ".join(
+    unknown = [SHOWN.get(key, key) for key, (xs, ys) in diffs.items() if UNKNOWN in xs + ys]
+    known = "; ".join(
         f"{SHOWN.get(key, key)} ({x_name}: {', '.join(xs)}; {y_name}: {', '.join(ys)})"
         for key, (xs, ys) in diffs.items()
+        if UNKNOWN not in xs + ys
     )
+    parts = [f"{known} differ" if known else "", f"{', '.join(unknown)} not recorded" if unknown else ""]
     return (
-        f"*{x_name} against {y_name}: besides {factor}, {listed} differ*, so the difference is an "
-        f"association with all of these, not the effect of {factor} alone."
+        f"*{x_name} against {y_name}: besides {factor}, {' and '.join(p for p in parts if p)}*, so the "
+        f"difference is an association with all of these, not the effect of {factor} alone."
     )
 
 

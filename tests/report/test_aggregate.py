@@ -123,7 +123,7 @@ def test_cli_writes_tables_and_profiles(synthetic_lake, tmp_path):
     assert "| nominal | final distance (mm) | mappo | scripted |" in md and " mm |" in md
     # No provenance beside this lake: nothing can be shown equal; the scripted controller (no
     # training) is compared on its evaluation mode only, sampled here like the learners'.
-    assert "- *mappo against ppo: besides arch, precision (mappo: unknown; ppo: unknown);" in md
+    assert "- *mappo against ppo: besides arch, precision, CPU kernels, torch, code" in md
     assert "- *mappo against scripted:* nothing but arch differs" in md
     assert (tmp_path / "profiles.png").stat().st_size > 10_000
 

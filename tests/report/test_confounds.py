@@ -30,7 +30,7 @@ def test_sets_equal_but_for_the_factor_are_named_after_it():
 
 
 def test_an_unknown_or_a_pooled_value_cannot_be_shown_equal():
-    assert "code_hash" in differences(runs(1, code_hash=UNKNOWN), runs(1, code_hash=UNKNOWN))
+    assert "torch_version" in differences(runs(1, torch_version=UNKNOWN), runs(1, torch_version=UNKNOWN))
     pooled = runs(1, precision="bf16") + runs(2, precision="fp32")  # seed 0 bf16, seeds 1-2 fp32, both sides
     assert differences(pooled, pooled)["precision"] == (["bf16", "fp32"], ["bf16", "fp32"])
 
@@ -85,3 +85,12 @@ def test_a_folders_config_counts_only_for_the_trainings_of_its_configuration():
     assert added["precision"] == UNKNOWN and added["observation"] == UNKNOWN
     auto = from_summary({"arch": "ppo", "config_hash": "abc"}, manifest, {"train": {"precision": "auto"}})
     assert auto["precision"] == UNKNOWN and auto["observation"] == "full"  # auto depends on the CPU
+
+
+def test_unrecorded_keys_are_named_apart_and_one_known_commit_stands_for_the_code():
+    x = runs(2, code_hash=UNKNOWN, torch_version=UNKNOWN, commit="fd5887d", reward="shaped")
+    y = runs(2, code_hash=UNKNOWN, torch_version=UNKNOWN, commit="fd5887d", reward="team")
+    diffs = differences(x, y)
+    assert set(diffs) == {"torch_version", "reward"}
+    note = confound_note("mappo", "ppo", "arch", diffs)
+    assert "besides arch, reward (mappo: shaped; ppo: team) differ and torch not recorded*" in note
