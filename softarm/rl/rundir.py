@@ -129,11 +129,13 @@ class RunDir:
     @contextlib.contextmanager
     def locked(self) -> Iterator[None]:
         """Hold the folder for one writer: an exclusive ``flock`` on ``train.lock``, taken before
-        anything else is written (the folder itself is made only where no link leads it out of the
-        working directory). The kernel releases it when the process ends, however it ends, so a
-        run killed by SIGKILL resumes. ValueError names the pid of the training holding it.
+        anything else is written (the folder itself is made only where no link leads it, or its
+        ``checkpoints/`` or ``resume/``, out of the working directory). The kernel releases it when
+        the process ends, however it ends, so a run killed by SIGKILL resumes. ValueError names the
+        pid of the training holding it.
         """
-        check_stays_inside(self.root)
+        for folder in (self.root, self.checkpoint_dir, self.resume_dir):  # what a training writes into
+            check_stays_inside(folder)
         self.root.mkdir(parents=True, exist_ok=True)
         # The lock is the file's inode: it is never replaced or removed (atomic_write would give a
         # second writer a fresh inode to lock), and only its pid is rewritten, in place.

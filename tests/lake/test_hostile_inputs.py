@@ -215,6 +215,12 @@ HOSTILE = [
         [[*TRAIN, "runs/ppo"]],
         "refusing to write runs/ppo: runs is a symbolic link out of the working directory {work}",
     ),
+    (
+        "run-checkpoints-linked-out",
+        lambda: link("run/checkpoints", OUTSIDE.resolve(), folder=True),
+        [[*TRAIN, "run"]],
+        "refusing to write run/checkpoints: run/checkpoints is a symbolic link out of the working directory {work}",
+    ),
     # A run folder has one writer: a second training into it would interleave their checkpoints.
     ("run-folder-in-use", run_in_use, [[*TRAIN, "run"]], "run folder run in use by pid {culprit}"),
     (
