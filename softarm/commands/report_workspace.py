@@ -51,6 +51,11 @@ def _workspace(args) -> int:
     from softarm.report.workspace import write_workspace
 
     env = env_config(load_config(args.config))
+    if env.task.target_mode == "moving":  # the bins are of one target per episode; a moving one has many
+        raise ValueError(
+            f"--config {args.config}: env.task.target_mode is moving; the workspace analysis bins each "
+            "episode's one target (sampled)"
+        )
     episodes = _restrict(final_episodes(args.lake), args)
     paths = write_workspace(
         episodes,

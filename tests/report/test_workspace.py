@@ -248,3 +248,15 @@ def test_a_fixed_target_lake_is_one_line_naming_the_missing_column(synthetic_lak
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "target_x" in err and "sampled" in err
     assert not list(tmp_path.glob("workspace*"))
+
+
+def test_a_moving_target_config_is_refused_in_one_line(workspace_lake, tmp_path, capsys):
+    """A moving target's episode has many targets: binned by its first, it would pass for a map."""
+    config = tmp_path / "env.yaml"
+    config.write_text("env: {task: {target_mode: moving, success: none}}\n")
+    assert main([*_workspace_args(workspace_lake, tmp_path), "--config", str(config)]) == 2
+    assert capsys.readouterr().err == (
+        f"softarm report: error: --config {config}: env.task.target_mode is moving; the workspace analysis bins "
+        "each episode's one target (sampled)\n"
+    )
+    assert not list(tmp_path.glob("workspace*"))
