@@ -45,8 +45,9 @@ def _observability(args: argparse.Namespace) -> int:
     import polars as pl
 
     from softarm.config import ARCHS
+    from softarm.report.confounds import read_provenance
     from softarm.report.data import final_episodes
-    from softarm.report.observability import SETTINGS
+    from softarm.report.observability import SETTINGS, check_setting
     from softarm.report.observability_render import write_observability
 
     if args.permutations < 1:
@@ -71,6 +72,7 @@ def _observability(args: argparse.Namespace) -> int:
             frame = frame.filter(pl.col("seed").is_in(args.seeds))
         if frame.is_empty():
             raise ValueError(f"--setting {label}: the lake {lake} holds no learner runs at the requested n and seeds")
+        check_setting(label, read_provenance(lake))
         episodes[label] = frame
     paths = write_observability(
         episodes,

@@ -66,6 +66,37 @@ SETTINGS = {
     "k1_neighbours": "local observation, k = 1, chain messages (1 round)",
 }
 """The labels a setting's lake may be given, and what each is."""
+RECORDED = {
+    "full": ("full", "mean_field"),
+    "k0": ("local k=0", "mean_field"),
+    "k1": ("local k=1", "mean_field"),
+    "k0_neighbours": ("local k=0", "neighbours"),
+    "k1_neighbours": ("local k=1", "neighbours"),
+}
+"""What the trainings of each setting record in their provenance (``observation``, ``messages``;
+:func:`softarm.rl.provenance.training_provenance`)."""
+
+
+def check_setting(label: str, provenance: pl.DataFrame) -> None:
+    """ValueError unless every training of ``provenance`` (:func:`softarm.report.confounds.read_provenance`
+    of the lake labelled ``label``) that recorded its observation and messages recorded ``label``'s:
+    swapped labels would compare the settings the wrong way round. PPO sees the state in every
+    setting, and only MAPPO sends messages, so only what shapes each learner is checked."""
+    from softarm.config.names import base_arch
+    from softarm.rl.provenance import UNKNOWN
+
+    expected = dict(zip(("observation", "messages"), RECORDED[label]))
+    for row in provenance.iter_rows(named=True):
+        base = base_arch(row["arch"])
+        keys = [] if base == "ppo" else ["observation", "messages"] if base == "mappo" else ["observation"]
+        for key in keys:
+            if row[key] not in (None, UNKNOWN, expected[key]):
+                raise ValueError(
+                    f"--setting {label}: {row['arch']} n={row['n']} seed={row['seed']} was trained with "
+                    f"{key} {row[key]}, not {label}'s {expected[key]} (its recorded provenance)"
+                )
+
+
 METRICS = (SUCCESS_RATE, FINAL_DISTANCE)
 """The metrics compared, each in its unit (pp, mm)."""
 ALPHA = 0.05

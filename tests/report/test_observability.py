@@ -221,3 +221,26 @@ def test_report_observability_names_a_setting_without_runs(setting_lakes, tmp_pa
     code, _, _ = _cli(tmp_path, f"k0_neighbours={setting_lakes['k0_neighbours']}")  # its comparisons need k0 or full
     err = capsys.readouterr().err
     assert code != 0 and "no comparison of the family can be run" in err and len(err.strip().splitlines()) == 1
+
+
+def test_swapped_setting_labels_are_refused_by_the_runs_provenance(setting_lakes, tmp_path, capsys):
+    """The episodes do not say how their learners observed; the trainings' provenance does."""
+    import shutil
+
+    from softarm.lake.schema import PROVENANCE
+
+    swapped = tmp_path / "k0" / "results" / "lake"
+    shutil.copytree(setting_lakes["k0"], swapped)
+    recorded = {"observation": "full", "messages": "mean_field"}  # what the full setting's trainings record
+    row = {field.name: [recorded.get(field.name, "unknown")] for field in PROVENANCE.schema}
+    for n in NS:
+        for seed in SEEDS:
+            cell = {"arch": "mappo", "n": n, "seed": seed}
+            write_table(swapped, PROVENANCE, cell, "part-0.parquet", pa.table(row, schema=PROVENANCE.schema))
+    code, out, _ = _cli(tmp_path, f"full={setting_lakes['full']}", f"k0={swapped}")
+    err = capsys.readouterr().err
+    assert code == 2 and err == (
+        "softarm report: error: --setting k0: mappo n=4 seed=0 was trained with observation full, not k0's "
+        "local k=0 (its recorded provenance)\n"
+    )
+    assert not out.with_suffix(".md").exists()
