@@ -26,6 +26,7 @@ from pathlib import Path
 
 from softarm.atomic import atomic_write, write_text
 from softarm.layout import DEBRIS, WorkflowDir
+from softarm.rl.provenance import cpu_model
 
 _HERE = WorkflowDir()  # the relative paths; the same inside the workflow directory and the published folder
 
@@ -122,17 +123,6 @@ class Manifest:
         data = json.loads(WorkflowDir(folder).manifest.read_text())
         fields = {field.name for field in dataclasses.fields(cls)}
         return cls(**{key: value for key, value in data.items() if key in fields})
-
-
-def cpu_model() -> str | None:
-    """This machine's CPU model (Linux), or None."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return None
 
 
 def cpu_capability() -> str | None:

@@ -68,3 +68,20 @@ MAX_STEPS = 1_000_000
 """Largest episode horizon, and the last control step a disturbance or failure may start at."""
 MAX_SUBSTEPS = 100_000
 """Largest number of integration steps per control step (``task.control_dt / physics.dt``)."""
+
+PROVENANCE_KEYS = (
+    "precision",
+    "cpu_model",
+    "cpu_capability",
+    "torch_version",
+    "code_hash",
+    "config_hash",
+    "commit",
+    "budget",
+    "observation",
+    "messages",
+    "reward",
+)
+"""What a training records of what could confound a comparison with another
+(:mod:`softarm.rl.provenance`): the columns of the lake's ``provenance`` table, in the order the
+reports list differences."""

@@ -15,7 +15,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from softarm.config import ARCHS, BASELINES, MAX_SECTIONS, SCENARIOS, SEED_MAX
+from softarm.config import ARCHS, BASELINES, MAX_SECTIONS, PROVENANCE_KEYS, SCENARIOS, SEED_MAX
 
 INT64_MAX = 2**63 - 1
 """The largest integer a partition key or an int64 column holds."""
@@ -173,27 +173,10 @@ has exactly these columns, in this order; :mod:`softarm.rl.train` takes its metr
 PROVENANCE = TableSpec(
     name="provenance",
     partition_keys=("arch", "n", "seed"),
-    schema=pa.schema(
-        [
-            pa.field(name, pa.string(), nullable=False)
-            for name in (
-                "precision",
-                "cpu_model",
-                "cpu_capability",
-                "torch_version",
-                "code_hash",
-                "config_hash",
-                "commit",
-                "budget",
-                "observation",
-                "messages",
-                "reward",
-            )
-        ]
-    ),
+    schema=pa.schema([pa.field(name, pa.string(), nullable=False) for name in PROVENANCE_KEYS]),
 )
-"""One row per training: what could confound a comparison with others (softarm.rl.provenance's
-``PROVENANCE_KEYS``, the same names), ``unknown`` where the training did not record it."""
+"""One row per training: what could confound a comparison with others (``PROVENANCE_KEYS``),
+``unknown`` where the training did not record it."""
 
 TABLES = {spec.name: spec for spec in (EPISODES, STEPS, TRAINING, PROVENANCE)}
 

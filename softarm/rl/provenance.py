@@ -16,6 +16,8 @@ import platform
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from softarm.config import PROVENANCE_KEYS
+
 if TYPE_CHECKING:
     from softarm.rl.train import Learner
 
@@ -24,21 +26,6 @@ CODE_PARTS = ("budgets.py", "config", "envs", "evaluation", "rl", "sim.py")
 """The parts of the package whose code decides what a training learns and how it is scored (the
 simulator, the environment and task, the learners, the evaluation); the reports, the lake and
 the commands are left out, so a change there leaves the hash as it was."""
-
-PROVENANCE_KEYS = (
-    "precision",
-    "cpu_model",
-    "cpu_capability",
-    "torch_version",
-    "code_hash",
-    "config_hash",
-    "commit",
-    "budget",
-    "observation",
-    "messages",
-    "reward",
-)
-"""What :func:`training_provenance` records, in the order the reports list differences."""
 
 COMPARED_FACTORS = (*PROVENANCE_KEYS, "evaluation")
 """What a comparison may name as its factor: a recorded key, or the evaluation mode."""
@@ -59,15 +46,15 @@ def code_hash() -> str:
 
 
 @functools.cache
-def cpu_model() -> str:
-    """The CPU's model name (``/proc/cpuinfo``; the platform's processor string elsewhere)."""
+def cpu_model() -> str | None:
+    """This machine's CPU model (``model name`` in /proc/cpuinfo), or None where it has none."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
                 return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    return platform.processor() or UNKNOWN
+    return None
 
 
 def training_provenance(learner: Learner, commit: str | None) -> dict[str, str]:
@@ -81,7 +68,7 @@ def training_provenance(learner: Learner, commit: str | None) -> dict[str, str]:
     observation = spec.env.observation
     return {
         "precision": learner.precision.effective,
-        "cpu_model": cpu_model(),
+        "cpu_model": cpu_model() or platform.processor() or UNKNOWN,
         "cpu_capability": torch.backends.cpu.get_cpu_capability(),
         "torch_version": torch.__version__,
         "code_hash": code_hash(),
