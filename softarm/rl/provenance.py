@@ -84,12 +84,15 @@ def training_provenance(learner: Learner, commit: str | None) -> dict[str, str]:
 def from_summary(
     summary: dict[str, Any], manifest: dict[str, Any] | None = None, config: dict[str, Any] | None = None
 ) -> dict[str, str]:
-    """:data:`PROVENANCE_KEYS` of a training from its ``train_summary.json``: what it recorded, else
-    what a published folder's ``manifest.json`` says (precision, CPU, commit) and, where the
-    training's configuration hash is the folder's, what the folder's ``config/train.yaml``
-    (``config``) set (an explicit precision, the observation, the messages), else :data:`UNKNOWN`."""
-    manifest = manifest or {}
+    """:data:`PROVENANCE_KEYS` of a training from its ``train_summary.json``: what it recorded, else,
+    where the training's configuration hash is its published folder's, what the folder's
+    ``manifest.json`` says (CPU, commit) and its ``config/train.yaml`` (``config``) set (an
+    explicit precision, the observation, the messages), else :data:`UNKNOWN`."""
     recorded = dict(summary.get("provenance") or {})
+    # A folder's manifest and config describe the trainings of its own configuration, not those
+    # merged into it from elsewhere (``publish --add``).
+    own = bool(summary.get("config_hash")) and summary.get("config_hash") == (manifest or {}).get("config_hash")
+    manifest = manifest if own else {}
     fallback = {
         # Before the reward was a setting every learner had the paper's: r for PPO, the r_i otherwise.
         "reward": None if "provenance" in summary else ("team" if summary.get("arch") == "ppo" else "shaped"),
@@ -100,7 +103,7 @@ def from_summary(
         "commit": summary.get("git_commit") or manifest.get("commit"),
         "budget": summary.get("budget"),
     }
-    if config and summary.get("config_hash") and summary.get("config_hash") == manifest.get("config_hash"):
+    if config and own:
         fallback |= _from_config(config) | {k: v for k, v in fallback.items() if v is not None}
     return {key: str(recorded.get(key) or fallback.get(key) or UNKNOWN) for key in PROVENANCE_KEYS}
 

@@ -46,7 +46,8 @@ def test_a_published_folder_without_provenance_reads_its_summaries_and_manifest(
     (run / "train_summary.json").write_text(
         json.dumps({"arch": "ppo", "n": 2, "seed": 0, "budget": "paper", "config_hash": "abc", "git_commit": None})
     )
-    (tmp_path / "manifest.json").write_text(json.dumps({"commit": "0aa681c", "cpu_capability": "AVX2"}))
+    manifest = {"commit": "0aa681c", "cpu_capability": "AVX2", "config_hash": "abc"}
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
     provenance = read_provenance(tmp_path / "results/lake")
     row = provenance.row(0, named=True)
     assert (row["arch"], row["n"], row["seed"]) == ("ppo", 2, 0)
@@ -61,7 +62,7 @@ def test_a_published_folder_without_provenance_reads_its_summaries_and_manifest(
 
 def test_a_recorded_provenance_is_kept_over_the_fallbacks():
     summary = {"arch": "mappo", "precision_effective": "fp32", "provenance": {"precision": "bf16", "reward": "team"}}
-    recorded = from_summary(summary, {"cpu_capability": "AVX512"})
+    recorded = from_summary(summary | {"config_hash": "h"}, {"cpu_capability": "AVX512", "config_hash": "h"})
     assert recorded["precision"] == "bf16" and recorded["reward"] == "team" and recorded["cpu_capability"] == "AVX512"
 
 
@@ -81,8 +82,9 @@ def test_a_folders_config_counts_only_for_the_trainings_of_its_configuration():
     manifest = {"config_hash": "abc"}
     own = from_summary({"arch": "mappo", "config_hash": "abc"}, manifest, config)
     assert own["precision"] == "bf16" and own["observation"] == "local k=0" and own["messages"] == "mean_field"
-    added = from_summary({"arch": "mappo", "config_hash": "xyz"}, manifest, config)  # merged in from elsewhere
-    assert added["precision"] == UNKNOWN and added["observation"] == UNKNOWN
+    added = from_summary({"arch": "mappo", "config_hash": "xyz"}, manifest | {"cpu_capability": "AVX2"}, config)
+    assert added["precision"] == UNKNOWN and added["observation"] == UNKNOWN  # merged in from elsewhere
+    assert added["cpu_capability"] == UNKNOWN
     auto = from_summary({"arch": "ppo", "config_hash": "abc"}, manifest, {"train": {"precision": "auto"}})
     assert auto["precision"] == UNKNOWN and auto["observation"] == "full"  # auto depends on the CPU
 
