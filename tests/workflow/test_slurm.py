@@ -1,8 +1,8 @@
 """The smoke workflow on a real one-node Slurm (workflow/cluster/slurm-up.sh) through
 workflow/profiles/slurm, logging to an MLflow server on PostgreSQL (mlflow-server-up.sh),
-compared with the same grid run locally; one training's Slurm job gets SIGTERM mid-run (what a
-time limit or preemption sends) and resumes under the profile's retries; and an MLflow server
-that is down during a training.
+compared with the n = 2 cells of the suite's shared local run (tests/workflow/conftest.py); one
+training's Slurm job gets SIGTERM mid-run (what a time limit or preemption sends) and resumes
+under the profile's retries; and an MLflow server that is down during a training.
 
 Needs root and Debian's apt (the scripts install slurm-wlm, munge and postgresql when missing).
 """
@@ -21,29 +21,29 @@ import pytest
 import yaml
 
 from softarm.rl.train import DETERMINISTIC_COLUMNS
-from tests.workflow.workflow_helpers import BIN, REPO, copy_workflow, snakemake
+from tests.workflow.workflow_helpers import (
+    BIN,
+    REPO,
+    SHARED_EVERY,
+    SHARED_RUN,
+    SHARED_UPDATES,
+    copy_workflow,
+    snakemake,
+)
 
-# Two workflow runs in one fixture: past the suite's 900 s per-test limit on a busy machine.
+# The shared run (where this module is the first to use it) and the Slurm run in one test's
+# fixtures: past the suite's 900 s per-test limit on a busy machine.
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(3000)]
 
 CLUSTER = REPO / "workflow" / "cluster"
-# Both archs and every scenario, one n: the whole DAG in a third of the full smoke grid's jobs.
-# 40 updates (0.05-0.4 s each, by machine and load) so that a training can be caught mid-run,
-# between its scheduled checkpoints at 20 and 40 (the learning curves' points): 19 updates of
-# room for the signal to land in, where CI once saw one sent 0.5 s after update 10's save arrive
-# in update 20 and coincide with a scheduled checkpoint.
-UPDATES, EVERY = 40, 20
-GRID = {
-    "budget": "smoke",
-    "grid": {
-        "archs": ["ppo", "mappo"],
-        "n": [2],
-        "seeds": [0],
-        "scenarios": ["nominal", "disturbance", "actuator_failure"],
-        "baselines": ["random", "scripted"],
-    },
-    "budgets": {"smoke": {"train": {"updates": UPDATES, "checkpoint_every": EVERY}}},
-}
+# The shared run's archs, scenarios, baselines and budget at one n: the whole DAG, and each job
+# the same as the shared run's job of its cell. 40 updates (0.05-0.4 s each, by machine and load)
+# so that a training can be caught mid-run, between its scheduled checkpoints at 20 and 40 (the
+# learning curves' points): 19 updates of room for the signal to land in, where CI once saw one
+# sent 0.5 s after update 10's save arrive in update 20 and coincide with a scheduled checkpoint.
+UPDATES, EVERY = SHARED_UPDATES, SHARED_EVERY
+N = 2
+GRID = {**SHARED_RUN, "grid": {**SHARED_RUN["grid"], "n": [N]}}
 INTERRUPTED = "results/runs/ppo/n2/seed0"  # its Slurm job gets SIGTERM mid-run
 # Without an accounting daemon (slurmdbd) sacct knows no jobs: job state comes from squeue.
 NO_ACCOUNTING = (
@@ -126,14 +126,6 @@ def mlflow_server():
         )
 
 
-def _run(workdir, *args, config):
-    start = time.monotonic()
-    result = snakemake(workdir, *args, overrides=config, timeout=1800)
-    elapsed = time.monotonic() - start
-    assert result.returncode == 0, result.stderr[-5000:]
-    return elapsed
-
-
 def _run_sigterm_mid_training(workdir, config):
     """The workflow on Slurm; 0.2 s after the interrupted training has saved update EVERY (so it
     is in a later update), `scancel --signal=TERM` its job: a SIGTERM to the job's steps,
@@ -170,15 +162,46 @@ def _run_sigterm_mid_training(workdir, config):
     return time.monotonic() - start, signalled
 
 
+def _n2_tables(local, dest):
+    """The TABLES of ``local``'s n = N cells alone, remade by the same rules: the run published,
+    every partition and run folder of another n deleted, then the tables regenerated from the lake."""
+    published = dest / "published"
+    result = subprocess.run(
+        [str(BIN / "softarm"), "workflow", "publish", "--from", str(local), "--out", str(published)],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stderr
+    others = {name for n in SHARED_RUN["grid"]["n"] if n != N for name in (f"n={n}", f"n{n}")}  # lake, run folder
+    for folder in [p for p in (published / "results").rglob("*") if p.is_dir() and p.name in others]:
+        shutil.rmtree(folder)
+    assert not any(p.name in others for p in published.rglob("*"))
+    shutil.rmtree(published / "results/tables")
+    (dest / "workflow").mkdir()
+    workflow = copy_workflow(dest / "workflow")
+    config = {**GRID, "from_lake": True}
+    result = snakemake(
+        workflow,
+        "--cores",
+        "2",
+        "--directory",
+        str(published),
+        *(f"results/tables/{t}" for t in TABLES),
+        overrides=config,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    return published / "results/tables"
+
+
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory, slurm, mlflow_server):
+def runs(tmp_path_factory, slurm, mlflow_server, workflow_run):  # a skip comes before the shared run
+    """The shared local run, the Slurm run of its n = N cells, the store's URL, the signalled
+    Slurm job, and the local run's tables of its n = N cells alone."""
     url, _ = mlflow_server
-    local = copy_workflow(tmp_path_factory.mktemp("local"))
     on_slurm = copy_workflow(tmp_path_factory.mktemp("slurm"))
-    local_s = _run(local, "--cores", "2", config=GRID)
     slurm_s, signalled = _run_sigterm_mid_training(on_slurm, {**GRID, "tracking": {"uri": url}})
-    print(f"reduced smoke grid: local {local_s:.0f} s, on Slurm {slurm_s:.0f} s")
-    return local, on_slurm, url, signalled
+    print(f"shared grid's n = {N} on Slurm: {slurm_s:.0f} s")
+    return workflow_run, on_slurm, url, signalled, _n2_tables(workflow_run, tmp_path_factory.mktemp("reference"))
 
 
 def _slurm_job_ids(workdir, wildcards=None):
@@ -205,7 +228,7 @@ def _ends_in_slurmctld():
 
 
 def test_every_training_and_evaluation_job_ran_through_sbatch(runs):
-    _, on_slurm, _, signalled = runs
+    _, on_slurm, _, signalled, _ = runs
     ids = _slurm_job_ids(on_slurm)
     # train: ppo and mappo, and the retry of the signalled ppo job.
     expected = {"train": 3, "evaluate": 6, "evaluate_curve": 2, "evaluate_baseline": 6, "render": 2}
@@ -219,7 +242,7 @@ def test_every_training_and_evaluation_job_ran_through_sbatch(runs):
 
 
 def test_a_training_signalled_mid_run_resumed_in_a_second_slurm_job(runs):
-    local, on_slurm, _, signalled = runs
+    local, on_slurm, _, signalled, _ = runs
     first, _second = sorted(_slurm_job_ids(on_slurm, "ppo_2_0")["train"])
     assert first == signalled
     # The first attempt failed, and the second went on from an update past the scheduled checkpoint
@@ -238,26 +261,29 @@ def test_a_training_signalled_mid_run_resumed_in_a_second_slurm_job(runs):
 
 
 def _frames(root, table):
-    files = sorted(p.relative_to(root) for p in (root / table).rglob("*.parquet"))
+    """The part files of ``table`` in the lake ``root`` at n = N (relative paths), and their frames."""
+    files = sorted(p.relative_to(root) for p in (root / table).rglob("*.parquet") if f"n={N}" in p.parts)
     return files, [pl.read_parquet(root / table / f.relative_to(table)) for f in files]
 
 
 def test_outputs_equal_the_local_run(runs):
-    local, on_slurm, _, _ = runs
+    local, on_slurm, _, _, local_tables = runs
     for lake, table in (("results/lake", "episodes"), ("results/lake", "steps"), ("results/curves", "episodes")):
         names_a, frames_a = _frames(local / lake, table)
         names_b, frames_b = _frames(on_slurm / lake, table)
         assert names_a == names_b and names_a
+        # every part file of the Slurm run is compared: none is at another n
+        assert len(names_b) == len(list((on_slurm / lake / table).rglob("*.parquet")))
         for name, a, b in zip(names_a, frames_a, frames_b):
             assert a.equals(b), f"{lake}/{name} differs"
     for name in TABLES:
-        assert (local / "results/tables" / name).read_bytes() == (on_slurm / "results/tables" / name).read_bytes(), name
+        assert (local_tables / name).read_bytes() == (on_slurm / "results/tables" / name).read_bytes(), name
 
 
 def test_trainings_and_nested_evaluations_are_in_the_postgresql_store(runs):
     from mlflow.tracking import MlflowClient
 
-    _, on_slurm, url, _ = runs
+    _, on_slurm, url, _, _ = runs
     client = MlflowClient(url)
     experiment = client.get_experiment_by_name("softarm")
     assert experiment.tags["mlflow.experimentKind"] == "custom_model_development"

@@ -16,6 +16,23 @@ import yaml
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 WORKFLOW_FILES = ("Snakefile", "config.yaml", "workflow", "envs", "profiles")
+# The suite's one real workflow run (tests/workflow/conftest.py, `workflow_run`): n = 2 and 8 with
+# both archs, every scenario and both baselines run every rule of `rule all` (render at n = 8)
+# in under half the full smoke grid's jobs. 40 updates with checkpoints at 20 and 40 is the Slurm
+# test's budget, so its n = 2 cells are that test's local reference (a cell's outputs depend on
+# its own settings, not on the rest of the grid).
+SHARED_UPDATES, SHARED_EVERY = 40, 20
+SHARED_RUN = {
+    "budget": "smoke",
+    "grid": {
+        "archs": ["ppo", "mappo"],
+        "n": [2, 8],
+        "seeds": [0],
+        "scenarios": ["nominal", "disturbance", "actuator_failure"],
+        "baselines": ["random", "scripted"],
+    },
+    "budgets": {"smoke": {"train": {"updates": SHARED_UPDATES, "checkpoint_every": SHARED_EVERY}}},
+}
 
 
 def copy_workflow(dest: Path) -> Path:
