@@ -1,4 +1,4 @@
-# Issue 10 item 6 (docs/results/ablation.md): the entropy bonus per action dimension (a
+# An exploration remedy (docs/results/ablation.md): the entropy bonus per action dimension (a
 # head's Gaussian entropy divided by its dimensions: 3n for PPO, 3 for a MAPPO agent).
 # Base: the ablation grid's ppo/mappo cells (same budget, precision and seeds). Run it in its own
 # directory, e.g.

@@ -1,4 +1,4 @@
-# Issue 10 item 6 (docs/results/ablation.md): the entropy bonus on the tanh-squashed
+# An exploration remedy (docs/results/ablation.md): the entropy bonus on the tanh-squashed
 # distribution, which falls as the actions saturate.
 # Base: the ablation grid's ppo/mappo cells (same budget, precision and seeds). Run it in its own
 # directory, e.g.

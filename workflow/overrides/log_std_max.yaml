@@ -1,4 +1,4 @@
-# Issue 10 item 6 (docs/results/ablation.md): the policy's log-std bounded above by 0
+# An exploration remedy (docs/results/ablation.md): the policy's log-std bounded above by 0
 # (sigma <= 1 in pre-tanh space: noise alone saturates a zero-mean force 0.8 % of the time).
 # Base: the ablation grid's ppo/mappo cells (same budget, precision and seeds). Run it in its own
 # directory, e.g.

@@ -1,4 +1,4 @@
-# Issue 10 item 5a (docs/results/ablation.md): the training arms' episode phases staggered at the
+# A training detail (docs/results/ablation.md): the training arms' episode phases staggered at the
 # start. Base: the ablation grid's ppo/mappo cells (same budget, precision and seeds). Run it in its own
 # directory, e.g.
 #   snakemake --cores 2 --snakefile $PWD/Snakefile --directory remedies/stagger \
